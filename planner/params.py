@@ -92,7 +92,10 @@ class Geometry:
 
 
 def critical_stiffness_closed_form(
-    body: BodyParams = BodyParams(), beams: BeamParams = BeamParams(), *, height: float | None = None
+    body: BodyParams = BodyParams(),
+    beams: BeamParams = BeamParams(),
+    *,
+    height: float | None = None,
 ) -> float:
     """Paper section 2.5: k0 = M g h_c (1 - d / (2 b)) / acos(H / L)^2.
 

@@ -205,7 +205,9 @@ def validate(config: RunConfig) -> None:
         if value not in choices:
             raise ConfigError(path, f"must be one of {list(choices)}, got {value!r}")
     if abs(500.0 / config.record_hz - round(500.0 / config.record_hz)) > 1e-9:
-        raise ConfigError("record_hz", f"must divide the 500 Hz control rate, got {config.record_hz!r}")
+        raise ConfigError(
+            "record_hz", f"must divide the 500 Hz control rate, got {config.record_hz!r}"
+        )
     if config.control.sensorimotor_delay_s < config.sensing.sensing_time_s:
         raise ConfigError(
             "control.sensorimotor_delay_s",

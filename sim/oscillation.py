@@ -1,0 +1,61 @@
+"""Body oscillations of paper section 2.4.1, carried by the Y and Z servos.
+
+Lateral: a triangle wave of amplitude A and frequency f. Vertical: a sum of 30 sines with
+amplitudes U(-0.5, 0.5) mm, phases U(-pi, pi) and frequencies j f / 50, j = 1..30, drawn from a
+seeded generator so the same seed gives the same oscillation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.config import OscillationConfig
+
+N_SINES = 30
+
+
+@dataclass(frozen=True)
+class Oscillation:
+    lateral_amplitude: float  # m
+    frequency: float  # Hz
+    sine_amplitudes: np.ndarray  # (30,) m, zero when vertical oscillation is off
+    sine_phases: np.ndarray  # (30,) rad
+    sine_frequencies: np.ndarray  # (30,) Hz
+
+    @classmethod
+    def from_config(cls, config: OscillationConfig, rng: np.random.Generator) -> Oscillation:
+        # Draw the sines even when off, so toggling `vertical` leaves the rest of the stream alone.
+        amplitudes = rng.uniform(-0.5e-3, 0.5e-3, N_SINES)
+        phases = rng.uniform(-np.pi, np.pi, N_SINES)
+        if not config.vertical:
+            amplitudes = np.zeros(N_SINES)
+        freqs = np.arange(1, N_SINES + 1) * config.frequency_hz / 50.0
+        return cls(
+            config.lateral_amplitude_mm * 1e-3, config.frequency_hz, amplitudes, phases, freqs
+        )
+
+    @property
+    def active(self) -> bool:
+        return self.lateral_amplitude > 0 or bool(np.any(self.sine_amplitudes))
+
+    def lateral(self, t: float) -> tuple[float, float]:
+        """(y, dy/dt) of the triangle wave: 0 at t = 0, peaks +-A at quarter periods."""
+        if self.lateral_amplitude == 0:
+            return 0.0, 0.0
+        phase = (t * self.frequency + 0.25) % 1.0  # phase 0.25 -> y = 0 rising
+        a, f = self.lateral_amplitude, self.frequency
+        if phase < 0.5:
+            return a * (4 * phase - 1), 4 * a * f
+        return a * (3 - 4 * phase), -4 * a * f
+
+    def vertical(self, t: float) -> tuple[float, float]:
+        """(z offset, dz/dt) of the sum of sines."""
+        if not np.any(self.sine_amplitudes):
+            return 0.0, 0.0
+        w = 2 * np.pi * self.sine_frequencies
+        arg = w * t + self.sine_phases
+        return float(self.sine_amplitudes @ np.sin(arg)), float(
+            self.sine_amplitudes @ (w * np.cos(arg))
+        )

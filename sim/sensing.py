@@ -1,0 +1,73 @@
+"""What the robot senses (paper sections 2.1, 2.4): pose, beam angles and rates every control tick,
+and the total contact force on the body sampled at ``rate_hz`` from the first contact on."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Observation:
+    """The state a strategy sees at one control tick (true values; sensing errors are applied by
+    the model that consumes them, e.g. ``position_error="y_zero"``)."""
+
+    t: float  # s
+    q: np.ndarray  # (5,) X, Y, Z (m), roll, pitch (rad)
+    qd: np.ndarray  # (5,) their rates
+    theta: np.ndarray  # (2,) beam deflections, rad
+    omega: np.ndarray  # (2,) beam rates, rad/s
+    in_contact: bool
+    first_contact_t: float | None
+    sensor: ForceLog
+
+
+@dataclass
+class ForceLog:
+    """Force samples at ``rate_hz`` since the first contact, with the pose and beam state at each.
+
+    Samples are taken at the first control tick at or after each 1/rate_hz mark (a 2 ms tick does
+    not divide 25 ms), so ``t`` records the actual sample times."""
+
+    rate_hz: float
+    t: list[float] = field(default_factory=list)
+    force: list[np.ndarray] = field(default_factory=list)  # (3,) total contact force on the body
+    pose: list[np.ndarray] = field(default_factory=list)  # (5,)
+    theta: list[np.ndarray] = field(default_factory=list)  # (2,)
+    omega: list[np.ndarray] = field(default_factory=list)  # (2,)
+    next_t: float | None = None
+
+    def due(self, t: float) -> bool:
+        return self.next_t is not None and t >= self.next_t - 1e-9
+
+    def start(self, t: float) -> None:
+        if self.next_t is None:
+            self.next_t = t
+
+    def add(self, t: float, force, pose, theta, omega) -> None:
+        self.t.append(t)
+        self.force.append(np.array(force, dtype=float))
+        self.pose.append(np.array(pose, dtype=float))
+        self.theta.append(np.array(theta, dtype=float))
+        self.omega.append(np.array(omega, dtype=float))
+        assert self.next_t is not None
+        self.next_t += 1.0 / self.rate_hz
+
+    def window(self, t0: float, t1: float) -> dict[str, np.ndarray]:
+        """Samples with t0 <= t < t1 as arrays: t (N,), force (N, 3), pose (N, 5), theta (N, 2),
+        omega (N, 2)."""
+        t = np.asarray(self.t)
+        sel = (t >= t0 - 1e-9) & (t < t1 - 1e-9)
+        idx = np.flatnonzero(sel)
+
+        def stack(rows: list[np.ndarray], width: int) -> np.ndarray:
+            return np.array([rows[i] for i in idx]).reshape(len(idx), width)
+
+        return {
+            "t": t[idx],
+            "force": stack(self.force, 3),
+            "pose": stack(self.pose, 5),
+            "theta": stack(self.theta, 2),
+            "omega": stack(self.omega, 2),
+        }

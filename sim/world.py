@@ -1,0 +1,236 @@
+"""The MuJoCo world: the ellipsoidal robot with 5 DOF, two hinged spring beams, actuators.
+
+Built from the frozen parameters in :mod:`planner.params` and a :class:`sim.config.RunConfig`.
+
+Degrees of freedom (qpos indices): slide X, Y, Z (world frame, absolute coordinates of the body's
+geometric centre), hinge roll about world X, hinge pitch about the body y axis (MuJoCo applies a
+body's joints in order, so R = Rx(roll) Ry(pitch)), then beam 1 and beam 2 deflections theta_i.
+
+Actuators:
+- ``x_motor``: the propulsive force F_X on X. The loop computes it each control tick, either from
+  the X velocity servo (:class:`XServo`) or directly (eq 7), and clamps it to |F_X| <= 1 N when
+  limits apply; the joint's actuatorfrcrange is a backstop. (A MuJoCo velocity actuator would be
+  integrated implicitly, and its clamp then does not bound the force actually applied, so eq 8
+  would be summed over forces that never acted.) F_X is constant over the tick, so eq 8's
+  sampled power F_X v_X is exact.
+- ``y_servo``, ``z_servo``: stiff servos holding Y = 0 and Z = H_o plus the oscillations; the Z one
+  carries the body's weight through a feed-forward term. They do no accounted work (eq 8).
+- ``roll_motor``, ``pitch_motor``: torque motors, clamped to |tau| <= 0.1 N m when limits apply
+  (by the loop; actuatorfrcrange as a backstop).
+
+Contact: only body-beam pairs, frictionless (condim 1). The paper's material (E = 1e6 Pa,
+nu = 0.1, CoR = 0) gives a Hertz contact whose secant stiffness at 1.5 N for a contact radius of
+~2 cm is ~2.4e3 N/m; we use a linear spring of ``contact.stiffness_n_per_m`` (default 3e3 N/m,
+critically damped for CoR = 0). MuJoCo's soft contact with impedance d and direct solref
+(-K, -B) has static stiffness K / (d (1 - d) A), with A the constraint's inverse inertia; we take A
+at the reference contact (the beam's rear face at the body's centre height H_o), so the stiffness
+is exact there and scales as A_ref / A elsewhere (a contact near the beam's top, on its lighter
+lever, is somewhat softer).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from planner.params import GRAVITY, BeamParams, BodyParams
+from sim.config import RunConfig
+
+TIMESTEP = 0.001  # s, physics
+CONTROL_DT = 0.002  # s, eq 7-8
+START_X = -0.13  # m: body front 2 cm short of the beams
+FORCE_LIMIT = 1.0  # N, |F_X|
+TORQUE_LIMIT = 0.1  # N m, |tau_roll|, |tau_pitch|
+IMPEDANCE = 0.9  # d of the contact's soft constraint (solimp dmin = dmax)
+
+# Servo gains (N/m, N s/m). X: explicit at the 2 ms tick (kv T / M = 0.4); a 1.5 N load lags
+# 0.75 mm in position and nothing in speed. Y, Z: MuJoCo actuators, damping integrated implicitly.
+X_KP, X_KV = 2000.0, 200.0
+YZ_KP, YZ_KV = 2.0e4, 300.0
+
+QPOS = {"x": 0, "y": 1, "z": 2, "roll": 3, "pitch": 4, "theta1": 5, "theta2": 6}
+
+
+@dataclass(frozen=True)
+class World:
+    """A compiled model with the ids the loop needs, resolved once."""
+
+    model: mujoco.MjModel
+    body: BodyParams
+    beams: BeamParams
+    limited: bool
+    body_geom: int
+    beam_geoms: tuple[int, int]
+    beam_bodies: tuple[int, int]
+    act_x_motor: int
+    act_y: int
+    act_z: int
+    act_roll: int
+    act_pitch: int
+
+    def new_data(self) -> mujoco.MjData:
+        """State at the run's start: level body at rest at X0, beams upright."""
+        data = mujoco.MjData(self.model)
+        data.qpos[QPOS["x"]] = START_X
+        data.qpos[QPOS["z"]] = self.body.centre_height
+        mujoco.mj_forward(self.model, data)
+        return data
+
+
+def beam_params(config: RunConfig) -> BeamParams:
+    b = config.beams
+    return BeamParams(k1=b.k1, k2=b.k2, damping=b.damping, gap=b.gap)
+
+
+def contact_solref(
+    stiffness: float, damping_ratio: float, body: BodyParams, beams: BeamParams
+) -> tuple[float, float]:
+    """Direct solref (-K, -B) giving ``stiffness`` N/m at the reference contact (module doc)."""
+    hinge_inertia = beams.mass * (beams.length**2 / 3 + beams.thickness**2 / 12)
+    inv_inertia = 1 / body.mass + body.centre_height**2 / hinge_inertia
+    k = stiffness * IMPEDANCE * (1 - IMPEDANCE) * inv_inertia
+    b = 2 * damping_ratio * math.sqrt(k)
+    return -k, -b
+
+
+def build_mjcf(config: RunConfig, body: BodyParams | None = None) -> str:
+    """MJCF text of the world for ``config`` (all angles in radians)."""
+    body = body or BodyParams()
+    beams = beam_params(config)
+    limited = _limited(config)
+    K, B = contact_solref(
+        config.contact.stiffness_n_per_m, config.contact.damping_ratio, body, beams
+    )
+    ix, iy, iz = body.inertia
+    fl = f'actuatorfrclimited="true" actuatorfrcrange="{-FORCE_LIMIT} {FORCE_LIMIT}"'
+    tl = f'actuatorfrclimited="true" actuatorfrcrange="{-TORQUE_LIMIT} {TORQUE_LIMIT}"'
+    x_lim = fl if limited else ""
+    t_lim = tl if limited else ""
+    h, w, L = beams.thickness, beams.width, beams.length
+    beam_xml = []
+    for i in (1, 2):
+        y = beams.centre_y(i)
+        k = beams.k1 if i == 1 else beams.k2
+        beam_xml.append(f"""
+    <body name="beam{i}" pos="{beams.hinge_x} {y} 0">
+      <joint name="theta{i}" type="hinge" axis="0 1 0" stiffness="{k}" springref="0"
+             damping="{beams.damping}" limited="true" range="0 {math.pi / 2}"/>
+      <geom name="beam{i}" type="box" size="{h / 2} {w / 2} {L / 2}" pos="0 0 {L / 2}"
+            mass="{beams.mass}" rgba="0.35 0.7 0.3 1"/>
+    </body>""")
+    return f"""<mujoco model="beamsense">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{TIMESTEP}" integrator="implicitfast" gravity="0 0 {-GRAVITY}"/>
+  <default>
+    <geom contype="0" conaffinity="0" condim="1"/>
+  </default>
+  <worldbody>
+    <geom name="ground" type="plane" size="1 1 0.01" rgba="0.8 0.8 0.8 1"/>
+    <body name="robot" pos="0 0 0">
+      <joint name="x" type="slide" axis="1 0 0" {x_lim}/>
+      <joint name="y" type="slide" axis="0 1 0"/>
+      <joint name="z" type="slide" axis="0 0 1"/>
+      <joint name="roll" type="hinge" axis="1 0 0" {t_lim}/>
+      <joint name="pitch" type="hinge" axis="0 1 0" {t_lim}/>
+      <geom name="body" type="ellipsoid" size="{body.a} {body.b} {body.c}" mass="0"
+            rgba="0.85 0.5 0.2 1"/>
+      <inertial pos="0 0 {-body.com_offset}" mass="{body.mass}" diaginertia="{ix} {iy} {iz}"/>
+    </body>{"".join(beam_xml)}
+  </worldbody>
+  <contact>
+    <pair geom1="body" geom2="beam1" condim="1" solref="{K} {B}"
+          solimp="{IMPEDANCE} {IMPEDANCE} 0.001 0.5 2"/>
+    <pair geom1="body" geom2="beam2" condim="1" solref="{K} {B}"
+          solimp="{IMPEDANCE} {IMPEDANCE} 0.001 0.5 2"/>
+  </contact>
+  <actuator>
+    <motor name="x_motor" joint="x" gear="1"/>
+    <general name="y_servo" joint="y" biastype="affine" gainprm="{YZ_KP}" biasprm="0 {-YZ_KP} {-YZ_KV}"/>
+    <general name="z_servo" joint="z" biastype="affine" gainprm="{YZ_KP}" biasprm="0 {-YZ_KP} {-YZ_KV}"/>
+    <motor name="roll_motor" joint="roll" gear="1"/>
+    <motor name="pitch_motor" joint="pitch" gear="1"/>
+  </actuator>
+</mujoco>
+"""
+
+
+def _limited(config: RunConfig) -> bool:
+    """Whether the force/torque limits apply: push is unlimited by definition, push_limited always
+    limited, avoid and force_feedback as ``control.limits`` says."""
+    if config.strategy == "push":
+        return False
+    if config.strategy == "push_limited":
+        return True
+    return config.control.limits
+
+
+def build_world(config: RunConfig, body: BodyParams | None = None) -> World:
+    body = body or BodyParams()
+    model = mujoco.MjModel.from_xml_string(build_mjcf(config, body))
+    name = mujoco.mj_name2id
+    G, A, B = mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_ACTUATOR, mujoco.mjtObj.mjOBJ_BODY
+    return World(
+        model=model,
+        body=body,
+        beams=beam_params(config),
+        limited=_limited(config),
+        body_geom=name(model, G, "body"),
+        beam_geoms=(name(model, G, "beam1"), name(model, G, "beam2")),
+        beam_bodies=(name(model, B, "beam1"), name(model, B, "beam2")),
+        act_x_motor=name(model, A, "x_motor"),
+        act_y=name(model, A, "y_servo"),
+        act_z=name(model, A, "z_servo"),
+        act_roll=name(model, A, "roll_motor"),
+        act_pitch=name(model, A, "pitch_motor"),
+    )
+
+
+@dataclass
+class XServo:
+    """X propulsion as a velocity servo with a position term: F = kp (x_ref - x) + kv (v_ref - v),
+    x_ref advancing at v_ref. While the force is clamped, x_ref is held back (anti-windup) so a
+    body stuck in front of stiff beams does not build up a huge position error."""
+
+    x_ref: float
+    kp: float = X_KP
+    kv: float = X_KV
+
+    def force(self, x: float, v: float, v_ref: float, limit: float | None) -> float:
+        self.x_ref += v_ref * CONTROL_DT
+        f = self.kp * (self.x_ref - x) + self.kv * (v_ref - v)
+        if limit is not None and abs(f) > limit:
+            f = math.copysign(limit, f)
+            self.x_ref = x + (f - self.kv * (v_ref - v)) / self.kp
+        return f
+
+
+def servo_ctrl(target: float, velocity: float, kp: float, kv: float, feedforward: float = 0.0):
+    """ctrl for a general PD actuator (gain kp, bias -kp q - kv qdot) giving
+    kp (target - q) + kv (velocity - qdot) + feedforward."""
+    return target + (kv * velocity + feedforward) / kp
+
+
+def world_contact_forces(world: World, data: mujoco.MjData) -> np.ndarray:
+    """Per-beam contact force ON THE BODY and contact point, world frame.
+
+    Returns an array (2, 2, 3): [beam][0] force (N), [beam][1] point (m, NaN without contact)."""
+    out = np.zeros((2, 2, 3))
+    out[:, 1, :] = np.nan
+    wrench = np.zeros(6)
+    for i in range(data.ncon):
+        con = data.contact[i]
+        geoms = (con.geom1, con.geom2)
+        if world.body_geom not in geoms:
+            continue
+        j = 0 if world.beam_geoms[0] in geoms else 1
+        mujoco.mj_contactForce(world.model, data, i, wrench)
+        # Contact frame rows: normal first; force is in the contact frame, on geom2 from geom1
+        # along the normal (normal points from geom1 to geom2).
+        f_world = con.frame.reshape(3, 3).T @ wrench[:3]
+        on_body = -f_world if con.geom1 == world.body_geom else f_world
+        out[j, 0] += on_body
+        out[j, 1] = con.pos
+    return out
