@@ -23,10 +23,10 @@ from sim.strategies import make_strategy
 from sim.strategies.base import Command, Strategy
 from sim.world import (
     CONTROL_DT,
-    QPOS,
-    TIMESTEP,
     FORCE_LIMIT,
+    QPOS,
     START_X,
+    TIMESTEP,
     TORQUE_LIMIT,
     YZ_KP,
     YZ_KV,

@@ -1,0 +1,182 @@
+"""Physics checks of the MuJoCo world against analytic answers (issue 2, 'Must show')."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import pytest
+
+from planner.params import GRAVITY
+from sim.config import BeamsConfig, OscillationConfig, RunConfig
+from sim.run import simulate
+from sim.sensing import Observation
+from sim.strategies.base import Command
+from sim.world import (
+    YZ_KP,
+    YZ_KV,
+    XServo,
+    build_world,
+    servo_ctrl,
+    world_contact_forces,
+)
+
+
+def _hold(world, data, *, x_force=None, v_ref=0.05, seconds=2.0, level=False):
+    """Step with the Z servo holding H_o, X driven by a servo (v_ref) or a constant force, and
+    optionally roll and pitch held level by a stiff PD (so the passive body does not rock)."""
+    servo = XServo(x_ref=float(data.qpos[0]))
+    ff = world.body.mass * GRAVITY
+    for _ in range(int(seconds / 0.002)):
+        if x_force is None:
+            fx = servo.force(float(data.qpos[0]), float(data.qvel[0]), v_ref, None)
+        else:
+            fx = x_force - 20.0 * data.qvel[0]  # a damper: no static force, settles quickly
+        data.ctrl[world.act_x_motor] = fx
+        data.ctrl[world.act_z] = servo_ctrl(world.body.centre_height, 0, YZ_KP, YZ_KV, ff)
+        if level:
+            data.ctrl[world.act_roll] = -5.0 * data.qpos[3] - 0.2 * data.qvel[3]
+            data.ctrl[world.act_pitch] = -5.0 * data.qpos[4] - 0.2 * data.qvel[4]
+        mujoco.mj_step(world.model, data, 2)
+
+
+def test_beam_static_deflection_under_a_known_force():
+    """A horizontal force F at height r along the beam: k theta = F r cos(theta) + (1/2) m g L
+    sin(theta) (eq 3 without the body)."""
+    k, force, r = 0.2, 0.5, 0.12
+    world = build_world(RunConfig(strategy="push", beams=BeamsConfig(k1=k, k2=k)))
+    m, data = world.model, world.new_data()
+    body = world.beam_bodies[0]
+    for _ in range(3000):
+        data.qfrc_applied[:] = 0
+        point = data.xpos[body] + data.xmat[body].reshape(3, 3) @ np.array([0, 0, r])
+        mujoco.mj_applyFT(
+            m, data, np.array([force, 0, 0]), np.zeros(3), point, body, data.qfrc_applied
+        )
+        mujoco.mj_step(m, data)
+    theta = float(data.qpos[5])
+    beams = world.beams
+    torque = force * r * math.cos(theta) + 0.5 * beams.mass * GRAVITY * beams.length * math.sin(
+        theta
+    )
+    assert theta > math.radians(10)
+    assert abs(data.qvel[5]) < 1e-6
+    assert k * theta == pytest.approx(torque, rel=0.05)
+    assert data.qpos[6] == pytest.approx(0.0, abs=1e-9)  # the other beam is untouched
+
+
+def test_beam_pressed_by_the_body_balances_the_contact_torque():
+    """The body pressing both beams: the spring holds the measured contact torque (eq 3)."""
+    k = 0.2
+    world = build_world(RunConfig(strategy="push", beams=BeamsConfig(k1=k, k2=k)))
+    data = world.new_data()
+    _hold(world, data, v_ref=0.05, seconds=1.9, level=True)  # advance into the beams
+    _hold(world, data, v_ref=0.0, seconds=2.0, level=True)  # then hold still until static
+    forces = world_contact_forces(world, data)
+    beams = world.beams
+    for i in range(2):
+        theta = float(data.qpos[5 + i])
+        assert theta > math.radians(5), "the body should be pressing the beam"
+        hinge = np.array([beams.hinge_x, beams.centre_y(i + 1), 0.0])
+        on_beam = -forces[i, 0]
+        torque = np.cross(forces[i, 1] - hinge, on_beam)[1]
+        gravity = 0.5 * beams.mass * GRAVITY * beams.length * math.sin(theta)
+        assert abs(data.qvel[5 + i]) < 1e-3
+        assert k * theta == pytest.approx(torque + gravity, rel=0.05)
+
+
+def test_body_at_rest_stays_level_and_returns_when_tipped():
+    world = build_world(RunConfig(strategy="push"))
+    data = world.new_data()
+    _hold(world, data, v_ref=0.0, seconds=1.0)
+    assert abs(data.qpos[3]) < 1e-6 and abs(data.qpos[4]) < 1e-6
+
+    for joint in (3, 4):  # roll, pitch
+        data = world.new_data()
+        data.qpos[joint] = math.radians(20)
+        mujoco.mj_forward(world.model, data)
+        angles = []
+        servo = XServo(x_ref=float(data.qpos[0]))
+        for _ in range(1500):
+            data.ctrl[world.act_x_motor] = servo.force(data.qpos[0], data.qvel[0], 0.0, None)
+            data.ctrl[world.act_z] = servo_ctrl(0.105, 0, YZ_KP, YZ_KV, GRAVITY)
+            mujoco.mj_step(world.model, data, 2)
+            angles.append(data.qpos[joint])
+        angles = np.degrees(angles)
+        # Bottom-heavy: pushed back through level, oscillating about 0 without growing.
+        assert angles.min() < -15 and angles.max() <= 20.5
+        assert abs(angles.mean()) < 3.0
+
+
+def test_contact_is_frictionless_and_shallow_at_1_5_newton():
+    """Press stiff beams with a constant 1.5 N; the contact force is purely normal and the
+    penetration stays under 1 mm."""
+    world = build_world(RunConfig(strategy="push", beams=BeamsConfig(k1=5.0, k2=5.0)))
+    data = world.new_data()
+    _hold(world, data, v_ref=0.05, seconds=1.5, level=True)
+    _hold(world, data, x_force=1.5, seconds=2.0, level=True)
+    assert data.ncon >= 2
+    wrench = np.zeros(6)
+    push_back = 0.0
+    for i in range(data.ncon):
+        con = data.contact[i]
+        mujoco.mj_contactForce(world.model, data, i, wrench)
+        f = con.frame.reshape(3, 3).T @ wrench[:3]
+        normal = con.frame[:3]
+        tangential = f - (f @ normal) * normal
+        assert np.linalg.norm(tangential) <= 1e-9 * max(np.linalg.norm(f), 1.0)
+        assert -con.dist < 1e-3
+        push_back += f[0] if con.geom2 == world.body_geom else -f[0]
+    assert push_back == pytest.approx(-1.5, rel=0.02)  # static: the beams hold the 1.5 N push
+
+
+def test_energy_equals_integral_of_positive_power_from_series():
+    result = simulate(RunConfig(strategy="push", beams=BeamsConfig(k1=0.2, k2=0.2), record_hz=500))
+    s = result.series
+    dt = 0.002
+    # Independent of the loop's accounting: power from recorded force and rate.
+    px = s["force_x_n"] * s["vx_m_s"]
+    pr = s["torque_roll_nm"] * s["roll_rate_rad_s"]
+    pp = s["torque_pitch_nm"] * s["pitch_rate_rad_s"]
+    by = [1e3 * np.sum(np.maximum(p, 0.0)) * dt for p in (px, pr, pp)]
+    assert result.energy.x_mj == pytest.approx(by[0], rel=1e-9)
+    assert result.energy.roll_mj == pytest.approx(by[1], rel=1e-6) or by[1] < 1e-9
+    assert result.energy.total_mj == pytest.approx(sum(by), rel=1e-9)
+    assert s["energy_mj"][-1] == pytest.approx(result.energy.total_mj, rel=1e-9)
+    assert np.all(np.diff(s["energy_mj"]) >= 0)
+
+
+@dataclass
+class _Spin:
+    """A deliberately broken strategy: unbounded torque makes the integration blow up."""
+
+    name: str = "spin"
+
+    def control(self, obs: Observation) -> Command:
+        return Command(roll_torque=1e9)
+
+    def report(self):
+        return {}
+
+
+def test_diverging_simulation_fails_with_a_reason():
+    result = simulate(RunConfig(strategy="push", time_limit_s=2.0), strategy=_Spin())
+    assert result.outcome == "failed"
+    assert "diverged" in result.reason
+
+
+def test_same_config_and_seed_give_the_same_result():
+    config = RunConfig(
+        strategy="push",
+        beams=BeamsConfig(k1=0.5, k2=0.5),
+        time_limit_s=3.0,
+        oscillation=OscillationConfig(lateral_amplitude_mm=2.0, frequency_hz=4.0, vertical=True),
+    )
+    a, b = simulate(config), simulate(config)
+    for name in a.series:
+        np.testing.assert_array_equal(a.series[name], b.series[name])
+    assert a.energy == b.energy
+    c = simulate(config.replace(seed=1))
+    assert not np.array_equal(a.series["z_m"], c.series["z_m"])

@@ -1,0 +1,83 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sim.config import BeamsConfig, OscillationConfig, RunConfig
+from sim.oscillation import Oscillation
+from sim.run import simulate
+from sim.sensing import Observation
+from sim.strategies.base import PUSH, Command
+
+
+class _Recorder:
+    """Push, and keep the last observation so the test can read the sensor log."""
+
+    name = "push"
+
+    def __init__(self):
+        self.last: Observation | None = None
+
+    def control(self, obs: Observation) -> Command:
+        self.last = obs
+        return PUSH
+
+    def report(self):
+        return {}
+
+
+def test_force_is_sampled_at_40_hz_from_first_contact():
+    strategy = _Recorder()
+    result = simulate(
+        RunConfig(strategy="push", beams=BeamsConfig(k1=0.2, k2=0.2), time_limit_s=3.0),
+        strategy=strategy,
+    )
+    log = strategy.last.sensor
+    t = np.asarray(log.t)
+    assert t[0] == pytest.approx(result.first_contact_s)
+    gaps = np.diff(t)
+    assert np.all(gaps >= 0.024 - 1e-9) and np.all(gaps <= 0.026 + 1e-9)
+    assert np.mean(gaps) == pytest.approx(0.025, abs=2e-4)
+    window = log.window(t[0], t[0] + 0.1)
+    assert window["force"].shape == (4, 3) and window["pose"].shape == (4, 5)
+    assert np.all(window["force"][:, 0] <= 0)  # the beams push the body back
+    assert np.linalg.norm(window["force"][-1]) > 0
+
+
+def test_triangle_wave_and_seeded_sines():
+    osc = Oscillation.from_config(
+        OscillationConfig(lateral_amplitude_mm=3.0, frequency_hz=6.0, vertical=True),
+        np.random.default_rng(7),
+    )
+    t = np.linspace(0, 1, 6001)
+    y = np.array([osc.lateral(ti)[0] for ti in t])
+    assert y.max() == pytest.approx(3e-3, rel=1e-3) and y.min() == pytest.approx(-3e-3, rel=1e-3)
+    assert osc.lateral(0.0)[0] == pytest.approx(0.0, abs=1e-12)
+    crossings = np.sum((y[:-1] < 0) & (y[1:] >= 0))
+    assert crossings == 6  # 6 Hz over 1 s
+    assert osc.sine_frequencies[0] == pytest.approx(6.0 / 50) and len(osc.sine_frequencies) == 30
+    assert np.all(np.abs(osc.sine_amplitudes) <= 0.5e-3)
+    again = Oscillation.from_config(
+        OscillationConfig(lateral_amplitude_mm=3.0, frequency_hz=6.0, vertical=True),
+        np.random.default_rng(7),
+    )
+    np.testing.assert_array_equal(osc.sine_phases, again.sine_phases)
+    # the derivative is consistent with the value
+    z0, dz = osc.vertical(0.3)
+    z1, _ = osc.vertical(0.3 + 1e-6)
+    assert (z1 - z0) / 1e-6 == pytest.approx(dz, rel=1e-3)
+
+
+def test_oscillation_moves_the_body():
+    result = simulate(
+        RunConfig(
+            strategy="push",
+            oscillation=OscillationConfig(
+                lateral_amplitude_mm=2.0, frequency_hz=2.0, vertical=True
+            ),
+            time_limit_s=1.5,
+        )
+    )
+    y = result.series["y_m"]
+    assert np.max(y) == pytest.approx(2e-3, rel=0.1)
+    assert np.ptp(result.series["z_m"]) > 2e-4
