@@ -1,0 +1,1 @@
+"""beamsense web service: settings, routes, schemas, the job queue and its executors."""

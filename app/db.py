@@ -1,0 +1,89 @@
+"""Engine and session factories (made in the lifespan or a worker, never at import time).
+
+SQLite runs in WAL mode with a busy timeout, so readers never block the single writer and writers
+queue instead of failing. Write transactions start with ``BEGIN IMMEDIATE``: taking the write lock
+up front means a read-then-write transaction cannot hit SQLITE_BUSY halfway (a deferred WAL reader
+cannot upgrade once another writer has committed). Durability: the API process uses
+``synchronous=FULL``, so a 202 for a submission survives power loss; worker processes use
+``synchronous=NORMAL`` (safe with WAL against process crashes), because a claim, heartbeat or
+completion lost to a power cut is recovered by the lease machinery: the job simply runs again.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+from sqlalchemy import Engine, create_engine, event
+from sqlalchemy.engine import make_url
+from sqlalchemy.orm import Session, sessionmaker
+
+Synchronous = Literal["FULL", "NORMAL"]
+BUSY_TIMEOUT_MS = 10_000
+
+
+def is_sqlite(url: str) -> bool:
+    return make_url(url).get_backend_name() == "sqlite"
+
+
+def ensure_sqlite_dir(url: str) -> None:
+    """Create the directory of a file-backed SQLite URL (``./var`` by default)."""
+    parsed = make_url(url)
+    if parsed.get_backend_name() == "sqlite" and parsed.database not in (None, "", ":memory:"):
+        Path(parsed.database).expanduser().parent.mkdir(parents=True, exist_ok=True)
+
+
+def make_engine(url: str, *, synchronous: Synchronous = "FULL") -> Engine:
+    if not is_sqlite(url):
+        return create_engine(url, pool_pre_ping=True)
+    ensure_sqlite_dir(url)
+    engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 10})
+
+    @event.listens_for(engine, "connect")
+    def _on_connect(dbapi_connection, _record) -> None:  # type: ignore[no-untyped-def]
+        # Take transaction control from the sqlite3 module so BEGIN is ours (see _on_begin).
+        dbapi_connection.isolation_level = None
+        cursor = dbapi_connection.cursor()
+        cursor.execute("PRAGMA journal_mode=WAL")
+        cursor.execute(f"PRAGMA busy_timeout={BUSY_TIMEOUT_MS}")
+        cursor.execute(f"PRAGMA synchronous={synchronous}")
+        cursor.execute("PRAGMA foreign_keys=ON")
+        cursor.close()
+
+    @event.listens_for(engine, "begin")
+    def _on_begin(conn) -> None:  # type: ignore[no-untyped-def]
+        mode = conn.get_execution_options().get("sqlite_begin", "DEFERRED")
+        conn.exec_driver_sql(f"BEGIN {mode}")
+
+    return engine
+
+
+@dataclass(frozen=True)
+class Database:
+    """An engine with two session factories: ``read`` (deferred) and ``write`` (immediate)."""
+
+    engine: Engine
+    read: sessionmaker[Session]
+    write: sessionmaker[Session]
+
+    @classmethod
+    def connect(cls, url: str, *, synchronous: Synchronous = "FULL") -> Database:
+        engine = make_engine(url, synchronous=synchronous)
+        writer = engine.execution_options(sqlite_begin="IMMEDIATE")
+        return cls(
+            engine=engine,
+            read=sessionmaker(engine, expire_on_commit=False),
+            write=sessionmaker(writer, expire_on_commit=False),
+        )
+
+    @contextmanager
+    def transaction(self) -> Iterator[Session]:
+        """A write session inside one transaction, committed on success."""
+        with self.write() as session, session.begin():
+            yield session
+
+    def dispose(self) -> None:
+        self.engine.dispose()

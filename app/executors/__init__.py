@@ -1,0 +1,1 @@
+"""Executors feed queued jobs to simulate(): local worker processes or a Dask cluster."""

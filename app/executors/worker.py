@@ -1,0 +1,191 @@
+"""A local worker process: claim a job, run it with a heartbeat thread, record the end, repeat.
+
+Runs in a 'spawn'ed child of the API process. It survives any failure of a simulation (recorded
+as the job's failure) and stops when asked (its job is released back to the queue) or when its
+parent dies.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import queue
+import threading
+import time
+from dataclasses import dataclass
+from multiprocessing.sharedctypes import Synchronized
+from typing import Any
+
+from app.db import Database
+from app.executors.execution import (
+    DEFAULT_RUNNER,
+    Runner,
+    Throttled,
+    cancelled_completion,
+    completion_for,
+    completion_for_error,
+    load_runner,
+)
+from app.jobqueue import Claim, claim, complete, heartbeat, release, should_stop
+
+log = logging.getLogger("beamsense.worker")
+
+
+@dataclass(frozen=True)
+class WorkerSpec:
+    database_url: str
+    name: str
+    lease_s: float
+    heartbeat_s: float
+    poll_s: float
+    parent_pid: int
+    runner: str = DEFAULT_RUNNER
+
+
+class Heartbeat(threading.Thread):
+    """Extends the lease and writes progress every ``interval_s``; sets ``lost`` if fenced out."""
+
+    def __init__(self, db: Database, job: Claim, *, lease_s: float, interval_s: float):
+        super().__init__(name=f"heartbeat-{job.job_id[:8]}", daemon=True)
+        self.db, self.job, self.lease_s, self.interval_s = db, job, lease_s, interval_s
+        self.progress_s = 0.0
+        self.lost = threading.Event()
+        self._done = threading.Event()
+
+    def run(self) -> None:
+        while not self._done.wait(self.interval_s):
+            try:
+                with self.db.transaction() as session:
+                    ok = heartbeat(
+                        session, self.job, lease_s=self.lease_s, progress_s=self.progress_s
+                    )
+            except Exception:  # a busy database: the lease outlives a few missed beats
+                log.exception("heartbeat failed for job %s", self.job.job_id)
+                continue
+            if not ok:
+                self.lost.set()
+                return
+
+    def stop(self) -> None:
+        self._done.set()
+        self.join(timeout=5)
+
+
+class Worker:
+    def __init__(self, spec: WorkerSpec, *, stop: Any, wake: Synchronized | None, frames: Any):
+        self.spec = spec
+        self.stop_event = stop
+        self.wake = wake
+        self.frames = frames
+        self.name = f"{spec.name}:{os.getpid()}"
+        self.db = Database.connect(spec.database_url, synchronous="NORMAL")
+        self.runner: Runner = load_runner(spec.runner)
+
+    def stopping(self) -> bool:
+        return self.stop_event.is_set() or os.getppid() != self.spec.parent_pid
+
+    def serve_forever(self) -> None:
+        try:
+            while not self.stopping():
+                job = self.claim_next()
+                if job is None:
+                    self.idle()
+                else:
+                    self.execute(job)
+        finally:
+            self.db.dispose()
+
+    def claim_next(self) -> Claim | None:
+        try:
+            with self.db.transaction() as session:
+                return claim(session, worker=self.name, lease_s=self.spec.lease_s)
+        except Exception:
+            log.exception("claim failed")
+            return None
+
+    def idle(self) -> None:
+        """Sleep until poll_s passes, new work is announced, or we are asked to stop."""
+        seen = self.wake.value if self.wake is not None else 0
+        deadline = time.monotonic() + self.spec.poll_s
+        while time.monotonic() < deadline and not self.stopping():
+            if self.wake is not None and self.wake.value != seen:
+                return
+            time.sleep(0.02)
+
+    def execute(self, job: Claim) -> None:
+        from sim.config import RunConfig
+        from sim.hooks import RunCancelled, RunHooks
+
+        beat = Heartbeat(self.db, job, lease_s=self.spec.lease_s, interval_s=self.spec.heartbeat_s)
+        beat.start()
+
+        def told_to_stop() -> bool:
+            if self.stopping() or beat.lost.is_set():
+                return True
+            with self.db.read() as session:
+                return should_stop(session, job)
+
+        def progress(t: float) -> None:
+            beat.progress_s = t
+
+        hooks = RunHooks(
+            progress=progress,
+            cancelled=Throttled(told_to_stop),
+            frame=self.frame_sender(job) if job.config.get("pace") == "realtime" else None,
+        )
+        try:
+            result = self.runner(RunConfig.from_dict(job.config), hooks=hooks)
+            outcome = completion_for(result)
+        except RunCancelled:
+            outcome = None
+        except Exception as exc:  # a broken simulation fails its job, never the worker
+            log.exception("job %s raised", job.job_id)
+            outcome = completion_for_error(exc)
+        finally:
+            beat.stop()
+        self.record(job, outcome)
+
+    def record(self, job: Claim, outcome: Any) -> None:
+        for delay in (0.0, 0.5, 2.0):  # ride out a briefly locked database
+            time.sleep(delay)
+            try:
+                with self.db.transaction() as session:
+                    if outcome is not None:
+                        complete(session, job, outcome)
+                    elif self.stopping() and not self.cancel_requested(job):
+                        release(session, job)
+                    else:
+                        complete(session, job, cancelled_completion())
+                return
+            except Exception:
+                log.exception("recording job %s failed", job.job_id)
+
+    def cancel_requested(self, job: Claim) -> bool:
+        from sqlalchemy import select
+
+        from app.models import Job
+
+        with self.db.read() as session:
+            return bool(session.scalar(select(Job.cancel_requested).where(Job.id == job.job_id)))
+
+    def frame_sender(self, job: Claim):  # type: ignore[no-untyped-def]
+        frames = self.frames
+        if frames is None:
+            return None
+
+        def send(frame: dict[str, Any]) -> None:
+            # Full: the viewer is behind, so drop the frame rather than slow the simulation.
+            with contextlib.suppress(queue.Full, ValueError, OSError):
+                frames.put_nowait((job.job_id, frame))
+
+        return send
+
+
+def worker_main(spec: WorkerSpec, stop: Any, wake: Any, frames: Any) -> None:
+    """Entry point of a spawned worker process."""
+    # One simulation per core: keep BLAS from oversubscribing.
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
+    Worker(spec, stop=stop, wake=wake, frames=frames).serve_forever()

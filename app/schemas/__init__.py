@@ -1,0 +1,1 @@
+"""API schemas (pydantic), kept apart from the ORM models in app.models."""
