@@ -38,7 +38,11 @@ class Oscillation:
 
     @property
     def active(self) -> bool:
-        return self.lateral_amplitude > 0 or bool(np.any(self.sine_amplitudes))
+        return self.lateral_amplitude > 0 or self.vertical_on
+
+    @property
+    def vertical_on(self) -> bool:
+        return bool(np.any(self.sine_amplitudes))
 
     def lateral(self, t: float) -> tuple[float, float]:
         """(y, dy/dt) of the triangle wave: 0 at t = 0, peaks +-A at quarter periods."""
@@ -52,7 +56,7 @@ class Oscillation:
 
     def vertical(self, t: float) -> tuple[float, float]:
         """(z offset, dz/dt) of the sum of sines."""
-        if not np.any(self.sine_amplitudes):
+        if not self.vertical_on:
             return 0.0, 0.0
         w = 2 * np.pi * self.sine_frequencies
         arg = w * t + self.sine_phases

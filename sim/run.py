@@ -147,51 +147,66 @@ class _Loop:
         self.force_limit = FORCE_LIMIT if world.limited else None
         self.torque_limit = TORQUE_LIMIT if world.limited else math.inf
         self.z_feedforward = world.body.mass * -self.model.opt.gravity[2]
+        # MjData arrays are views of fixed buffers: bind them once, off the per-tick path.
+        d = self.data
+        self.qpos, self.qvel, self.ctrl = d.qpos, d.qvel, d.ctrl
+        self.qfrc_actuator = d.qfrc_actuator
+        self.oscillating = oscillation.active
+        d.ctrl[world.act_z] = servo_ctrl(
+            world.body.centre_height, 0.0, YZ_KP, YZ_KV, self.z_feedforward
+        )
 
     # -- one tick -------------------------------------------------------------------------------
     def observe(self) -> Observation:
-        d = self.data
+        qpos, qvel = self.qpos.copy(), self.qvel.copy()  # one copy each; fields are views of it
         return Observation(
-            t=d.time,
-            q=d.qpos[:5].copy(),
-            qd=d.qvel[:5].copy(),
-            theta=d.qpos[5:7].copy(),
-            omega=d.qvel[5:7].copy(),
-            in_contact=d.ncon > 0,
+            t=self.data.time,
+            q=qpos[:5],
+            qd=qvel[:5],
+            theta=qpos[5:7],
+            omega=qvel[5:7],
+            in_contact=self.data.ncon > 0,
             first_contact_t=self.first_contact_t,
             sensor=self.sensor,
         )
 
     def actuate(self, cmd: Command, t: float) -> None:
-        w, d = self.world, self.data
+        w, ctrl = self.world, self.ctrl
         fx = cmd.x_force
         if cmd.x_velocity is None:
-            self.x_servo.x_ref = float(d.qpos[0])  # bumpless when the servo takes over again
+            self.x_servo.x_ref = float(self.qpos[0])  # bumpless when the servo takes over again
         else:
             limit = None if self.force_limit is None else self.force_limit - abs(fx)
-            fx += self.x_servo.force(float(d.qpos[0]), float(d.qvel[0]), cmd.x_velocity, limit)
+            fx += self.x_servo.force(
+                float(self.qpos[0]), float(self.qvel[0]), cmd.x_velocity, limit
+            )
         if self.force_limit is not None:
             fx = min(max(fx, -self.force_limit), self.force_limit)
         lim = self.torque_limit
-        d.ctrl[w.act_x_motor] = fx
-        d.ctrl[w.act_roll] = min(max(cmd.roll_torque, -lim), lim)
-        d.ctrl[w.act_pitch] = min(max(cmd.pitch_torque, -lim), lim)
+        ctrl[w.act_x_motor] = fx
+        ctrl[w.act_roll] = min(max(cmd.roll_torque, -lim), lim)
+        ctrl[w.act_pitch] = min(max(cmd.pitch_torque, -lim), lim)
+        if not self.oscillating:
+            return
         # Oscillation references at the middle of the tick: the ripple of the held reference is
         # then symmetric (zero mean).
         tm = t + CONTROL_DT / 2
         y, vy = self.oscillation.lateral(tm)
         z, vz = self.oscillation.vertical(tm)
-        d.ctrl[w.act_y] = servo_ctrl(y, vy, YZ_KP, YZ_KV)
-        d.ctrl[w.act_z] = servo_ctrl(w.body.centre_height + z, vz, YZ_KP, YZ_KV, self.z_feedforward)
+        ctrl[w.act_y] = servo_ctrl(y, vy, YZ_KP, YZ_KV)
+        ctrl[w.act_z] = servo_ctrl(w.body.centre_height + z, vz, YZ_KP, YZ_KV, self.z_feedforward)
 
     def account(self) -> tuple[float, float, float]:
         """Eq 8: positive actuator power of X, roll, pitch, accumulated over the control dt."""
-        f, v = self.data.qfrc_actuator, self.data.qvel
+        f, v = self.qfrc_actuator.tolist(), self.qvel.tolist()
         px, pr, pp = f[0] * v[0], f[3] * v[3], f[4] * v[4]
         e = self.energy
-        e[0] += max(px, 0.0) * CONTROL_DT
-        e[1] += max(pr, 0.0) * CONTROL_DT
-        e[2] += max(pp, 0.0) * CONTROL_DT
+        if px > 0.0:
+            e[0] += px * CONTROL_DT
+        if pr > 0.0:
+            e[1] += pr * CONTROL_DT
+        if pp > 0.0:
+            e[2] += pp * CONTROL_DT
         return px, pr, pp
 
     def record(self, power: tuple[float, float, float], forces: np.ndarray) -> dict:

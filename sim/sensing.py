@@ -4,14 +4,15 @@ and the total contact force on the body sampled at ``rate_hz`` from the first co
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 
-@dataclass(frozen=True)
-class Observation:
+class Observation(NamedTuple):
     """The state a strategy sees at one control tick (true values; sensing errors are applied by
-    the model that consumes them, e.g. ``position_error="y_zero"``)."""
+    the model that consumes them, e.g. ``position_error="y_zero"``). A NamedTuple: built 500
+    times per simulated second, it must be cheap."""
 
     t: float  # s
     q: np.ndarray  # (5,) X, Y, Z (m), roll, pitch (rad)
