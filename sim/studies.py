@@ -1,0 +1,159 @@
+"""The paper's studies as data: named lists of run configurations with seeds (paper sections 2.3,
+2.4.1-2.4.3, 2.9). The CLI's ``reproduce`` and the service's sweeps both read them from here.
+
+Where the paper is silent the choice is ours and stated here:
+- estimation studies (table1, table2, fig6, table3) use k1 = k2 = 0.5 N m/rad, the
+  force-feedback strategy (it is the one that senses and estimates), and both oscillations
+  (lateral triangle wave and the vertical sum of sines);
+- table1 varies frequency at A = 1 mm, table2 varies amplitude at f = 2 Hz;
+- trial j uses seed j (the seed drives the vertical sines);
+- fig8 uses stiff beams (k = 0.2), no oscillation, as section 2.9 says.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from sim.config import (
+    BeamsConfig,
+    ControlConfig,
+    OscillationConfig,
+    RunConfig,
+    SensingConfig,
+)
+
+TRIALS = 5
+ESTIMATION_K = 0.5
+FLIMSY_K, STIFF_K = 0.01, 0.2
+
+
+@dataclass(frozen=True)
+class StudyRun:
+    labels: dict[str, object]  # what varies in this run, e.g. {"frequency_hz": 2, "trial": 0}
+    config: RunConfig
+
+
+@dataclass(frozen=True)
+class Study:
+    name: str
+    title: str
+    paper_ref: str  # table or figure of the paper
+    runs: tuple[StudyRun, ...]
+
+
+def _estimation(
+    *,
+    amplitude_mm: float,
+    frequency_hz: float,
+    trial: int,
+    sensing_time_s: float = 0.1,
+    position_error: str = "none",
+) -> RunConfig:
+    return RunConfig(
+        strategy="force_feedback",
+        beams=BeamsConfig(k1=ESTIMATION_K, k2=ESTIMATION_K),
+        oscillation=OscillationConfig(
+            lateral_amplitude_mm=amplitude_mm, frequency_hz=frequency_hz, vertical=True
+        ),
+        sensing=SensingConfig(sensing_time_s=sensing_time_s, position_error=position_error),
+        seed=trial,
+        time_limit_s=12.0,
+    )
+
+
+def _table1(trials: int) -> tuple[StudyRun, ...]:
+    return tuple(
+        StudyRun(
+            {"frequency_hz": f, "trial": j}, _estimation(amplitude_mm=1.0, frequency_hz=f, trial=j)
+        )
+        for f in (2.0, 4.0, 6.0)
+        for j in range(trials)
+    )
+
+
+def _table2(trials: int) -> tuple[StudyRun, ...]:
+    return tuple(
+        StudyRun(
+            {"amplitude_mm": a, "trial": j}, _estimation(amplitude_mm=a, frequency_hz=2.0, trial=j)
+        )
+        for a in (1.0, 2.0, 3.0)
+        for j in range(trials)
+    )
+
+
+def _fig6(trials: int) -> tuple[StudyRun, ...]:
+    return tuple(
+        StudyRun(
+            {"amplitude_mm": a, "trial": j},
+            _estimation(amplitude_mm=a, frequency_hz=6.0, trial=j, position_error="y_zero"),
+        )
+        for a in (1.0, 2.0, 3.0)
+        for j in range(trials)
+    )
+
+
+def _table3(trials: int) -> tuple[StudyRun, ...]:
+    return tuple(
+        StudyRun(
+            {"sensing_time_ms": round(ts * 1000), "trial": j},
+            _estimation(amplitude_mm=1.0, frequency_hz=2.0, trial=j, sensing_time_s=ts),
+        )
+        for ts in (0.025, 0.05, 0.1, 0.2)
+        for j in range(trials)
+    )
+
+
+def _table4(trials: int) -> tuple[StudyRun, ...]:
+    return tuple(
+        StudyRun(
+            {"strategy": s, "beams": name},
+            RunConfig(strategy=s, beams=BeamsConfig(k1=k, k2=k)),
+        )
+        for s in ("push", "push_limited", "avoid", "force_feedback")
+        for name, k in (("stiff", STIFF_K), ("flimsy", FLIMSY_K))
+    )
+
+
+def _fig8(trials: int) -> tuple[StudyRun, ...]:
+    return tuple(
+        StudyRun(
+            {"delay_ms": round(delay * 1000)},
+            RunConfig(
+                strategy="force_feedback",
+                beams=BeamsConfig(k1=STIFF_K, k2=STIFF_K),
+                control=ControlConfig(sensorimotor_delay_s=delay),
+            ),
+        )
+        for delay in (0.32, 0.48, 0.64)
+    )
+
+
+_BUILDERS = {
+    "table1": ("Estimation error vs oscillation frequency", "Table 1", _table1),
+    "table2": ("Estimation error vs oscillation amplitude", "Table 2", _table2),
+    "fig6": ("Estimation error with position-sensing error (Y assumed 0)", "Figure 6", _fig6),
+    "table3": ("Estimation error vs sensing time", "Table 3", _table3),
+    "table4": ("Energy cost of the four strategies", "Table 4", _table4),
+    "fig8": ("Energy cost vs sensorimotor delay", "Figure 8", _fig8),
+}
+# k0 (critical stiffness) is a computation on the landscape, not a set of runs: see sim.reproduce.
+COMPUTED_STUDIES = ("k0",)
+
+
+def study_names() -> list[str]:
+    """Names of the studies made of runs (``all`` in the CLI also covers COMPUTED_STUDIES)."""
+    return list(_BUILDERS)
+
+
+def get_study(name: str, *, trials: int = TRIALS) -> Study:
+    try:
+        title, ref, build = _BUILDERS[name]
+    except KeyError:
+        raise ValueError(f"unknown study {name!r}; valid: {study_names()}") from None
+    if trials < 1:
+        raise ValueError(f"trials must be >= 1, got {trials!r}")
+    return Study(name=name, title=title, paper_ref=ref, runs=build(trials))
+
+
+def study_configs(name: str, *, trials: int = TRIALS) -> list[RunConfig]:
+    return [run.config for run in get_study(name, trials=trials).runs]
