@@ -1,0 +1,338 @@
+"""Report writer for ``beamsense reproduce``: markdown tables beside the paper's values, the
+claims with their computed verdicts, JSON of every number, and matplotlib PNGs."""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sim.reproduce import estimation_table, table4_rows
+
+STRATEGY_COLORS = {
+    "push": "#d62728",
+    "push_limited": "#ff7f0e",
+    "avoid": "#1f77b4",
+    "force_feedback": "#2ca02c",
+}
+
+
+def _fmt(v: Any, digits: int = 3) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "—"
+    if isinstance(v, float):
+        return f"{v:.{digits}f}"
+    return str(v)
+
+
+def _paper_rows(paper: dict[str, Any], table: str, key: str) -> dict[Any, dict[str, Any]]:
+    return {row[key]: row for row in paper.get(table, {}).get("rows", [])}
+
+
+def _estimation_md(records, key: str, unit: str, paper_rows) -> list[str]:
+    lines = [
+        f"| {key} | trials | k1 ours (e1) | k1 paper (e1) | k2 ours (e2) | k2 paper (e2) | "
+        "mean error ± sd | traversed |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for row in estimation_table(records, key):
+        p = paper_rows.get(row[key]) or paper_rows.get(int(row[key])) or {}
+        lines.append(
+            f"| {row[key]:g} {unit} | {row['trials']} | {_fmt(row['k1'])} ({_fmt(row['e1_pct'], 1)}%) "
+            f"| {_fmt(p.get('k1'))} ({_fmt(p.get('e1_pct'), 1)}%) "
+            f"| {_fmt(row['k2'])} ({_fmt(row['e2_pct'], 1)}%) "
+            f"| {_fmt(p.get('k2'))} ({_fmt(p.get('e2_pct'), 1)}%) "
+            f"| {_fmt(row['mean_err_pct'], 1)} ± {_fmt(row['mean_err_sd_pct'], 1)}% "
+            f"| {row['traversed']}/{row['trials']} |"
+        )
+    return lines
+
+
+def _plots(out: Path, results: dict[str, Any]) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    made = []
+    if "fig6" in results:
+        fig, ax = plt.subplots(figsize=(5, 3.5))
+        for name, label, color in (
+            ("fig6", "Y assumed 0 (6 Hz)", "#1f77b4"),
+            ("table2", "exact Y (2 Hz)", "#999999"),
+        ):
+            if name not in results:
+                continue
+            rows = estimation_table(results[name], "amplitude_mm")
+            a = np.array([r["amplitude_mm"] for r in rows])
+            m = np.array([r["mean_err_pct"] for r in rows])
+            sd = np.array([r["mean_err_sd_pct"] for r in rows])
+            ax.plot(a, m, "o-", color=color, label=label)
+            ax.fill_between(a, m - sd, m + sd, color=color, alpha=0.2)
+        ax.axhline(15, color="k", ls=":", lw=1, label="paper's bound 15%")
+        ax.set_xlabel("lateral oscillation amplitude (mm)")
+        ax.set_ylabel("mean relative error (e1 + e2)/2 (%)")
+        ax.set_title("Figure 6: estimation with position-sensing error")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / "fig6.png", dpi=120)
+        plt.close(fig)
+        made.append("fig6.png")
+    if "fig8" in results:
+        recs = sorted(results["fig8"], key=lambda r: r["labels"]["delay_ms"])
+        d = [r["labels"]["delay_ms"] for r in recs]
+        by = {
+            k: [((r.get("energy") or {}).get("by_actuator_mj") or {}).get(k, np.nan) for r in recs]
+            for k in ("x", "roll", "pitch")
+        }
+        fig, ax = plt.subplots(figsize=(5, 3.5))
+        bottom = np.zeros(len(d))
+        for k, color in (("x", "#8c564b"), ("roll", "#e377c2"), ("pitch", "#17becf")):
+            vals = np.nan_to_num(np.array(by[k], dtype=float))
+            ax.bar([str(x) for x in d], vals, bottom=bottom, color=color, label=f"{k} actuator")
+            bottom += vals
+        ax.set_xlabel("sensorimotor delay (ms)")
+        ax.set_ylabel("energy cost (mJ)")
+        ax.set_title("Figure 8: energy by actuator vs delay (stiff beams)")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / "fig8.png", dpi=120)
+        plt.close(fig)
+        made.append("fig8.png")
+    if "table3" in results:
+        rows = estimation_table(results["table3"], "sensing_time_ms")
+        fig, ax = plt.subplots(figsize=(5, 3.5))
+        ax.plot([r["sensing_time_ms"] for r in rows], [r["sum_err_pct"] for r in rows], "o-")
+        ax.set_xscale("log")
+        ax.set_xlabel("sensing time T_s (ms)")
+        ax.set_ylabel("e1 + e2 (%)")
+        ax.set_title("Table 3: estimation error vs sensing time")
+        fig.tight_layout()
+        fig.savefig(out / "table3.png", dpi=120)
+        plt.close(fig)
+        made.append("table3.png")
+    if "table4" in results:
+        rows = table4_rows(results["table4"])
+        fig, ax = plt.subplots(figsize=(6, 3.5))
+        x = np.arange(len(rows))
+        for j, (beams, hatch) in enumerate((("stiff", ""), ("flimsy", "//"))):
+            vals = [r.get(beams) or 0.0 for r in rows]
+            bars = ax.bar(
+                x + (j - 0.5) * 0.38,
+                vals,
+                0.38,
+                label=f"{beams} beams",
+                hatch=hatch,
+                color=[STRATEGY_COLORS[r["strategy"]] for r in rows],
+                edgecolor="k",
+            )
+            for bar, r in zip(bars, rows, strict=True):
+                if r.get(f"{beams}_outcome") != "traversed":
+                    ax.annotate(
+                        r.get(f"{beams}_outcome", "?"),
+                        (bar.get_x() + bar.get_width() / 2, bar.get_height()),
+                        ha="center",
+                        va="bottom",
+                        fontsize=7,
+                        rotation=90,
+                    )
+        ax.set_xticks(x, [r["strategy"] for r in rows], fontsize=8)
+        ax.set_ylabel("energy cost (mJ)")
+        ax.set_yscale("symlog", linthresh=10)
+        ax.set_title("Table 4: energy per strategy (solid stiff, hatched flimsy)")
+        fig.tight_layout()
+        fig.savefig(out / "table4_energy.png", dpi=120)
+        plt.close(fig)
+        made.append("table4_energy.png")
+        fig, axes = plt.subplots(3, 2, figsize=(10, 7), sharex=True)
+        for col, beams in enumerate(("stiff", "flimsy")):
+            for r in results["table4"]:
+                if r["labels"]["beams"] != beams or "series" not in r:
+                    continue
+                s, color = r["series"], STRATEGY_COLORS[r["labels"]["strategy"]]
+                t = np.array(s["t_s"])
+                axes[0, col].plot(
+                    t, s["contact_force_n"], color=color, lw=1, label=r["labels"]["strategy"]
+                )
+                axes[1, col].plot(t, np.degrees(s["pitch_rad"]), color=color, lw=1)
+                axes[2, col].plot(t, np.degrees(s["roll_rad"]), color=color, lw=1)
+            axes[0, col].set_title(f"{beams} beams")
+            axes[2, col].set_xlabel("time (s)")
+        axes[0, 0].set_ylabel("contact force (N)")
+        axes[1, 0].set_ylabel("pitch (deg, <0 nose up)")
+        axes[2, 0].set_ylabel("roll (deg)")
+        axes[0, 0].legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(out / "table4_series.png", dpi=110)
+        plt.close(fig)
+        made.append("table4_series.png")
+    return made
+
+
+def write_report(out: Path, *, results, k0, claims, wall_s, workers, paper) -> Path:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    plots = _plots(out, results)
+    md = ["# beamsense: reproduction of the paper's studies", ""]
+    held = sum(c["verdict"] == "holds" for c in claims)
+    md += [
+        f"**{held} of {len(claims)} claims hold.** Verdicts are computed from our runs; the "
+        "paper's values are shown beside ours, never used to compute them.",
+        "",
+    ]
+    md += ["| claim | verdict | evidence (ours) |", "|---|---|---|"]
+    for c in claims:
+        mark = {"holds": "✅ holds", "does not hold": "❌ does not hold"}.get(
+            c["verdict"], c["verdict"]
+        )
+        md.append(f"| {c['claim']} | {mark} | {c['evidence']} |")
+    md.append("")
+    if "table4" in results:
+        prow = _paper_rows(paper, "table4", "strategy")
+        md += [
+            "## Table 4: energy cost per strategy",
+            "",
+            "| strategy | stiff ours | stiff paper | flimsy ours | flimsy paper |",
+            "|---|---|---|---|---|",
+        ]
+        for r in table4_rows(results["table4"]):
+            p = prow.get(r["strategy"], {})
+            cells = []
+            for beams in ("stiff", "flimsy"):
+                outcome = r.get(f"{beams}_outcome")
+                mode = r.get(f"{beams}_mode")
+                ours = f"{_fmt(r.get(beams), 1)} mJ" + (
+                    "" if outcome == "traversed" else f" ({outcome})"
+                )
+                if mode:
+                    ours += f", {mode} mode"
+                theirs = "failure" if p.get(beams) is None else f"{p[beams]} mJ"
+                cells += [ours, theirs]
+            md.append(f"| {r['strategy']} | " + " | ".join(cells) + " |")
+        md += [
+            "",
+            "![Table 4 energy](table4_energy.png)",
+            "",
+            "![Table 4 time series](table4_series.png)",
+            "",
+        ]
+        push = {
+            r["labels"]["beams"]: r for r in results["table4"] if r["labels"]["strategy"] == "push"
+        }
+        s31 = paper.get("section_3_1", {})
+        if push:
+            md += [
+                "### Section 3.1.1: pushing without limits",
+                "",
+                "| figure | ours | paper |",
+                "|---|---|---|",
+            ]
+            for beams in ("flimsy", "stiff"):
+                s = push[beams]["summary"]
+                md.append(
+                    f"| {beams}: energy | {s['energy_mj']:.1f} mJ | {s31.get(f'push_{beams}_energy_mj', {}).get('value')} mJ |"
+                )
+                md.append(
+                    f"| {beams}: peak contact force | {s['peak_contact_force_n']:.3f} N | "
+                    f"{s31.get(f'push_{beams}_peak_force_n', {}).get('bound', '')}{s31.get(f'push_{beams}_peak_force_n', {}).get('value')} N |"
+                )
+                md.append(
+                    f"| {beams}: pitch range | {s['pitch_min_deg']:.1f} to {s['pitch_max_deg']:.1f} deg | "
+                    f"{s31.get('push_stiff_pitch_range_deg', {}).get('value') if beams == 'stiff' else '< 4'} deg |"
+                )
+            md.append("")
+    for name, key, unit, title in (
+        ("table1", "frequency_hz", "Hz", "Table 1: estimation vs oscillation frequency (A = 1 mm)"),
+        ("table2", "amplitude_mm", "mm", "Table 2: estimation vs oscillation amplitude (f = 2 Hz)"),
+        ("fig6", "amplitude_mm", "mm", "Figure 6: estimation with Y assumed 0 (f = 6 Hz)"),
+        (
+            "table3",
+            "sensing_time_ms",
+            "ms",
+            "Table 3: estimation vs sensing time (f = 2 Hz, A = 1 mm)",
+        ),
+    ):
+        if name in results:
+            md += [
+                f"## {title}",
+                "",
+                "k1 = k2 = 0.5 N m/rad; errors are relative, mean over trials.",
+                "",
+            ]
+            md += _estimation_md(results[name], key, unit, _paper_rows(paper, name, key))
+            md.append("")
+            if name == "fig6":
+                md += ["![Figure 6](fig6.png)", ""]
+            if name == "table3":
+                md += ["![Table 3](table3.png)", ""]
+    if "fig8" in results:
+        md += [
+            "## Figure 8: energy vs sensorimotor delay (stiff beams)",
+            "",
+            "| delay | total | X | roll | pitch | outcome | mode |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for r in sorted(results["fig8"], key=lambda r: r["labels"]["delay_ms"]):
+            e = r.get("energy") or {"total_mj": math.nan, "by_actuator_mj": {}}
+            by = e["by_actuator_mj"]
+            md.append(
+                f"| {r['labels']['delay_ms']} ms | {_fmt(e['total_mj'], 1)} mJ | {_fmt(by.get('x'), 1)} | "
+                f"{_fmt(by.get('roll'), 1)} | {_fmt(by.get('pitch'), 1)} | {r['outcome']} | {r.get('mode')} |"
+            )
+        md += [
+            "",
+            "The paper plots this (Figure 8) without printing numbers: energy rises with delay.",
+            "",
+            "![Figure 8](fig8.png)",
+            "",
+        ]
+    if k0 is not None:
+        md += [
+            "## Critical stiffness k0",
+            "",
+            "| | ours | paper |",
+            "|---|---|---|",
+            f"| closed form M g h_c (1 - d/2b) / acos(H/L)^2, H = H_o - c | {k0['closed_form']:.4f} N m/rad | "
+            f"{paper.get('k0', {}).get('value')} N m/rad |",
+            f"| landscape crossing (pitch cost = roll cost) | {_fmt(k0.get('numeric'), 4)} N m/rad | — |",
+            "",
+        ]
+        if k0.get("numeric_note"):
+            md += [f"Numeric crossing: {k0['numeric_note']}.", ""]
+    failed = [(n, r) for n, recs in results.items() for r in recs if r["outcome"] == "failed"]
+    if failed:
+        md += (
+            ["## Failed runs", ""]
+            + [f"- {n} {r['labels']}: {r['reason']}" for n, r in failed]
+            + [""]
+        )
+    md += [
+        "---",
+        f"Wall time: **{wall_s:.1f} s** on {workers} worker processes "
+        f"({platform.processor() or platform.machine()}, Python {platform.python_version()}).",
+        "",
+    ]
+    (out / "report.md").write_text("\n".join(md))
+    payload = {
+        "results": results,
+        "k0": k0,
+        "claims": claims,
+        "wall_s": wall_s,
+        "workers": workers,
+        "plots": plots,
+        "paper": paper,
+    }
+    (out / "report.json").write_text(json.dumps(payload, indent=1, default=_json_default))
+    return out / "report.md"
+
+
+def _json_default(o):
+    if isinstance(o, np.floating | np.integer):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"not JSON serializable: {type(o).__name__}")
