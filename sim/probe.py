@@ -1,0 +1,62 @@
+"""Hold the simulated body at given poses and read what the beams do: the MuJoCo side of the
+check that the PE landscape's beam deflections are right (DESIGN section 5).
+
+The body is driven kinematically (its joint positions set every physics step, moving slowly
+between poses), so the beams respond quasi-statically to a body that goes where the path says.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from sim.config import BeamsConfig, RunConfig
+from sim.world import build_world
+
+
+def beam_angles_along(
+    poses: np.ndarray,
+    *,
+    k: float = 0.2,
+    speed: float = 0.02,
+    angular_speed: float = math.radians(30.0),
+    settle_s: float = 0.05,
+) -> np.ndarray:
+    """Beam deflections (N, 2) in MuJoCo with the body held at each pose of ``poses`` (N, 3) =
+    (X, alpha, beta) in turn, at Y = 0, Z = H_o, moving at most ``speed`` m/s and
+    ``angular_speed`` rad/s between poses and settling ``settle_s`` at each."""
+    poses = np.asarray(poses, dtype=float)
+    if poses.ndim != 2 or poses.shape[1] != 3:
+        raise ValueError(f"poses must have shape (N, 3), got {poses.shape!r}")
+    world = build_world(RunConfig(strategy="push", beams=BeamsConfig(k1=k, k2=k)))
+    m, d = world.model, world.new_data()
+    m.opt.gravity[:] = (0, 0, -9.81)
+    dt = m.opt.timestep
+    out = np.zeros((len(poses), 2))
+    current = poses[0].copy()
+    _place(d, current, world.body.centre_height)
+    mujoco.mj_forward(m, d)
+    for i, target in enumerate(poses):
+        delta = target - current
+        steps = max(
+            1,
+            math.ceil(abs(delta[0]) / (speed * dt)),
+            math.ceil(max(abs(delta[1]), abs(delta[2])) / (angular_speed * dt)),
+        )
+        for s in range(1, steps + 1):
+            _place(d, current + delta * s / steps, world.body.centre_height)
+            mujoco.mj_step(m, d)
+        current = target.copy()
+        for _ in range(max(1, round(settle_s / dt))):
+            _place(d, current, world.body.centre_height)
+            mujoco.mj_step(m, d)
+        out[i] = d.qpos[5:7]
+    return out
+
+
+def _place(d: mujoco.MjData, pose: np.ndarray, height: float) -> None:
+    d.qpos[0], d.qpos[1], d.qpos[2] = pose[0], 0.0, height
+    d.qpos[3], d.qpos[4] = pose[1], pose[2]
+    d.qvel[:5] = 0.0
