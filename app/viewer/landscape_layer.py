@@ -1,0 +1,201 @@
+"""The potential-energy landscape beside the robot, in an (X, alpha, beta) frame.
+
+The layer draws, under ``/landscape`` (placed beside the robot, axes labelled):
+
+- ``/landscape/cloud``: the landscape's states coloured by energy (low = dark blue), keeping the
+  lowest ``fraction`` of them so the valleys show through;
+- ``/landscape/plan``: the planned path (``result["plan"]["path"]``), when the strategy planned;
+- ``/landscape/executed``: the executed path (series x_m, roll_rad, pitch_rad) up to now;
+- ``/landscape/now``: a marker at the current state.
+
+Configuration coordinates map to scene metres by :class:`ConfigFrame`. The cloud itself comes
+from ``planner.landscape`` (see :mod:`app.viewer.landscape_source`); without it the frame,
+paths and marker are still drawn.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+
+from app.viewer.landscape_source import LandscapeCloud
+
+PLAN_COLOR = (20, 160, 60)
+EXECUTED_COLOR = (220, 40, 40)
+AXIS_COLOR = (90, 90, 90)
+
+
+@dataclass(frozen=True)
+class ConfigFrame:
+    """Maps (X [m], alpha [rad], beta [rad]) to scene coordinates of the landscape frame.
+
+    X runs along scene x, roll alpha along scene y, pitch beta along scene z; each axis spans
+    ``half_size`` metres either side of the frame's origin over the landscape's range.
+    """
+
+    origin: tuple[float, float, float] = (0.5, 0.42, 0.14)
+    x_range: tuple[float, float] = (-0.12, 0.12)
+    angle_range: tuple[float, float] = (-math.pi / 2, math.pi / 2)
+    half_size: float = 0.12
+
+    def to_scene(self, q: np.ndarray) -> np.ndarray:
+        """(N, 3) configurations to (N, 3) scene points, relative to ``origin``."""
+        q = np.asarray(q, dtype=float).reshape(-1, 3)
+        lo = np.array([self.x_range[0], self.angle_range[0], self.angle_range[0]])
+        hi = np.array([self.x_range[1], self.angle_range[1], self.angle_range[1]])
+        unit = (q - lo) / (hi - lo) * 2.0 - 1.0  # [-1, 1] on each axis
+        return (unit * self.half_size).astype(np.float32)
+
+
+def energy_colors(energy: np.ndarray) -> np.ndarray:
+    """(N,) energies to (N, 3) uint8 colours on a blue-green-yellow ramp (low = blue)."""
+    e = np.asarray(energy, dtype=float)
+    lo, hi = np.nanmin(e), np.nanmax(e)
+    u = np.zeros_like(e) if hi <= lo else (e - lo) / (hi - lo)
+    stops = np.array(
+        [[48, 18, 120], [33, 110, 160], [40, 170, 120], [150, 210, 60], [250, 230, 40]]
+    )
+    pos = np.linspace(0.0, 1.0, len(stops))
+    rgb = np.stack([np.interp(u, pos, stops[:, c]) for c in range(3)], axis=1)
+    return rgb.round().astype(np.uint8)
+
+
+def lowest_fraction(cloud: LandscapeCloud, fraction: float) -> tuple[np.ndarray, np.ndarray]:
+    """The states of ``cloud`` with energy in its lowest ``fraction``: (points, energy)."""
+    fraction = min(max(fraction, 0.01), 1.0)
+    finite = np.isfinite(cloud.energy)
+    q, e = cloud.points[finite], cloud.energy[finite]
+    if len(e) == 0:
+        return q, e
+    cut = np.quantile(e, fraction)
+    keep = e <= cut
+    return q[keep], e[keep]
+
+
+class LandscapeLayer:
+    """Scene handles of the landscape frame for one client."""
+
+    def __init__(self, scene: viser.SceneApi, *, frame: ConfigFrame = ConfigFrame()) -> None:
+        self._scene = scene
+        self.frame = frame
+        self.root = scene.add_frame("/landscape", show_axes=False, position=frame.origin)
+        self._add_axes()
+        self.cloud: viser.PointCloudHandle | None = None
+        self.plan = scene.add_line_segments(
+            "/landscape/plan",
+            points=np.zeros((1, 2, 3), dtype=np.float32),
+            colors=PLAN_COLOR,
+            thickness=3.0,
+            thickness_units="screen",
+            visible=False,
+        )
+        self.executed = scene.add_line_segments(
+            "/landscape/executed",
+            points=np.zeros((1, 2, 3), dtype=np.float32),
+            colors=EXECUTED_COLOR,
+            thickness=3.0,
+            thickness_units="screen",
+            visible=False,
+        )
+        self.now = scene.add_icosphere(
+            "/landscape/now", radius=0.008, color=(255, 60, 60), visible=False
+        )
+        self.title = scene.add_label(
+            "/landscape/title",
+            "PE landscape: no data",
+            position=(0.0, 0.0, frame.half_size + 0.04),
+            font_screen_scale=0.8,
+        )
+
+    def _add_axes(self) -> None:
+        s = self.frame.half_size
+        corner = np.array([-s, -s, -s], dtype=np.float32)
+        ends = corner + np.eye(3, dtype=np.float32) * 2 * s
+        self._scene.add_line_segments(
+            "/landscape/axes",
+            points=np.stack([np.tile(corner, (3, 1)), ends], axis=1),
+            colors=np.repeat(
+                np.array([[[200, 40, 40]], [[40, 160, 40]], [[40, 80, 200]]], dtype=np.uint8),
+                2,
+                axis=1,
+            ),
+            thickness=2.0,
+            thickness_units="screen",
+        )
+        x0, x1 = self.frame.x_range
+        a0, a1 = (math.degrees(v) for v in self.frame.angle_range)
+        labels = {
+            "x": ("X (m)", (0.0, -s, -s), f"{x0:+.2f}", f"{x1:+.2f}"),
+            "alpha": ("alpha roll (deg)", (-s, 0.0, -s), f"{a0:+.0f}", f"{a1:+.0f}"),
+            "beta": ("beta pitch (deg)", (-s, -s, 0.0), f"{a0:+.0f}", f"{a1:+.0f}"),
+        }
+        for axis, (name, middle, low, high) in labels.items():
+            k = ("x", "alpha", "beta").index(axis)
+            self._scene.add_label(
+                f"/landscape/label_{axis}", name, position=middle, font_screen_scale=0.7
+            )
+            for tag, text, sign in (("lo", low, -1), ("hi", high, 1)):
+                pos = list(corner)
+                pos[k] = sign * s
+                self._scene.add_label(
+                    f"/landscape/tick_{axis}_{tag}",
+                    text,
+                    position=tuple(pos),
+                    font_screen_scale=0.6,
+                )
+
+    def set_cloud(self, cloud: LandscapeCloud | None, fraction: float) -> None:
+        """Show the lowest ``fraction`` of ``cloud``'s states (or nothing)."""
+        if cloud is None:
+            if self.cloud is not None:
+                self.cloud.visible = False
+            self.title.text = "PE landscape: not available"
+            return
+        q, e = lowest_fraction(cloud, fraction)
+        points = self.frame.to_scene(q)
+        colors = energy_colors(e)
+        if self.cloud is None:
+            self.cloud = self._scene.add_point_cloud(
+                "/landscape/cloud",
+                points=points,
+                colors=colors,
+                point_size=0.004,
+                point_shape="circle",
+            )
+        else:
+            self.cloud.points = points
+            self.cloud.colors = colors
+            self.cloud.visible = True
+        self.title.text = (
+            f"PE landscape ({cloud.label}: k1={cloud.k1:.3g}, k2={cloud.k2:.3g} N m/rad), "
+            f"lowest {fraction:.0%}, {len(e)} states"
+        )
+
+    def set_plan(self, path: np.ndarray | None) -> None:
+        """The planned path, (M, 3) rows of (X, alpha, beta)."""
+        _set_polyline(self.plan, None if path is None else self.frame.to_scene(path))
+
+    def set_executed(self, path: np.ndarray) -> None:
+        """The executed path so far, (M, 3) rows of (X, alpha, beta)."""
+        _set_polyline(self.executed, self.frame.to_scene(path))
+
+    def set_now(self, q: tuple[float, float, float]) -> None:
+        if not np.isfinite(q).all():
+            return
+        self.now.position = tuple(float(v) for v in self.frame.to_scene(np.array(q))[0])
+        self.now.visible = True
+
+
+def _set_polyline(handle: viser.LineSegmentsHandle, points: np.ndarray | None) -> None:
+    if points is None:
+        handle.visible = False
+        return
+    points = points[np.isfinite(points).all(axis=1)]
+    if len(points) < 2:
+        handle.visible = False
+        return
+    handle.points = np.stack([points[:-1], points[1:]], axis=1)
+    handle.visible = True
