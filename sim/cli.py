@@ -22,6 +22,7 @@ RUN_FLAGS: dict[str, str] = {
     "--rate-hz": "sensing.rate_hz",
     "--delay": "control.sensorimotor_delay_s",
     "--kp": "control.kp",
+    "--turn-rate": "control.turn_rate_deg_s",
     "--contact-stiffness": "contact.stiffness_n_per_m",
     "--time-limit": "time_limit_s",
     "--record-hz": "record_hz",

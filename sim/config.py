@@ -45,6 +45,8 @@ class ControlConfig:
     sensorimotor_delay_s: float = 0.32  # Delta_t, from first contact to control start
     kp: float = 0.1  # eq 7 gain as printed; see the force-feedback strategy for the gains used
     limits: bool = True  # |F_X| <= 1 N, |tau_roll|, |tau_pitch| <= 0.1 N m for limited strategies
+    # force_feedback: rate of the plan's in-place turns (X_d pauses); 0 = turn while moving on
+    turn_rate_deg_s: float = 30.0
 
 
 @dataclass(frozen=True)
@@ -114,6 +116,7 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "sensing.rate_hz": (10.0, 500.0),
     "control.sensorimotor_delay_s": (0.025, 2.0),
     "control.kp": (0.0, 1.0e4),
+    "control.turn_rate_deg_s": (0.0, 720.0),
     "contact.stiffness_n_per_m": (500.0, 1.0e5),
     "contact.damping_ratio": (0.0, 5.0),
     "seed": (0, 2**31 - 1),
@@ -136,7 +139,8 @@ UNITS: dict[str, str] = {
     "sensing.sensing_time_s": "s",
     "sensing.rate_hz": "Hz",
     "control.sensorimotor_delay_s": "s",
-    "control.kp": "SI",
+    "control.kp": "N m/rad",
+    "control.turn_rate_deg_s": "deg/s",
     "contact.stiffness_n_per_m": "N/m",
     "contact.damping_ratio": "1",
     "time_limit_s": "s",

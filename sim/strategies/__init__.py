@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -14,9 +15,22 @@ def _push(config: RunConfig, world: Any) -> Strategy:
     return Push(name=config.strategy)
 
 
+def _force_feedback(config: RunConfig, world: Any) -> Strategy:
+    from sim.strategies.force_feedback import ForceFeedback
+
+    rate = config.control.turn_rate_deg_s
+    return ForceFeedback(
+        config=config,
+        body=world.body,
+        beams=world.beams,
+        turn_rate=math.radians(rate) if rate > 0 else None,
+    )
+
+
 FACTORIES: dict[str, Callable[[RunConfig, Any], Strategy]] = {
     "push": _push,
     "push_limited": _push,
+    "force_feedback": _force_feedback,
 }
 
 

@@ -1,0 +1,298 @@
+"""Force feedback (paper sections 2.4-2.7): sense, estimate, plan, then track with eq 7.
+
+Phases, measured from the first contact t_c:
+1. until t_c: feedforward pushing (v_X held, roll and pitch passive);
+2. sensing: the total contact force at 40 Hz for T_s, i.e. floor(T_s rate) + 1 samples from t_c
+   on. If a beam has not been touched in that window (lateral oscillation can keep one side off),
+   sensing goes on, sample by sample, until it has been or control starts; the time actually used
+   is reported. Then eq 5 gives k-hat (``planner.estimation``);
+3. until t_s = t_c + Delta_t (the sensorimotor delay): still pushing, as the paper's robot does;
+4. at t_s: the PE landscape with k-hat, A* from the current state (``planner.search``) and the
+   reference q_d(t) at constant forward speed;
+5. tracking with eq 7, u = F_ext(q) - K_p (q - q_d), q = (X, alpha, beta): F_ext is the actuator
+   effort that balances the *modelled* external load (beams' contact force from the physics model
+   with k-hat, eqs 3-4, and gravity on the bottom-heavy body); the feedback is a PD on roll and
+   pitch with K_p = ``control.kp`` (the paper's 0.1 N m/rad by default) and critical damping
+   K_d = 2 sqrt(K_p I), and the X velocity servo (v_X, position term toward X_d). Limits as the
+   world sets them (|F_X| <= 1 N, |tau| <= 0.1 N m).
+   The planner is quasi-static: its roll-mode paths start by rolling in place while the beams are
+   still pressed. Done at constant forward speed, that roll (torque-limited, ~1 s) keeps pushing
+   stiff beams and costs ~50 mJ; so X_d pauses during in-place turns, which the reference takes at
+   ``control.turn_rate_deg_s`` (30 deg/s: ~29 mJ on stiff beams, roll tracked within ~2 deg). A
+   rate of 0 gives the strict constant-speed reference.
+After the path's end, the reference holds level and v_X until the run ends.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from planner.contact import contact_model
+from planner.estimation import Estimate, estimate
+from planner.params import GRAVITY, BeamParams, BodyParams, Geometry
+from sim.config import RunConfig
+from sim.sensing import Observation
+from sim.strategies.base import FORWARD_SPEED, PUSH, Command
+
+ENGAGED_THETA = math.radians(1.0)  # a beam deflected more than this counts as engaged at t_s
+MODEL_EVERY = 5  # control ticks between evaluations of the contact model for F_ext (100 Hz)
+
+
+@dataclass
+class Reference:
+    """q_d(t) from a planned path. Each node gets a time: an X step of dX takes dX / v_X (constant
+    forward speed); a run of in-place rotations (nodes at the same X) takes its angle change at
+    ``turn_rate`` while X_d holds, or, with ``turn_rate`` None, shares the next X step's time (the
+    reference then rotates while it moves forward, at constant speed throughout)."""
+
+    times: np.ndarray  # (n,) s
+    x: np.ndarray  # (n,) m
+    alpha: np.ndarray  # (n,) rad
+    beta: np.ndarray  # (n,) rad
+    speed: float = FORWARD_SPEED
+
+    @classmethod
+    def from_path(
+        cls, states: np.ndarray, *, t_start: float, x_start: float, turn_rate: float | None = None
+    ) -> Reference:
+        x = states[:, 0] - states[0, 0] + x_start
+        dx = np.abs(np.diff(x))
+        dang = np.max(np.abs(np.diff(states[:, 1:], axis=0)), axis=1)
+        step = float(np.max(dx)) if np.any(dx > 0) else 0.002
+        if turn_rate is None:
+            durations = dx / FORWARD_SPEED
+            # in-place runs share the following X step's time
+            i, n = 0, len(durations)
+            while i < n:
+                j = i
+                while j < n and durations[j] == 0:
+                    j += 1
+                if j > i:
+                    share = (step / FORWARD_SPEED) / (j - i + 1)
+                    durations[i:j] = share
+                    if j < n:
+                        durations[j] = share
+                i = j + 1
+        else:
+            durations = np.where(dx > 0, dx / FORWARD_SPEED, dang / turn_rate)
+        times = t_start + np.concatenate([[0.0], np.cumsum(durations)])
+        return cls(times, x, states[:, 1].copy(), states[:, 2].copy())
+
+    def x_velocity(self, t: float) -> float:
+        """dX_d/dt: v_X, or 0 during an in-place turn."""
+        if t >= self.times[-1]:
+            return self.speed
+        i = int(np.searchsorted(self.times, t, side="right")) - 1
+        i = min(max(i, 0), len(self.x) - 2)
+        return self.speed if self.x[i + 1] != self.x[i] else 0.0
+
+    def at(self, t: float) -> tuple[float, float, float, float, float]:
+        """(X_d, alpha_d, beta_d, alpha_d rate, beta_d rate) at time t."""
+        if t >= self.times[-1]:
+            return float(self.x[-1]) + (t - self.times[-1]) * self.speed, 0.0, 0.0, 0.0, 0.0
+        x = float(np.interp(t, self.times, self.x))
+        a = float(np.interp(t, self.times, self.alpha))
+        b = float(np.interp(t, self.times, self.beta))
+        h = 1e-3
+        a2 = float(np.interp(t + h, self.times, self.alpha))
+        b2 = float(np.interp(t + h, self.times, self.beta))
+        return x, a, b, (a2 - a) / h, (b2 - b) / h
+
+
+@dataclass
+class ForceFeedback:
+    config: RunConfig
+    body: BodyParams
+    beams: BeamParams
+    name: str = "force_feedback"
+    turn_rate: float | None = None  # rad/s for in-place turns; None: constant forward speed
+    estimate: Estimate | None = None
+    estimate_t: float | None = None
+    sensing_used_s: float | None = None
+    plan: Any = None
+    plan_wall_s: float | None = None
+    reference: Reference | None = None
+    control_start_t: float | None = None
+    critical_stiffness: float | None = None
+    _ticks: int = 0
+    _f_ext: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    _errors: list[tuple[float, float, float, float]] = field(default_factory=list)
+
+    @property
+    def samples_needed(self) -> int:
+        s = self.config.sensing
+        return int(math.floor(s.sensing_time_s * s.rate_hz + 1e-9)) + 1
+
+    # -- control -------------------------------------------------------------------------------
+    def control(self, obs: Observation) -> Command:
+        t_c = obs.first_contact_t
+        if t_c is None:
+            return PUSH
+        if self.estimate is None:
+            self._try_estimate(obs, final=False)
+        t_s = t_c + self.config.control.sensorimotor_delay_s
+        if obs.t < t_s - 1e-9:
+            return PUSH
+        if self.reference is None:
+            if self.estimate is None:
+                self._try_estimate(obs, final=True)
+            self._plan(obs)
+        return self._track(obs)
+
+    def _try_estimate(self, obs: Observation, *, final: bool) -> None:
+        log = obs.sensor
+        n = len(log.t)
+        if n == 0 or (n < self.samples_needed and not final):
+            return
+        window = log.window(log.t[0], log.t[-1] + 1e-9)
+        model = contact_model(
+            window["pose"],
+            window["theta"],
+            window["omega"],
+            body=self.body,
+            beams=self.beams,
+            position_error=self.config.sensing.position_error,  # type: ignore[arg-type]
+        )
+        seen = model.contact.any(axis=0)
+        if not seen.all() and not final:
+            return  # keep sensing until both beams have been touched (or control starts)
+        rng = np.random.default_rng(self.config.seed)
+        self.estimate = estimate(
+            model.A, model.b, window["force"], method=self.config.estimator, rng=rng
+        )
+        self.estimate_t = obs.t
+        self.sensing_used_s = float(log.t[-1] - log.t[0])
+
+    def _stiffness_hat(self) -> tuple[float, float]:
+        """k-hat per beam; a beam never touched while sensing takes the other beam's value."""
+        if self.estimate is None:
+            return (float("nan"), float("nan"))
+        k1, k2 = self.estimate.k1, self.estimate.k2
+        if math.isnan(k1) and math.isnan(k2):
+            return (float("nan"), float("nan"))
+        if math.isnan(k1):
+            k1 = k2
+        if math.isnan(k2):
+            k2 = k1
+        return (k1, k2)
+
+    def _plan(self, obs: Observation) -> None:
+        from planner.cache import cached_geometry_grid
+        from planner.landscape import build_landscape
+        from planner.search import plan_path
+
+        t0 = time.perf_counter()
+        k1, k2 = self._stiffness_hat()
+        if math.isnan(k1):  # never sensed a beam: nothing to plan around, keep pushing forward
+            k1 = k2 = 0.0
+        geometry = Geometry(body=self.body, beams=self.beams)
+        grid = cached_geometry_grid(geometry)
+        landscape = build_landscape(grid, k1=max(k1, 0.0), k2=max(k2, 0.0))
+        q = obs.q
+        engaged = tuple(bool(th > ENGAGED_THETA) for th in obs.theta)
+        x = float(np.clip(q[0], grid.grid.x[0], grid.grid.x[-1]))
+        self.plan = plan_path(landscape, x=x, alpha=float(q[3]), beta=float(q[4]), engaged=engaged)
+        self.reference = Reference.from_path(
+            self.plan.states, t_start=obs.t, x_start=float(q[0]), turn_rate=self.turn_rate
+        )
+        self.control_start_t = obs.t
+        try:
+            from planner.critical import numeric_critical_stiffness
+
+            self.critical_stiffness = float(numeric_critical_stiffness(geometry).k)
+        except Exception:  # reporting only; the plan above already chose the mode
+            self.critical_stiffness = None
+        self.plan_wall_s = time.perf_counter() - t0
+
+    def _external_load(self, obs: Observation) -> tuple[float, float, float]:
+        """Modelled generalized external force on (X, roll, pitch): contact (eqs 3-4, k-hat)
+        plus gravity on the CoM h_c below the centre."""
+        q = obs.q
+        k = self._stiffness_hat()
+        model = contact_model(
+            q[None, :],
+            obs.theta[None, :],
+            obs.omega[None, :],
+            body=self.body,
+            beams=self.beams,
+            position_error=self.config.sensing.position_error,  # type: ignore[arg-type]
+        )
+        force = model.force(k)[0]
+        torque = model.torque(k)[0]
+        alpha, beta = float(q[3]), float(q[4])
+        pitch_axis = np.array([0.0, math.cos(alpha), math.sin(alpha)])
+        mgh = self.body.mass * GRAVITY * self.body.com_offset
+        g_roll = -mgh * math.sin(alpha) * math.cos(beta)
+        g_pitch = -mgh * math.sin(beta) * math.cos(alpha)
+        return (
+            float(force[0]),
+            float(torque[0]) + g_roll,
+            float(torque @ pitch_axis) + g_pitch,
+        )
+
+    def _track(self, obs: Observation) -> Command:
+        assert self.reference is not None
+        if self._ticks % MODEL_EVERY == 0:
+            self._f_ext = self._external_load(obs)
+        self._ticks += 1
+        x_d, a_d, b_d, ad_d, bd_d = self.reference.at(obs.t)
+        moving = self.reference.x_velocity(obs.t)
+        q, qd = obs.q, obs.qd
+        kp = self.config.control.kp
+        ix, iy, _ = self.body.inertia
+        kd_roll = 2 * math.sqrt(kp * ix)
+        kd_pitch = 2 * math.sqrt(kp * iy)
+        fx, froll, fpitch = self._f_ext
+        roll = -froll + kp * (a_d - q[3]) + kd_roll * (ad_d - qd[3])
+        pitch = -fpitch + kp * (b_d - q[4]) + kd_pitch * (bd_d - qd[4])
+        if self._ticks % 5 == 1:
+            self._errors.append((obs.t, float(q[0] - x_d), float(q[3] - a_d), float(q[4] - b_d)))
+        return Command(
+            x_velocity=moving, x_force=-fx, roll_torque=float(roll), pitch_torque=float(pitch)
+        )
+
+    # -- result --------------------------------------------------------------------------------
+    def report(self) -> dict[str, Any]:
+        k_true = (self.beams.k1, self.beams.k2)
+        est = None
+        classification = None
+        if self.estimate is not None:
+            est = self.estimate.as_dict()
+            est["sensing_time_used_s"] = self.sensing_used_s
+            est["estimated_at_s"] = self.estimate_t
+            rel = self.estimate.relative_error(k_true)
+            est["relative_error"] = [None if math.isnan(e) else float(e) for e in rel]
+            k_crit = self.critical_stiffness
+            if k_crit is not None:
+                khat = self._stiffness_hat()
+                classification = {
+                    f"beam{i + 1}": ("stiff" if khat[i] > k_crit else "flimsy")
+                    for i in range(2)
+                    if not math.isnan(khat[i])
+                }
+                classification["critical_stiffness"] = k_crit  # type: ignore[assignment]
+        extras: dict[str, Any] = {
+            "control_start_s": self.control_start_t,
+            "plan_wall_s": self.plan_wall_s,
+        }
+        if self._errors:
+            e = np.array(self._errors)
+            extras["tracking_error"] = {
+                "x_rms_m": float(np.sqrt(np.mean(e[:, 1] ** 2))),
+                "roll_rms_deg": math.degrees(float(np.sqrt(np.mean(e[:, 2] ** 2)))),
+                "pitch_rms_deg": math.degrees(float(np.sqrt(np.mean(e[:, 3] ** 2)))),
+                "roll_max_deg": math.degrees(float(np.max(np.abs(e[:, 2])))),
+                "pitch_max_deg": math.degrees(float(np.max(np.abs(e[:, 3])))),
+            }
+        return {
+            "estimate": est,
+            "classification": classification,
+            "mode": None if self.plan is None else self.plan.mode,
+            "plan": None if self.plan is None else self.plan.to_dict(),
+            "extras": extras,
+        }
