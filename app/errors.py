@@ -66,7 +66,9 @@ def _message(err: dict[str, Any], field: str | None) -> str:
         return "unknown field (not part of this schema; see /docs)"
     if kind == "missing":
         return "required field is missing"
-    if kind == "literal_error":
+    if kind in ("model_attributes_type", "model_type"):
+        return f"expected a JSON object, got {got}"
+    if kind in ("literal_error", "enum"):
         return f"must be one of {ctx.get('expected')}, got {got}"
     if kind in ("float_type", "int_type", "bool_type", "string_type", "dict_type", "list_type"):
         expected = kind.split("_")[0]
@@ -75,8 +77,6 @@ def _message(err: dict[str, Any], field: str | None) -> str:
         return f"expected {names[expected]}, got {got}"
     if kind in ("too_long", "too_short"):
         return f"{err.get('msg', 'wrong length')}, got {ctx.get('actual_length')}"
-    if kind == "json_invalid":
-        return f"request body is not valid JSON: {ctx.get('error', err.get('msg'))}"
     if kind == "value_error":
         return str(ctx.get("error", err.get("msg")))
     return f"{err.get('msg', 'invalid value')}, got {got}"
@@ -85,6 +85,14 @@ def _message(err: dict[str, Any], field: str | None) -> str:
 def humane_errors(errors: Sequence[Any]) -> list[dict[str, Any]]:
     out = []
     for err in errors:
+        if err.get("type") == "json_invalid":  # loc is ("body", character offset)
+            loc = err.get("loc", ())
+            where = f" at character {loc[-1]}" if loc and isinstance(loc[-1], int) else ""
+            error = (err.get("ctx") or {}).get("error", err.get("msg"))
+            out.append(
+                {"field": None, "message": f"request body is not valid JSON{where}: {error}"}
+            )
+            continue
         field = field_path(err.get("loc", ()))
         out.append({"field": field, "message": _message(err, field)})
     return out

@@ -1,0 +1,49 @@
+"""ORM rows -> public schemas."""
+
+from __future__ import annotations
+
+from app.api.links import run_links
+from app.models import Attempt, Job
+from app.repository import runs as runs_repo
+from app.schemas.common import iso
+from app.schemas.runs import AttemptPublic, Progress, RunPublic
+
+
+def run_public(job: Job, *, attempts: list[Attempt] | None = None) -> RunPublic:
+    limit = job.time_limit_s or 1.0
+    detail = attempts is not None
+    return RunPublic(
+        id=job.id,
+        status=job.status,
+        strategy=job.strategy,
+        pace=job.pace,
+        created_at=iso(job.created_at),  # type: ignore[arg-type]
+        started_at=iso(job.started_at),
+        finished_at=iso(job.finished_at),
+        attempts=job.attempts,
+        max_attempts=job.max_attempts,
+        cancel_requested=job.cancel_requested,
+        progress=Progress(
+            sim_time_s=job.progress_s,
+            time_limit_s=limit,
+            fraction=max(0.0, min(1.0, job.progress_s / limit)),
+        ),
+        error=job.error,
+        summary=runs_repo.summary(job),
+        sweep_id=job.sweep_id,
+        links=run_links(job.id),
+        config=runs_repo.config(job) if detail else None,
+        attempt_history=[attempt_public(a) for a in attempts] if detail else None,
+    )
+
+
+def attempt_public(a: Attempt) -> AttemptPublic:
+    return AttemptPublic(
+        number=a.number,
+        worker=a.worker,
+        started_at=iso(a.started_at),  # type: ignore[arg-type]
+        heartbeat_at=iso(a.heartbeat_at),  # type: ignore[arg-type]
+        finished_at=iso(a.finished_at),
+        outcome=a.outcome,
+        error=a.error,
+    )

@@ -1,0 +1,130 @@
+"""/api/sweeps: a grid, a list of configs, or a named study; progress and the aggregate table."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from typing import Literal
+
+from fastapi import APIRouter, HTTPException, Response
+
+from app.api.deps import (
+    ExecutorDep,
+    IdempotencyKeyDep,
+    SessionDep,
+    SettingsDep,
+    WriterDep,
+    WriteSessionDep,
+)
+from app.api.links import sweep_links
+from app.models import TERMINAL
+from app.repository import idempotency
+from app.repository import sweeps as sweeps_repo
+from app.schemas.common import ERROR_RESPONSES, iso
+from app.schemas.sweeps import SweepAccepted, SweepCreate, SweepProgress, SweepPublic
+from app.sweep_spec import expand
+
+router = APIRouter(prefix="/sweeps", tags=["sweeps"], responses=ERROR_RESPONSES)
+
+
+@router.post("", status_code=202, dependencies=[WriterDep])
+def submit_sweep(
+    body: SweepCreate,
+    session: WriteSessionDep,
+    settings: SettingsDep,
+    executor: ExecutorDep,
+    response: Response,
+    idempotency_key: IdempotencyKeyDep = None,
+) -> SweepAccepted:
+    """Queue every run of a sweep (at most BEAMSENSE_MAX_SWEEP_RUNS)."""
+    spec = body.model_dump(mode="json", exclude_unset=True)
+    digest = idempotency.request_digest(spec)
+    expanded = expand(body, max_runs=settings.max_sweep_runs)  # validate before taking the lock
+    with session.begin():
+        sweep_id = idempotency_key and idempotency.replayed(
+            session, "sweeps", idempotency_key, digest
+        )
+        if sweep_id:
+            response.headers["Idempotent-Replayed"] = "true"
+            sweep = sweeps_repo.get(session, sweep_id)
+            run_ids = [row["run_id"] for row in sweeps_repo.table(session, sweep)] if sweep else []
+        else:
+            sweep, run_ids = sweeps_repo.create(
+                session,
+                name=body.name,
+                kind=body.kind,
+                spec=spec,
+                expanded=expanded,
+                max_attempts=settings.max_attempts,
+            )
+            sweep_id = sweep.id
+            if idempotency_key:
+                idempotency.remember(session, "sweeps", idempotency_key, digest, sweep_id)
+    executor.notify()
+    response.headers["Location"] = f"/api/sweeps/{sweep_id}"
+    return SweepAccepted(
+        id=sweep_id, n_runs=len(run_ids), run_ids=run_ids, links=sweep_links(sweep_id)
+    )
+
+
+@router.get(
+    "/{sweep_id}",
+    response_model=SweepPublic,
+    responses={200: {"content": {"text/csv": {}}, "description": "JSON, or CSV with ?format=csv"}},
+)
+def get_sweep(
+    sweep_id: str, session: SessionDep, format: Literal["json", "csv"] = "json"
+) -> SweepPublic | Response:
+    """Progress and the aggregate table (one row per run); ``?format=csv`` for the table alone."""
+    sweep = sweeps_repo.get(session, sweep_id)
+    if sweep is None:
+        raise HTTPException(404, f"no sweep with id {sweep_id!r}")
+    columns = sweeps_repo.columns(sweep)
+    table = sweeps_repo.table(session, sweep)
+    if format == "csv":
+        return Response(
+            _csv(columns, table),
+            media_type="text/csv",
+            headers={
+                "Content-Disposition": f'attachment; filename="beamsense-sweep-{sweep_id}.csv"'
+            },
+        )
+    counts = sweeps_repo.counts(session, sweep_id)
+    done = sum(n for s, n in counts.items() if s in TERMINAL)
+    return SweepPublic(
+        id=sweep.id,
+        name=sweep.name,
+        kind=sweep.kind,
+        created_at=iso(sweep.created_at),  # type: ignore[arg-type]
+        n_runs=sweep.n_runs,
+        varied=json.loads(sweep.varied_json),
+        progress=SweepProgress(
+            done=done,
+            total=sweep.n_runs,
+            fraction=done / sweep.n_runs if sweep.n_runs else 1.0,
+            counts=counts,
+        ),
+        columns=columns,
+        table=table,
+        links=sweep_links(sweep_id),
+    )
+
+
+@router.post("/{sweep_id}/cancel", status_code=202, dependencies=[WriterDep])
+def cancel_sweep(sweep_id: str, session: WriteSessionDep) -> dict[str, int | str]:
+    """Cancel the sweep's queued runs and stop its running ones."""
+    with session.begin():
+        if sweeps_repo.get(session, sweep_id) is None:
+            raise HTTPException(404, f"no sweep with id {sweep_id!r}")
+        cancelled = sweeps_repo.cancel_queued(session, sweep_id)
+    return {"id": sweep_id, "cancelled_queued": cancelled}
+
+
+def _csv(columns: list[str], rows: list[dict]) -> str:
+    out = io.StringIO()
+    writer = csv.DictWriter(out, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
+    return out.getvalue()

@@ -1,0 +1,49 @@
+"""/api/health and /api/version."""
+
+from __future__ import annotations
+
+from importlib import metadata
+from typing import Any
+
+from fastapi import APIRouter
+from sqlalchemy import text
+
+from app.api.deps import ServicesDep, SessionDep
+from app.jobqueue import count_by_status
+
+router = APIRouter(tags=["system"])
+
+
+def _version(name: str) -> str:
+    try:
+        return metadata.version(name)
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+@router.get("/health")
+def health(session: SessionDep, services: ServicesDep) -> dict[str, Any]:
+    """Database reachable, queue depth by status, executor and worker processes (with pids)."""
+    session.execute(text("SELECT 1"))
+    viewer = services.viewer
+    return {
+        "status": "ok",
+        "database": services.db.engine.url.render_as_string(hide_password=True),
+        "queue": count_by_status(session),
+        "executor": services.executor.describe(),
+        "viewer": None if viewer is None else getattr(viewer, "url", None),
+    }
+
+
+@router.get("/version")
+def version() -> dict[str, Any]:
+    from sim.result import SCHEMA_VERSION
+
+    return {
+        "beamsense": _version("beamsense"),
+        "api": "1",
+        "result_schema_version": SCHEMA_VERSION,
+        "mujoco": _version("mujoco"),
+        "fastapi": _version("fastapi"),
+        "sqlalchemy": _version("sqlalchemy"),
+    }

@@ -1,0 +1,162 @@
+"""BEAMSENSE_EXECUTOR=dask: a dispatcher thread in the API process feeds a Dask cluster.
+
+The database queue stays the source of truth. The dispatcher claims at most as many jobs as the
+cluster has threads (so queue order and cancellation stay in the database), submits each to the
+scheduler, heartbeats the leases of the jobs in flight on their behalf, relays cancellation via
+``distributed.Event``, and completes each job with the same fencing as a local worker. If the API
+process dies, the leases expire and the jobs run again after a restart.
+"""
+
+from __future__ import annotations
+
+import logging
+import socket
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from app.db import Database
+from app.executors.base import Reaper
+from app.executors.dask_task import cancel_event_name, run_on_dask
+from app.executors.execution import DEFAULT_RUNNER, cancelled_completion, completion_for_error
+from app.jobqueue import Claim, claim, complete, heartbeat, release, should_stop
+from app.settings import Settings
+
+log = logging.getLogger("beamsense.dask")
+
+
+@dataclass
+class _InFlight:
+    claim: Claim
+    future: Any
+    cancel_sent: bool = False
+
+
+class DaskExecutor:
+    def __init__(self, db: Database, settings: Settings, *, runner: str = DEFAULT_RUNNER):
+        self.db = db
+        self.settings = settings
+        self.runner = runner
+        self.address = str(settings.dask_scheduler)
+        self.name = f"dask@{socket.gethostname()}->{self.address}"
+        self.client: Any = None
+        self._inflight: dict[str, _InFlight] = {}
+        self._stop = threading.Event()
+        self._wake = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.reaper = Reaper(
+            db, interval_s=max(0.25, min(settings.lease_s / 4, 5.0)), on_requeue=self.notify
+        )
+
+    def start(self) -> None:
+        from distributed import Client
+
+        self.client = Client(self.address, timeout=20, set_as_default=False)
+        self.reaper.start()
+        self._thread = threading.Thread(target=self._run, name="beamsense-dask", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._wake.set()
+        self.reaper.stop()
+        if self._thread is not None:
+            self._thread.join(timeout=15)
+        for item in list(self._inflight.values()):  # hand unfinished jobs back to the queue
+            item.future.cancel()
+            with self.db.transaction() as session:
+                release(session, item.claim)
+        self._inflight.clear()
+        if self.client is not None:
+            self.client.close()
+
+    def notify(self) -> None:
+        self._wake.set()
+
+    def describe(self) -> dict[str, Any]:
+        workers: list[dict[str, Any]] = []
+        try:
+            info = self.client.scheduler_info(n_workers=-1) if self.client else {}
+            for address, w in (info.get("workers") or {}).items():
+                workers.append({"name": address, "pid": w.get("pid"), "alive": True})
+        except Exception as err:  # the scheduler is down: say so, do not fail /api/health
+            workers.append({"name": self.address, "pid": None, "alive": False, "error": str(err)})
+        return {
+            "kind": "dask",
+            "scheduler": self.address,
+            "in_flight": len(self._inflight),
+            "workers": workers,
+        }
+
+    # the dispatcher loop ---------------------------------------------------------------------
+    def _run(self) -> None:
+        next_beat = 0.0
+        while not self._stop.is_set():
+            try:
+                self._fill()
+                self._collect()
+                if time.monotonic() >= next_beat:
+                    self._beat()
+                    next_beat = time.monotonic() + self.settings.heartbeat_s
+            except Exception:
+                log.exception("dask dispatcher step failed")
+            self._wake.wait(0.05 if self._inflight else self.settings.poll_s)
+            self._wake.clear()
+
+    def _capacity(self) -> int:
+        try:
+            return sum(self.client.nthreads().values())
+        except Exception:
+            return 0
+
+    def _fill(self) -> None:
+        free = self._capacity() - len(self._inflight)
+        for _ in range(max(0, free)):
+            with self.db.transaction() as session:
+                job = claim(session, worker=self.name, lease_s=self.settings.lease_s)
+            if job is None:
+                return
+            future = self.client.submit(
+                run_on_dask,
+                job.config,
+                job.token,
+                self.runner,
+                key=f"beamsense-{job.token}",
+                pure=False,
+            )
+            self._inflight[job.token] = _InFlight(job, future)
+
+    def _collect(self) -> None:
+        for token, item in list(self._inflight.items()):
+            if not item.future.done():
+                continue
+            del self._inflight[token]
+            try:
+                outcome = item.future.result()
+            except Exception as exc:  # the task itself was lost or raised inside Dask
+                outcome = completion_for_error(exc)
+            with self.db.transaction() as session:
+                if not complete(session, item.claim, outcome or cancelled_completion()):
+                    log.warning("job %s finished after losing its lease; discarded", token)
+            self._forget_event(token)
+
+    def _beat(self) -> None:
+        from distributed import Event
+
+        with self.db.transaction() as session:
+            for item in self._inflight.values():
+                if not heartbeat(session, item.claim, lease_s=self.settings.lease_s):
+                    item.future.cancel()
+                    continue
+                if not item.cancel_sent and should_stop(session, item.claim):
+                    Event(cancel_event_name(item.claim.token), client=self.client).set()
+                    item.cancel_sent = True
+
+    def _forget_event(self, token: str) -> None:
+        try:
+            from distributed import Event
+
+            Event(cancel_event_name(token), client=self.client).clear()
+        except Exception:
+            pass

@@ -1,0 +1,42 @@
+"""The function a Dask worker runs: simulate one config, return what the job records.
+
+It never touches the database (a cluster node may not reach it); cancellation arrives through a
+``distributed.Event`` that the dispatcher sets when the job's cancel flag is raised.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from app.executors.execution import (
+    DEFAULT_RUNNER,
+    Throttled,
+    completion_for,
+    completion_for_error,
+    load_runner,
+)
+from app.jobqueue import Completion
+
+
+def cancel_event_name(token: str) -> str:
+    return f"beamsense-cancel-{token}"
+
+
+def run_on_dask(
+    config: dict[str, Any], token: str, runner: str = DEFAULT_RUNNER
+) -> Completion | None:
+    """Returns the Completion, or None if the run was cancelled."""
+    from distributed import Event
+
+    from sim.config import RunConfig
+    from sim.hooks import RunCancelled, RunHooks
+
+    event = Event(cancel_event_name(token))
+    hooks = RunHooks(cancelled=Throttled(event.is_set, interval_s=0.5))
+    try:
+        result = load_runner(runner)(RunConfig.from_dict(config), hooks=hooks)
+    except RunCancelled:
+        return None
+    except Exception as exc:  # recorded as the job's failure, like a local worker does
+        return completion_for_error(exc)
+    return completion_for(result)

@@ -1,0 +1,97 @@
+"""What the lifespan starts and stops: database, viewer, executor (in that order)."""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+from sqlalchemy import inspect
+
+from app.db import Database
+from app.executors.base import Executor, FrameSink, NoExecutor
+from app.landscape_service import LandscapeService
+from app.results_source import DatabaseResultsSource
+from app.services import Services
+from app.settings import Settings
+
+log = logging.getLogger("beamsense")
+
+
+class NotMigrated(RuntimeError):
+    pass
+
+
+def open_database(settings: Settings) -> Database:
+    db = Database.connect(settings.database_url)
+    if not inspect(db.engine).has_table("jobs"):
+        db.dispose()
+        raise NotMigrated(
+            f"{settings.database_url} has no beamsense tables: run `python -m app.serve` "
+            "(which migrates first) or `alembic upgrade head`"
+        )
+    return db
+
+
+def start_viewer(settings: Settings, db: Database) -> Any | None:
+    """The viser viewer on its own port, or None if disabled or not installed."""
+    if not settings.viewer_enabled:
+        return None
+    try:
+        from app.viewer import create_viewer
+    except ImportError as err:
+        log.warning("viewer unavailable (%s); continuing without it", err)
+        return None
+    viewer = create_viewer(
+        host=settings.host, port=settings.viewer_port, source=DatabaseResultsSource(db)
+    )
+    viewer.start()
+    return viewer
+
+
+def make_executor(settings: Settings, db: Database, frame_sink: FrameSink | None) -> Executor:
+    if settings.executor == "dask":
+        from app.executors.dask_executor import DaskExecutor
+
+        return DaskExecutor(db, settings)
+    if settings.workers == 0:
+        return NoExecutor()
+    from app.executors.local import LocalExecutor
+
+    return LocalExecutor(
+        db,
+        settings.database_url,
+        workers=settings.workers,
+        lease_s=settings.lease_s,
+        heartbeat_s=settings.heartbeat_s,
+        poll_s=settings.poll_s,
+        frame_sink=frame_sink,
+    )
+
+
+def start_services(settings: Settings) -> Services:
+    db = open_database(settings)
+    viewer = None
+    try:
+        viewer = start_viewer(settings, db)
+        sink = getattr(viewer, "publish_frame", None)
+        executor = make_executor(settings, db, sink)
+        executor.start()
+    except BaseException:
+        if viewer is not None:
+            viewer.stop()
+        db.dispose()
+        raise
+    return Services(
+        settings=settings, db=db, executor=executor, viewer=viewer, landscape=LandscapeService()
+    )
+
+
+def stop_services(services: Services) -> None:
+    try:
+        services.executor.stop()
+    finally:
+        try:
+            if services.viewer is not None:
+                services.viewer.stop()
+        finally:
+            services.db.dispose()

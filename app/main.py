@@ -1,0 +1,56 @@
+"""The FastAPI app factory. Nothing is created at import time: the lifespan builds the services."""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from importlib import metadata
+
+from anyio import to_thread
+from fastapi import FastAPI
+from fastapi.staticfiles import StaticFiles
+
+from app.api.router import api_router, site_router
+from app.docs import install_offline_docs
+from app.errors import BodySizeLimit, install_error_handlers
+from app.lifecycle import start_services, stop_services
+from app.migrate import REPO_ROOT
+from app.settings import Settings
+
+FRONTEND_DIR = REPO_ROOT / "frontend_static"
+
+
+@asynccontextmanager
+async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+    # Start and stop in a thread: worker processes and the viser server are sync code.
+    services = await to_thread.run_sync(start_services, app.state.settings)
+    app.state.services = services
+    try:
+        yield
+    finally:
+        await to_thread.run_sync(stop_services, services)
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or Settings()
+    try:
+        version = metadata.version("beamsense")
+    except metadata.PackageNotFoundError:
+        version = "0"
+    app = FastAPI(
+        title="beamsense",
+        version=version,
+        summary="Simulated beam traversal with environmental force sensing",
+        lifespan=lifespan,
+        docs_url=None,
+        redoc_url=None,
+    )
+    app.state.settings = settings
+    install_error_handlers(app)
+    app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
+    app.include_router(api_router)
+    app.include_router(site_router)
+    install_offline_docs(app)
+    # The page (written by the viewer team) at /; mounted last so the API routes win.
+    app.mount("/", StaticFiles(directory=FRONTEND_DIR, html=True, check_dir=False), name="site")
+    return app

@@ -1,0 +1,72 @@
+"""Run (job) queries for the routes and the viewer's results source."""
+
+from __future__ import annotations
+
+import gzip
+import json
+from dataclasses import dataclass
+from typing import Any
+
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from app.models import Attempt, Job, JobStatus, Result
+
+
+@dataclass(frozen=True)
+class RunFilter:
+    status: JobStatus | None = None
+    strategy: str | None = None
+    outcome: str | None = None
+    sweep_id: str | None = None
+
+
+def _filtered(stmt, f: RunFilter):  # type: ignore[no-untyped-def]
+    if f.status is not None:
+        stmt = stmt.where(Job.status == f.status)
+    if f.strategy is not None:
+        stmt = stmt.where(Job.strategy == f.strategy)
+    if f.outcome is not None:
+        stmt = stmt.where(Job.outcome == f.outcome)
+    if f.sweep_id is not None:
+        stmt = stmt.where(Job.sweep_id == f.sweep_id)
+    return stmt
+
+
+def get(session: Session, run_id: str) -> Job | None:
+    return session.get(Job, run_id)
+
+
+def page(session: Session, f: RunFilter, *, limit: int, offset: int) -> tuple[list[Job], int]:
+    """Newest first."""
+    count = session.scalar(_filtered(select(func.count()).select_from(Job), f)) or 0
+    rows = session.scalars(
+        _filtered(select(Job), f)
+        .order_by(Job.created_at.desc(), Job.seq.desc())
+        .limit(limit)
+        .offset(offset)
+    ).all()
+    return list(rows), count
+
+
+def attempts(session: Session, run_id: str) -> list[Attempt]:
+    return list(
+        session.scalars(select(Attempt).where(Attempt.job_id == run_id).order_by(Attempt.number))
+    )
+
+
+def result_gzip(session: Session, run_id: str) -> bytes | None:
+    return session.scalar(select(Result.json_gzip).where(Result.job_id == run_id))
+
+
+def result_json(session: Session, run_id: str) -> dict[str, Any] | None:
+    blob = result_gzip(session, run_id)
+    return None if blob is None else json.loads(gzip.decompress(blob))
+
+
+def summary(job: Job) -> dict[str, Any] | None:
+    return None if job.summary_json is None else json.loads(job.summary_json)
+
+
+def config(job: Job) -> dict[str, Any]:
+    return json.loads(job.config_json)  # type: ignore[no-any-return]

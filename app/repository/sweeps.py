@@ -1,0 +1,110 @@
+"""Sweep queries: create with its jobs, progress counts, the aggregate table."""
+
+from __future__ import annotations
+
+import json
+import time
+from typing import Any
+
+from sqlalchemy import func, select, update
+from sqlalchemy.orm import Session
+
+from app.jobqueue import enqueue, new_id
+from app.models import Job, JobStatus, Sweep
+from app.sweep_spec import Expanded, flatten
+
+ALWAYS = ("strategy", "beams.k1", "beams.k2")
+RESULT_COLUMNS = (
+    "outcome",
+    "energy_mj",
+    "sim_time_s",
+    "wall_s",
+    "mode",
+    "k1_hat",
+    "k2_hat",
+    "peak_contact_force_n",
+    "final_x_m",
+    "error",
+)
+
+
+def create(
+    session: Session,
+    *,
+    name: str | None,
+    kind: str,
+    spec: dict[str, Any],
+    expanded: Expanded,
+    max_attempts: int,
+) -> tuple[Sweep, list[str]]:
+    now = time.time()
+    sweep = Sweep(
+        id=new_id(),
+        name=name,
+        kind=kind,
+        spec_json=json.dumps(spec),
+        varied_json=json.dumps(expanded.varied),
+        n_runs=len(expanded.configs),
+        created_at=now,
+    )
+    session.add(sweep)
+    session.flush()
+    ids = enqueue(session, expanded.configs, max_attempts=max_attempts, sweep_id=sweep.id, now=now)
+    return sweep, ids
+
+
+def get(session: Session, sweep_id: str) -> Sweep | None:
+    return session.get(Sweep, sweep_id)
+
+
+def counts(session: Session, sweep_id: str) -> dict[JobStatus, int]:
+    rows = session.execute(
+        select(Job.status, func.count()).where(Job.sweep_id == sweep_id).group_by(Job.status)
+    ).all()
+    out = dict.fromkeys(JobStatus, 0)
+    out.update({JobStatus(s): n for s, n in rows})
+    return out
+
+
+def columns(sweep: Sweep) -> list[str]:
+    varied = json.loads(sweep.varied_json)
+    fixed = [c for c in ALWAYS if c not in varied]
+    return ["index", "run_id", "status", *varied, *fixed, *RESULT_COLUMNS]
+
+
+def table(session: Session, sweep: Sweep) -> list[dict[str, Any]]:
+    """One row per run in sweep order: its varied parameters, then its summary figures."""
+    cols = columns(sweep)
+    params = [c for c in cols[3:] if c not in RESULT_COLUMNS]
+    rows = []
+    for job in session.scalars(
+        select(Job).where(Job.sweep_id == sweep.id).order_by(Job.sweep_index)
+    ):
+        config = flatten(json.loads(job.config_json))
+        summary = json.loads(job.summary_json) if job.summary_json else {}
+        row: dict[str, Any] = {"index": job.sweep_index, "run_id": job.id, "status": job.status}
+        row |= {p: config.get(p) for p in params}
+        row |= {c: summary.get(c) for c in RESULT_COLUMNS if c != "error"}
+        row["error"] = job.error if job.status == JobStatus.failed else None
+        rows.append(row)
+    return rows
+
+
+def cancel_queued(session: Session, sweep_id: str) -> int:
+    """Cancel the sweep's queued runs at once and flag its running ones."""
+    now = time.time()
+    n = session.execute(
+        update(Job)
+        .where(Job.sweep_id == sweep_id, Job.status == JobStatus.queued)
+        .values(
+            status=JobStatus.cancelled, cancel_requested=True, finished_at=now, error="cancelled"
+        )
+        .execution_options(synchronize_session=False)
+    ).rowcount
+    session.execute(
+        update(Job)
+        .where(Job.sweep_id == sweep_id, Job.status == JobStatus.running)
+        .values(cancel_requested=True)
+        .execution_options(synchronize_session=False)
+    )
+    return int(n)

@@ -1,0 +1,75 @@
+"""Run schemas: RunCreate (the run config), RunAccepted, RunPublic, RunsPublic."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any
+
+from pydantic import BaseModel, Field
+
+from app.models import AttemptOutcome, JobStatus
+from app.schemas.run_config import RunConfigIn
+
+RunCreate = RunConfigIn  # POST /api/runs takes the run config itself
+
+
+class Links(BaseModel):
+    self: str
+    result: str
+    cancel: str
+    viewer: str
+
+
+class RunAccepted(BaseModel):
+    id: str
+    status: JobStatus
+    links: Links
+
+
+class Progress(BaseModel):
+    sim_time_s: float = Field(description="simulated time reached")
+    time_limit_s: float
+    fraction: float = Field(ge=0, le=1)
+
+
+class AttemptPublic(BaseModel):
+    number: int
+    worker: str
+    started_at: datetime
+    heartbeat_at: datetime
+    finished_at: datetime | None
+    outcome: AttemptOutcome
+    error: str | None
+
+
+class RunPublic(BaseModel):
+    id: str
+    status: JobStatus
+    strategy: str
+    pace: str
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    attempts: int = Field(description="attempts counted against max_attempts")
+    max_attempts: int
+    cancel_requested: bool
+    progress: Progress
+    error: str | None
+    summary: dict[str, Any] | None
+    sweep_id: str | None
+    links: Links
+    config: dict[str, Any] | None = None  # only on GET /api/runs/{id}
+    attempt_history: list[AttemptPublic] | None = None  # only on GET /api/runs/{id}
+
+
+class PageLinks(BaseModel):
+    next: str | None
+    prev: str | None
+
+
+class RunsPublic(BaseModel):
+    data: list[RunPublic]
+    count: int = Field(description="runs matching the filters, over all pages")
+    limit: int
+    offset: int
+    links: PageLinks

@@ -1,0 +1,270 @@
+"""End to end against a real uvicorn server with two real worker processes and real simulate().
+
+Ordered: the bad-requests test runs first, on a quiet database, so its before/after hash is exact.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import itertools
+import json
+import os
+import signal
+import sqlite3
+
+import pytest
+from live_server import wait_for
+
+from sim.result import OUTCOMES, SERIES_SCALARS, SERIES_VECTORS
+
+SHORT = {"strategy": "push", "time_limit_s": 3}
+
+
+def _db_fingerprint(server) -> str:
+    """Row counts and a hash of every row of every table."""
+    path = server.database_url.removeprefix("sqlite:///")
+    con = sqlite3.connect(path)
+    try:
+        h = hashlib.sha256()
+        tables = [r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type='table'")]
+        for table in sorted(tables):
+            rows = sorted(repr(r) for r in con.execute(f'SELECT * FROM "{table}"'))
+            h.update(f"{table}:{len(rows)}:".encode())
+            for r in rows:
+                h.update(r.encode())
+        return h.hexdigest()
+    finally:
+        con.close()
+
+
+def _wait_done(client, run_id: str, timeout_s: float = 60) -> dict:
+    def done():
+        body = client.get(f"/api/runs/{run_id}").json()
+        return body if body["status"] in ("succeeded", "failed", "cancelled") else None
+
+    return wait_for(done, timeout_s, what=f"run {run_id} to finish")
+
+
+BAD_REQUESTS = [
+    # (method, path, body-or-raw, headers, expected status, field (or None), text in message)
+    ("POST", "/api/runs", {"beams": {"k1": 7}}, {}, 422, "beams.k1", "<= 5.0 N m/rad"),
+    ("POST", "/api/runs", {"beams": {"k2": 0}}, {}, 422, "beams.k2", ">= 0.001"),
+    ("POST", "/api/runs", b'{"beams": {"k1": NaN}}', {}, 422, "beams.k1", "finite"),
+    ("POST", "/api/runs", b'{"time_limit_s": Infinity}', {}, 422, "time_limit_s", "finite"),
+    ("POST", "/api/runs", {"speed": 3}, {}, 422, "speed", "unknown field"),
+    ("POST", "/api/runs", {"beams": {"stiffness": 1}}, {}, 422, "beams.stiffness", "unknown"),
+    ("POST", "/api/runs", {"strategy": "fly"}, {}, 422, "strategy", "must be one of"),
+    ("POST", "/api/runs", {"seed": 1.5}, {}, 422, "seed", "integer"),
+    ("POST", "/api/runs", {"time_limit_s": "3"}, {}, 422, "time_limit_s", "number"),
+    ("POST", "/api/runs", {"control": {"limits": 1}}, {}, 422, "control.limits", "true or false"),
+    (
+        "POST",
+        "/api/runs",
+        {"control": {"sensorimotor_delay_s": 0.05}},
+        {},
+        422,
+        "control.sensorimotor_delay_s",
+        ">= sensing.sensing_time_s",
+    ),
+    ("POST", "/api/runs", {"record_hz": 300}, {}, 422, "record_hz", "divide"),
+    ("POST", "/api/runs", b"{not json", {}, 422, None, "not valid JSON"),
+    ("POST", "/api/runs", [1, 2], {}, 422, None, "JSON object"),
+    (
+        "POST",
+        "/api/runs",
+        b'{"seed": 1, "pad": "' + b"x" * (1024 * 1024) + b'"}',
+        {},
+        413,
+        None,
+        "too large",
+    ),
+    (
+        "POST",
+        "/api/sweeps",
+        {"grid": {"beams.k1": [0.1, 9]}},
+        {},
+        422,
+        "grid.beams.k1[1]",
+        "<= 5.0",
+    ),
+    ("POST", "/api/sweeps", {"grid": {"beams.kx": [0.1]}}, {}, 422, "grid.beams.kx", "unknown"),
+    (
+        "POST",
+        "/api/sweeps",
+        {"grid": {"seed": list(range(50)), "beams.k1": [0.1 * i for i in range(1, 42)]}},
+        {},
+        422,
+        "grid",
+        "limit is 2000",
+    ),
+    (
+        "POST",
+        "/api/sweeps",
+        {"configs": [{}, {"beams": {"k1": -1}}]},
+        {},
+        422,
+        "configs[1].beams.k1",
+        ">= 0.001",
+    ),
+    ("POST", "/api/sweeps", {"study": "no-such-study"}, {}, 422, "study", "unknown study"),
+    ("GET", "/api/runs?limit=0", None, {}, 422, "limit", ">= 1"),
+    ("GET", "/api/landscape?k1=9", None, {}, 422, "k1", "<= 5.0"),
+    ("POST", "/api/runs/does-not-exist/cancel", None, {}, 404, None, "no run"),
+]
+
+
+def test_bad_requests_are_4xx_and_change_nothing(server):
+    before = _db_fingerprint(server)
+    with server.client() as client:
+        for method, path, body, headers, status, field, text in BAD_REQUESTS:
+            if isinstance(body, bytes):
+                kw = {"content": body, "headers": {"content-type": "application/json", **headers}}
+            else:
+                kw = {"json": body, "headers": headers} if body is not None else {}
+            r = client.request(method, path, **kw)
+            assert r.status_code == status, (
+                path,
+                body if not isinstance(body, bytes) else "",
+                r.text,
+            )
+            detail = r.json()["detail"]
+            assert isinstance(detail, list) and detail, r.text
+            assert detail[0]["field"] == field, (path, r.text)
+            assert text in detail[0]["message"], (path, r.text)
+    assert len(BAD_REQUESTS) >= 20
+    assert _db_fingerprint(server) == before
+
+
+def test_submit_poll_download(server):
+    with server.client() as client:
+        r = client.post("/api/runs", json=SHORT)
+        assert r.status_code == 202
+        accepted = r.json()
+        run_id = accepted["id"]
+        assert accepted["links"]["result"] == f"/api/runs/{run_id}/result"
+        assert r.headers["location"] == f"/api/runs/{run_id}"
+        run = _wait_done(client, run_id)
+        assert run["status"] == "succeeded", run
+        assert run["attempts"] == 1 and run["attempt_history"][0]["outcome"] == "succeeded"
+        assert run["progress"]["sim_time_s"] == pytest.approx(run["summary"]["sim_time_s"])
+
+        r = client.get(f"/api/runs/{run_id}/result")
+        assert r.status_code == 200
+        assert r.headers["content-disposition"] == (
+            f'attachment; filename="beamsense-run-{run_id}.json"'
+        )
+        result = json.loads(r.content)  # standard JSON: no NaN literals
+    assert result["schema_version"] == 1
+    assert result["config"] == run["config"]
+    assert result["config"]["strategy"] == "push" and result["config"]["time_limit_s"] == 3
+    assert result["outcome"] in OUTCOMES
+    assert result["versions"]["mujoco"]
+    energy = result["energy"]
+    assert energy["total_mj"] == pytest.approx(sum(energy["by_actuator_mj"].values()))
+    series = result["series"]
+    assert set(SERIES_SCALARS) | set(SERIES_VECTORS) <= set(series)
+    t = series["t_s"]
+    assert len(t) >= 100 * result["summary"]["sim_time_s"] - 1  # >= 100 Hz
+    assert all(b > a for a, b in itertools.pairwise(t))
+    assert result["summary"]["energy_mj"] == pytest.approx(run["summary"]["energy_mj"])
+
+
+def test_idempotency_key(server):
+    with server.client() as client:
+        headers = {"Idempotency-Key": "same-request-1"}
+        first = client.post("/api/runs", json=SHORT, headers=headers)
+        again = client.post("/api/runs", json=SHORT, headers=headers)
+        assert first.status_code == again.status_code == 202
+        assert first.json()["id"] == again.json()["id"]
+        assert again.headers.get("idempotent-replayed") == "true"
+        other = client.post("/api/runs", json={**SHORT, "seed": 5}, headers=headers)
+        assert other.status_code == 422
+        assert other.json()["detail"][0]["field"] == "Idempotency-Key"
+        listed = client.get("/api/runs", params={"limit": 500}).json()["data"]
+        assert sum(1 for r in listed if r["id"] == first.json()["id"]) == 1
+        _wait_done(client, first.json()["id"])
+
+
+def test_sweep_of_12_runs_and_csv(server):
+    grid = {"beams.k1": [0.05, 0.1, 0.2], "strategy": ["push", "push_limited"], "seed": [0, 1]}
+    with server.client() as client:
+        r = client.post(
+            "/api/sweeps", json={"name": "e2e", "base": {"time_limit_s": 2}, "grid": grid}
+        )
+        assert r.status_code == 202, r.text
+        sweep = r.json()
+        assert sweep["n_runs"] == 12 and len(set(sweep["run_ids"])) == 12
+
+        def finished():
+            body = client.get(f"/api/sweeps/{sweep['id']}").json()
+            return body if body["progress"]["done"] == 12 else None
+
+        body = wait_for(finished, 90, what="sweep to finish")
+        assert body["progress"]["counts"]["succeeded"] == 12
+        assert body["varied"] == list(grid)
+        r = client.get(f"/api/sweeps/{sweep['id']}", params={"format": "csv"})
+        assert r.status_code == 200 and r.headers["content-type"].startswith("text/csv")
+        rows = list(csv.DictReader(io.StringIO(r.text)))
+        runs = {rid: client.get(f"/api/runs/{rid}").json() for rid in sweep["run_ids"]}
+    assert len(rows) == 12
+    assert list(rows[0])[:6] == ["index", "run_id", "status", "beams.k1", "strategy", "seed"]
+    expected = list(itertools.product(*grid.values()))
+    for i, row in enumerate(rows):
+        k1, strategy, seed = expected[i]
+        assert int(row["index"]) == i and row["run_id"] == sweep["run_ids"][i]
+        assert float(row["beams.k1"]) == k1 and row["strategy"] == strategy
+        assert int(row["seed"]) == seed and row["status"] == "succeeded"
+        run = runs[row["run_id"]]
+        assert run["config"]["beams"]["k1"] == k1 and run["config"]["strategy"] == strategy
+        assert float(row["energy_mj"]) == pytest.approx(run["summary"]["energy_mj"])
+        assert row["outcome"] == run["summary"]["outcome"]
+
+
+def test_cancel_a_running_job(server):
+    with server.client() as client:
+        run_id = client.post(
+            "/api/runs", json={"strategy": "push", "time_limit_s": 60, "pace": "realtime"}
+        ).json()["id"]
+        wait_for(
+            lambda: client.get(f"/api/runs/{run_id}").json()["progress"]["sim_time_s"] > 0.3,
+            30,
+            what="the run to make progress",
+        )
+        r = client.post(f"/api/runs/{run_id}/cancel")
+        assert r.status_code == 202 and r.json()["cancel_requested"]
+        run = _wait_done(client, run_id, timeout_s=10)
+        assert run["status"] == "cancelled"
+        assert run["attempt_history"][-1]["outcome"] == "cancelled"
+        assert run["progress"]["sim_time_s"] < 10  # stopped long before its 60 s
+        assert client.get(f"/api/runs/{run_id}/result").status_code == 409
+        assert client.post(f"/api/runs/{run_id}/cancel").status_code == 202  # idempotent
+
+
+def test_sigkill_a_worker_reruns_its_job(server):
+    with server.client() as client:
+        pids_before = {w["pid"] for w in client.get("/api/health").json()["executor"]["workers"]}
+        run_id = client.post(
+            "/api/runs", json={"strategy": "push", "time_limit_s": 3, "pace": "realtime"}
+        ).json()["id"]
+        run = wait_for(
+            lambda: (
+                (b := client.get(f"/api/runs/{run_id}").json())["progress"]["sim_time_s"] > 0.5
+                and b
+            ),
+            30,
+            what="the run to be mid-way",
+        )
+        worker = run["attempt_history"][-1]["worker"]  # "local-<i>:<pid>"
+        pid = int(worker.rsplit(":", 1)[1])
+        assert pid in pids_before
+        os.kill(pid, signal.SIGKILL)
+        run = _wait_done(client, run_id, timeout_s=30)
+        health = client.get("/api/health").json()["executor"]
+    assert run["status"] == "succeeded", run
+    outcomes = [a["outcome"] for a in run["attempt_history"]]
+    assert outcomes == ["expired", "succeeded"], run["attempt_history"]
+    assert run["attempt_history"][1]["worker"] != worker
+    assert health["restarts"] >= 1 and pid not in {w["pid"] for w in health["workers"]}
+    assert all(w["alive"] for w in health["workers"]) and len(health["workers"]) == 2
