@@ -2,8 +2,8 @@
 
 The layer draws, under ``/landscape`` (placed beside the robot, axes labelled):
 
-- ``/landscape/cloud``: the landscape's states coloured by energy (low = dark blue), keeping the
-  lowest ``fraction`` of them so the valleys show through;
+- ``/landscape/cloud``: the landscape's lowest-energy states (a chosen fraction, so the valleys
+  show through), coloured by energy (low = dark blue);
 - ``/landscape/plan``: the planned path (``result["plan"]["path"]``), when the strategy planned;
 - ``/landscape/executed``: the executed path (series x_m, roll_rad, pitch_rad) up to now;
 - ``/landscape/now``: a marker at the current state.
@@ -36,10 +36,10 @@ class ConfigFrame:
     ``half_size`` metres either side of the frame's origin over the landscape's range.
     """
 
-    origin: tuple[float, float, float] = (0.5, 0.42, 0.14)
+    origin: tuple[float, float, float] = (0.02, 0.45, 0.36)
     x_range: tuple[float, float] = (-0.12, 0.12)
     angle_range: tuple[float, float] = (-math.pi / 2, math.pi / 2)
-    half_size: float = 0.12
+    half_size: float = 0.14
 
     def to_scene(self, q: np.ndarray) -> np.ndarray:
         """(N, 3) configurations to (N, 3) scene points, relative to ``origin``."""
@@ -61,18 +61,6 @@ def energy_colors(energy: np.ndarray) -> np.ndarray:
     pos = np.linspace(0.0, 1.0, len(stops))
     rgb = np.stack([np.interp(u, pos, stops[:, c]) for c in range(3)], axis=1)
     return rgb.round().astype(np.uint8)
-
-
-def lowest_fraction(cloud: LandscapeCloud, fraction: float) -> tuple[np.ndarray, np.ndarray]:
-    """The states of ``cloud`` with energy in its lowest ``fraction``: (points, energy)."""
-    fraction = min(max(fraction, 0.01), 1.0)
-    finite = np.isfinite(cloud.energy)
-    q, e = cloud.points[finite], cloud.energy[finite]
-    if len(e) == 0:
-        return q, e
-    cut = np.quantile(e, fraction)
-    keep = e <= cut
-    return q[keep], e[keep]
 
 
 class LandscapeLayer:
@@ -106,8 +94,9 @@ class LandscapeLayer:
         self.title = scene.add_label(
             "/landscape/title",
             "PE landscape: no data",
-            position=(0.0, 0.0, frame.half_size + 0.04),
+            position=(-frame.half_size, 0.0, frame.half_size + 0.02),
             font_screen_scale=0.8,
+            anchor="bottom-left",
         )
 
     def _add_axes(self) -> None:
@@ -148,13 +137,14 @@ class LandscapeLayer:
                 )
 
     def set_cloud(self, cloud: LandscapeCloud | None, fraction: float) -> None:
-        """Show the lowest ``fraction`` of ``cloud``'s states (or nothing)."""
+        """Show ``cloud`` (the lowest ``fraction`` of the landscape's states), or nothing."""
         if cloud is None:
             if self.cloud is not None:
                 self.cloud.visible = False
             self.title.text = "PE landscape: not available"
             return
-        q, e = lowest_fraction(cloud, fraction)
+        finite = np.isfinite(cloud.energy)
+        q, e = cloud.points[finite], cloud.energy[finite]
         points = self.frame.to_scene(q)
         colors = energy_colors(e)
         if self.cloud is None:
@@ -170,8 +160,8 @@ class LandscapeLayer:
             self.cloud.colors = colors
             self.cloud.visible = True
         self.title.text = (
-            f"PE landscape ({cloud.label}: k1={cloud.k1:.3g}, k2={cloud.k2:.3g} N m/rad), "
-            f"lowest {fraction:.0%}, {len(e)} states"
+            f"PE landscape ({cloud.label} k1={cloud.k1:.3g}, k2={cloud.k2:.3g} N m/rad), "
+            f"lowest {fraction:.0%}: {len(e)} states, {e.min() * 1e3:.0f}-{e.max() * 1e3:.0f} mJ"
         )
 
     def set_plan(self, path: np.ndarray | None) -> None:

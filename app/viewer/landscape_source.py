@@ -1,14 +1,16 @@
 """Where the viewer's landscape and plan come from: ``planner.landscape`` and the result JSON.
 
 The landscape is optional: when ``planner.landscape`` is not importable (or fails), the viewer
-draws the frame, the paths and the marker without the cloud.
+draws the frame, the paths and the marker without the cloud. The cloud is
+``planner.landscape.landscape_summary``: the lowest fraction of the grid's states by energy,
+thinned to ``max_points``.
 """
 
 from __future__ import annotations
 
 import logging
+import threading
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -18,8 +20,8 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class LandscapeCloud:
-    """Subsampled landscape states: ``points`` (N, 3) of (X m, alpha rad, beta rad), ``energy``
-    (N,) in the planner's unit, for stiffness (k1, k2); ``label`` says where k came from."""
+    """Low-energy landscape states: ``points`` (N, 3) of (X m, alpha rad, beta rad), ``energy``
+    (N,) J, for stiffness (k1, k2); ``label`` says where k came from (estimated or true)."""
 
     points: np.ndarray
     energy: np.ndarray
@@ -67,20 +69,39 @@ def plan_path(result: dict[str, Any]) -> np.ndarray | None:
     return arr[:, :3]
 
 
-def load_landscape(k1: float, k2: float, label: str) -> LandscapeCloud | None:
-    """The landscape summary for (k1, k2) from ``planner.landscape``, or None if unavailable."""
-    try:
-        points, energy = _summary(round(k1, 6), round(k2, 6))
-    except Exception as exc:  # the layer is optional; say why it is missing
-        log.info("landscape unavailable for k=(%s, %s): %s", k1, k2, exc)
-        return None
-    return LandscapeCloud(points=points, energy=energy, k1=k1, k2=k2, label=label)
+class LandscapeProvider:
+    """Landscape clouds from ``planner.landscape``; the k-independent geometry grid is loaded once
+    (from the planner's disk cache) and kept here. Thread-safe; owned by the viewer."""
 
+    def __init__(self, *, max_points: int = 5000) -> None:
+        self.max_points = max_points
+        self._grid: Any = None
+        self._lock = threading.Lock()
 
-@lru_cache(maxsize=16)
-def _summary(k1: float, k2: float) -> tuple[np.ndarray, np.ndarray]:
-    from planner import landscape  # optional dependency, imported late on purpose
+    def _geometry_grid(self) -> Any:
+        with self._lock:
+            if self._grid is None:
+                from planner.cache import cached_geometry_grid  # optional: imported late
 
-    summary = landscape.summary(k1=k1, k2=k2)
-    points = np.asarray(summary["points"], dtype=float)
-    return points[:, :3], points[:, 3]
+                self._grid = cached_geometry_grid()
+            return self._grid
+
+    def cloud(self, k1: float, k2: float, label: str, fraction: float) -> LandscapeCloud | None:
+        """The lowest ``fraction`` of states for (k1, k2), or None if the planner is unavailable."""
+        try:
+            from planner.landscape import build_landscape, landscape_summary
+
+            landscape = build_landscape(self._geometry_grid(), k1=k1, k2=k2)
+            summary = landscape_summary(
+                landscape, max_points=self.max_points, low_fraction=min(max(fraction, 0.001), 1.0)
+            )
+        except Exception as exc:  # the layer is optional; say why it is missing
+            log.info("landscape unavailable for k=(%s, %s): %s", k1, k2, exc)
+            return None
+        return LandscapeCloud(
+            points=np.asarray(summary.points, dtype=float),
+            energy=np.asarray(summary.energy, dtype=float),
+            k1=k1,
+            k2=k2,
+            label=label,
+        )

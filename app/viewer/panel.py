@@ -70,7 +70,7 @@ class Panel:
             self.trail = gui.add_checkbox("Body trail", initial_value=True)
             self.landscape = gui.add_checkbox("PE landscape", initial_value=True)
             self.fraction = gui.add_slider(
-                "Landscape: lowest %", min=1, max=100, step=1, initial_value=25
+                "Landscape: lowest % of states", min=1, max=50, step=1, initial_value=10
             )
             self.landscape_note = gui.add_markdown("")
         with gui.add_folder("Summary"):

@@ -14,14 +14,15 @@ from typing import Any
 
 import viser
 
+from app.viewer.landscape_source import LandscapeProvider
 from app.viewer.page_query import page_query
 from app.viewer.runs import RunHub, RunSource
 from app.viewer.session import Session
 
 log = logging.getLogger(__name__)
 
-CAMERA_POSITION = (0.14, -0.60, 0.32)
-CAMERA_LOOK_AT = (0.17, 0.16, 0.09)
+CAMERA_POSITION = (0.10, -0.66, 0.34)
+CAMERA_LOOK_AT = (0.06, 0.16, 0.17)
 
 
 class Viewer:
@@ -31,6 +32,7 @@ class Viewer:
         self.host = host
         self.port = port
         self.hub = RunHub(source)
+        self.landscapes = LandscapeProvider()
         self.tick_hz = tick_hz
         self._server: viser.ViserServer | None = None
         self._sessions: dict[int, Session] = {}
@@ -90,7 +92,7 @@ class Viewer:
 
     def _connect(self, client: viser.ClientHandle) -> None:
         assert self._executor is not None
-        session = Session(client, self.hub, self._executor)
+        session = Session(client, self.hub, self._executor, self.landscapes)
         with self._sessions_lock:
             self._sessions[client.client_id] = session
         run_id = page_query(client).get("run")

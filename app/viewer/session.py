@@ -16,7 +16,12 @@ from typing import Any
 import viser
 
 from app.viewer.landscape_layer import LandscapeLayer
-from app.viewer.landscape_source import LandscapeCloud, load_landscape, plan_path, run_stiffness
+from app.viewer.landscape_source import (
+    LandscapeCloud,
+    LandscapeProvider,
+    plan_path,
+    run_stiffness,
+)
 from app.viewer.panel import Panel
 from app.viewer.robot_scene import RobotScene
 from app.viewer.runs import RunHub, StoredRun
@@ -32,9 +37,16 @@ PATH_POINTS = 300
 
 
 class Session:
-    def __init__(self, client: viser.ClientHandle, hub: RunHub, executor: Executor) -> None:
+    def __init__(
+        self,
+        client: viser.ClientHandle,
+        hub: RunHub,
+        executor: Executor,
+        landscapes: LandscapeProvider,
+    ) -> None:
         self.client = client
         self.hub = hub
+        self._landscapes = landscapes
         self._executor = executor
         self._lock = threading.RLock()
         self.run_id: str | None = None
@@ -45,7 +57,7 @@ class Session:
         self.playing = False
         self.speed = 1.0
         self.follow = True
-        self.fraction = 0.25
+        self.fraction = 0.1  # of the landscape's states shown, lowest energy first
         self.show_landscape = True
         self.show_trail = True
         self._cloud: LandscapeCloud | None = None
@@ -119,16 +131,16 @@ class Session:
         k = run_stiffness(result)
         if k is None:
             return
-        run_id = self.run_id
+        run_id, fraction = self.run_id, self.fraction
 
         def done(future: Future[LandscapeCloud | None]) -> None:
             with self._lock:
-                if self.run_id != run_id:
+                if self.run_id != run_id or self.fraction != fraction:
                     return
-                self._cloud = future.result()
+                self._cloud = None if future.exception() else future.result()
                 self._apply_landscape()
 
-        self._executor.submit(load_landscape, *k).add_done_callback(done)
+        self._executor.submit(self._landscapes.cloud, *k, fraction).add_done_callback(done)
 
     def _apply_landscape(self) -> None:
         self.landscape.root.visible = self.show_landscape
@@ -183,8 +195,8 @@ class Session:
             changed = fraction != self.fraction
             self.show_landscape, self.fraction, self.show_trail = landscape, fraction, trail
             self.landscape.root.visible = landscape
-            if changed and self._cloud is not None:
-                self.landscape.set_cloud(self._cloud, fraction)
+            if changed and self.result is not None:
+                self._load_landscape(self.result)
             if not trail:
                 self.robot.trail.visible = False
             self._trail_shown = -1
