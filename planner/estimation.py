@@ -19,7 +19,9 @@ affine maps. Two methods share one interface, :func:`estimate`:
   below 1e-8 of every residual or 1e-13 of the mean residual. Each Newton step minimises the local quadratic model exactly over
   the box (2 variables: the interior point or one of the four clipped edge minimisers), followed
   by an Armijo line search. Since 0 <= sqrt(r^2 + eps^2) - r <= eps, the result is within
-  N eps_final of the global minimum of e.
+  N eps_final of the global minimum of e. When the minimum is a kink (some samples fitted
+  exactly, e.g. partly noise-free data), each stage tries to snap to it and certify it by the
+  subgradient condition, which saves the slow final stages.
 
 Degenerate cases: a beam whose column of A is zero in every sample (never in contact) leaves its
 k unobservable; it is reported as NaN with ``observable`` False and the other k is estimated
@@ -240,12 +242,50 @@ def _solve_direct(A: np.ndarray, r: np.ndarray, lo: float, hi: float) -> tuple[n
             k = accepted
         # Stop once eps is negligible: below rounding against every residual (the smoothed and the
         # exact objective then agree to ~1e-16 relative, and so do their minimisers), or absolutely.
-        if eps <= 1e-8 * float(_norms(A, r, k).min()) or eps <= 1e-13 * scale:
+        norms = _norms(A, r, k)
+        if eps <= 1e-8 * float(norms.min()) or eps <= 1e-13 * scale:
             return k, steps
+        kink = _certified_kink(A, r, norms <= 100 * eps, lower, upper, noise)
+        if kink is not None:
+            return kink, steps
         eps *= 1e-3
 
 
 _MAX_NEWTON = 50
+
+
+def _certified_kink(
+    A: np.ndarray,
+    r: np.ndarray,
+    near: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    noise: float,
+) -> np.ndarray | None:
+    """The minimiser, if it is a kink of e where the ``near`` samples are fitted exactly.
+
+    Snap to the least-squares fit of the near samples; if it fits them to rounding and lies inside
+    the box, it is optimal when 0 is in the subdifferential: sum_S A_i^T u_i = g (the gradient of
+    the other terms) for some |u_i| <= 1. The least-norm u is tried (a sufficient test). None if
+    the test fails, so the continuation carries on.
+    """
+    n = A.shape[2]
+    if not near.any() or near.all():
+        return None
+    sub = A[near].reshape(-1, n)
+    if np.linalg.matrix_rank(sub) < n:
+        return None
+    k = np.linalg.lstsq(sub, r[near].reshape(-1), rcond=None)[0]
+    if np.any(k <= lower) or np.any(k >= upper):
+        return None
+    if float(_norms(A[near], r[near], k).max()) > noise:
+        return None
+    res = r[~near] - A[~near] @ k
+    g = -np.einsum("mji,mj->i", A[~near], res / np.linalg.norm(res, axis=1, keepdims=True))
+    u = sub @ np.linalg.solve(sub.T @ sub, g)  # least-norm solution of sub^T u = g, (3 |S|,)
+    if float(np.linalg.norm(u.reshape(-1, 3), axis=1).max()) < 1 - 1e-9:
+        return k
+    return None
 
 
 def _armijo(

@@ -131,6 +131,36 @@ def test_direct_is_the_global_minimum(
             assert g[i] <= 1e-9 * scale
 
 
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_kink_minimum_is_found_exactly(seed: int) -> None:
+    """Half the samples noise-free, half very noisy: the minimum of the sum of norms (robust,
+    like a median) is k_true exactly, where e is not differentiable."""
+    model = approach(seed, samples=10)
+    F = model.force(np.array([0.5, 0.8]))
+    F[5:] += np.random.default_rng(seed).normal(0.0, 0.3, (5, 3))
+    direct = estimate(model.A, model.b, F)
+    nelder_mead = estimate(model.A, model.b, F, method="nelder_mead", rng=np.random.default_rng(0))
+    np.testing.assert_allclose(direct.k, [0.5, 0.8], atol=1e-12)
+    assert direct.residual <= nelder_mead.residual * (1 + 1e-12)
+    assert nelder_mead.residual == pytest.approx(direct.residual, rel=1e-9)
+
+
+def test_kink_certificate_accepts_only_a_minimum() -> None:
+    from planner.estimation import _certified_kink
+
+    model = approach(0, samples=10)
+    F = model.force(np.array([0.5, 0.8]))
+    F[2:] += np.array([0.3, 0.2, -0.1])  # a biased majority pulls the minimum off the exact fit
+    r, box = F - model.b, (np.zeros(2), np.full(2, 5.0))
+    near = np.arange(10) < 2
+    assert _certified_kink(model.A, r, near, *box, noise=1e-12) is None
+    F[2:5] -= np.array([0.3, 0.2, -0.1])  # now five samples are exact: k_true is the minimum
+    near = np.arange(10) < 5
+    k = _certified_kink(model.A, F - model.b, near, *box, noise=1e-12)
+    assert k is not None
+    np.testing.assert_allclose(k, [0.5, 0.8], atol=1e-12)
+
+
 def test_active_bound_both_methods() -> None:
     model = approach(2)
     F = sensed(model, (6.5, 0.3), noise=0.01, seed=5)  # k1 beyond the box of interest
