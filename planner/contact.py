@@ -47,6 +47,7 @@ the inner vertical edge (y = the side facing the gap), the outer vertical edge, 
 * each edge segment: in the body frame scaled to the unit sphere the edge is still a segment; its
   point nearest the origin, projected radially onto the sphere, is the ellipsoid point whose
   normal is perpendicular to the edge (the frictionless edge-contact point; exact when touching).
+  Clamped to a segment end, it is the contact with the plate's corner.
 
 The signed gap of a candidate is the distance from the ellipsoid point to the plate feature along
 the normal (negative: penetration); the candidate with the smallest gap is the contact. Beam i is
@@ -219,7 +220,6 @@ def contact_geometry(
     theta = _array(theta, "theta", (2,))
     if theta.shape[0] != pose.shape[0]:
         raise ValueError(f"pose and theta need the same N, got {pose.shape} and {theta.shape}")
-    n = pose.shape[0]
     semi = np.array(body.semi_axes)
     centre = pose[:, :3]
     rot = body_rotation(pose[:, 3], pose[:, 4])  # (N, 3, 3)
@@ -273,7 +273,6 @@ def contact_geometry(
     point = centre[:, None] + np.einsum("nij,nbj->nbi", rot, point_body)
     arm = point - hinge[None]
     lever = arm[..., 2] * normal[..., 0] - arm[..., 0] * normal[..., 2]
-    assert point.shape == (n, 2, 3)
     return ContactGeometry(
         point=_frozen(point),
         normal=_frozen(normal),
