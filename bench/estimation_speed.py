@@ -136,7 +136,7 @@ def synthetic_data(
     omega = np.gradient(theta, 1 / RATE_HZ, axis=0)
     truth = contact_model(pose, theta, omega)
     F = truth.force(np.array(k_true)) + rng.normal(0.0, noise, (n, 3))
-    model = contact_model(pose, theta, omega, position_error=position_error)  # type: ignore[arg-type]
+    model = contact_model(pose, theta, omega, position_error=position_error)  # type: ignore
     return model.A, model.b, F
 
 

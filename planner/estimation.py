@@ -15,10 +15,11 @@ affine maps. Two methods share one interface, :func:`estimate`:
   can be compared at 1e-6.
 * ``"direct"``: one global solve exploiting convexity, no restarts. Start at the box-constrained
   least-squares solution (exact when the data fit the model, e(k) = 0); then projected Newton on
-  the smoothed objective sum_i sqrt(|res_i|^2 + eps^2), eps shrinking by 1e-3 per stage until it is
-  below 1e-8 of every residual or 1e-13 of the mean residual. Each Newton step minimises the local quadratic model exactly over
-  the box (2 variables: the interior point or one of the four clipped edge minimisers), followed
-  by an Armijo line search. Since 0 <= sqrt(r^2 + eps^2) - r <= eps, the result is within
+  the smoothed objective sum_i sqrt(|res_i|^2 + eps^2), eps starting at 1e-2 of the mean residual
+  and shrinking by 1e-4 per stage until it is below 1e-8 of every residual or 1e-13 of the mean
+  residual. Each Newton step minimises the local quadratic model exactly over the box (2
+  variables: the interior point or one of the four clipped edge minimisers), followed by an
+  Armijo line search. Since 0 <= sqrt(r^2 + eps^2) - r <= eps, the result is within
   N eps_final of the global minimum of e. When the minimum is a kink (some samples fitted
   exactly, e.g. partly noise-free data), each stage tries to snap to it and certify it by the
   subgradient condition, which saves the slow final stages.
@@ -222,7 +223,7 @@ def _solve_direct(A: np.ndarray, r: np.ndarray, lo: float, hi: float) -> tuple[n
 
     # Rounding noise of an objective evaluation: res = r - A k cancels digits of |r|.
     noise = 16 * np.finfo(float).eps * float(np.linalg.norm(r, axis=1).sum())
-    steps, eps = 0, 0.1 * scale
+    steps, eps = 0, 1e-2 * scale
     while True:
         for _ in range(_MAX_NEWTON):
             res = r - A @ k  # (m, 3)
@@ -248,7 +249,7 @@ def _solve_direct(A: np.ndarray, r: np.ndarray, lo: float, hi: float) -> tuple[n
         kink = _certified_kink(A, r, norms <= 100 * eps, lower, upper, noise)
         if kink is not None:
             return kink, steps
-        eps *= 1e-3
+        eps *= 1e-4
 
 
 _MAX_NEWTON = 50
@@ -332,7 +333,7 @@ def _box_qp(g: np.ndarray, H: np.ndarray, lower: np.ndarray, upper: np.ndarray) 
     candidates = []
     det = H[0, 0] * H[1, 1] - H[0, 1] * H[1, 0]
     if det > 1e-14 * (H[0, 0] * H[1, 1]) and det > 0:
-        d = np.linalg.solve(H, -g)
+        d = np.array([H[0, 1] * g[1] - H[1, 1] * g[0], H[1, 0] * g[0] - H[0, 0] * g[1]]) / det
         if np.all(d >= lower) and np.all(d <= upper):
             return d  # convex: a feasible stationary point is the minimum
     for fixed in (0, 1):  # each edge of the box: one coordinate at a bound, the other clipped

@@ -1,4 +1,4 @@
-"""Stiffness estimation (eq 5): recovery from the model's own forces, agreement, global optimality."""
+"""Stiffness estimation (eq 5): recovery from the model's forces, agreement, global optimality."""
 
 from __future__ import annotations
 
