@@ -142,22 +142,22 @@ def synthetic_data(
 
 def synthetic_section() -> list[dict[str, float]]:
     print("== synthetic data (contact model + noise)")
-    cases = [
-        ("clean, T_s = 0.1 s, k = (0.5, 0.5)", dict(sensing_time=0.1, k_true=(0.5, 0.5), noise=0.0)),
-        ("noise 0.02 N, T_s = 0.1 s, k = (0.5, 0.5)", dict(sensing_time=0.1, k_true=(0.5, 0.5), noise=0.02)),
-        ("noise 0.02 N, T_s = 0.2 s, k = (0.2, 1.5)", dict(sensing_time=0.2, k_true=(0.2, 1.5), noise=0.02)),
-        ("noise 0.05 N, T_s = 1.0 s, k = (3.0, 0.05)", dict(sensing_time=1.0, k_true=(3.0, 0.05), noise=0.05)),
-        ("noise 0.02 N, T_s = 0.025 s, k = (0.5, 0.5)", dict(sensing_time=0.025, k_true=(0.5, 0.5), noise=0.02)),
-        (
-            "y_zero, lateral 3 mm at 6 Hz, noise 0.01 N, T_s = 0.1 s, k = (0.5, 0.5)",
-            dict(sensing_time=0.1, k_true=(0.5, 0.5), noise=0.01, lateral_amplitude=3e-3,
-                 lateral_frequency=6.0, position_error="y_zero"),
-        ),
-    ]  # fmt: skip
+    y_zero = dict(lateral_amplitude=3e-3, lateral_frequency=6.0, position_error="y_zero")
+    cases = [  # (label, sensing time s, k_true, noise N, other options)
+        ("clean", 0.1, (0.5, 0.5), 0.0, {}),
+        ("noisy", 0.1, (0.5, 0.5), 0.02, {}),
+        ("noisy", 0.2, (0.2, 1.5), 0.02, {}),
+        ("noisy", 1.0, (3.0, 0.05), 0.05, {}),
+        ("noisy", 0.025, (0.5, 0.5), 0.02, {}),
+        ("y_zero, lateral 3 mm at 6 Hz", 0.1, (0.5, 0.5), 0.01, y_zero),
+    ]
     rows = []
-    for seed, (label, kwargs) in enumerate(cases):
-        A, b, F = synthetic_data(seed=seed, **kwargs)
-        rows.append(compare(A, b, F, label=label, k_true=kwargs["k_true"], seed=seed))
+    for seed, (name, sensing_time, k_true, noise, options) in enumerate(cases):
+        A, b, F = synthetic_data(
+            sensing_time=sensing_time, k_true=k_true, noise=noise, seed=seed, **options
+        )
+        label = f"{name}: T_s = {sensing_time} s, k = {k_true}, noise {noise} N"
+        rows.append(compare(A, b, F, label=label, k_true=k_true, seed=seed))
     return rows
 
 
