@@ -157,18 +157,20 @@ class ContactModel:
 
         Not clipped at zero (the model is affine); zero where the beam is not in contact.
         """
-        k = _stiffness(k)
-        body_force = self.per_beam_A * k[None, :, None] + self.per_beam_b  # (N, 2, 3)
-        return -np.einsum("nij,nij->ni", body_force, self.geometry.normal) * self.contact
+        return -np.einsum("nij,nij->ni", self.force_on_body(k), self.geometry.normal)
 
     def force_on_body(self, k: np.ndarray | tuple[float, float]) -> np.ndarray:
-        """Each beam's contact force on the body, -f_i n_i, (N, 2, 3), world frame, N."""
+        """Each beam's contact force on the body, -f_i n_i, (N, 2, 3), world frame, N.
+
+        Zero where the beam is not in contact, even for a NaN k_i (an unobservable estimate).
+        """
         k = _stiffness(k)
-        return self.per_beam_A * k[None, :, None] + self.per_beam_b
+        force = self.per_beam_A * k[None, :, None] + self.per_beam_b
+        return np.where(self.contact[..., None], force, 0.0)
 
     def force(self, k: np.ndarray | tuple[float, float]) -> np.ndarray:
         """Total model contact force on the body, A @ k + b, (N, 3), world frame, N."""
-        return self.A @ _stiffness(k) + self.b
+        return self.force_on_body(k).sum(axis=1)
 
     def torque(self, k: np.ndarray | tuple[float, float]) -> np.ndarray:
         """Total model contact torque on the body about its geometric centre, (N, 3), world, N m."""

@@ -237,6 +237,9 @@ def test_face_contact_when_the_nose_is_in_a_beams_slab() -> None:
     along = r @ np.array([0.0, 0.0, 1.0]) * np.cos(th) + r[:, 0] * np.sin(th)
     np.testing.assert_allclose(model.geometry.lever[:, 0], along, atol=1e-12)
     assert np.all(model.A[:, :, 1] == 0)
+    # An unobservable k2 (NaN) does not spoil the force of a beam that is not in contact.
+    np.testing.assert_allclose(model.force((0.5, np.nan)), model.force((0.5, 0.0)), atol=0)
+    assert np.all(np.isnan(model.force((np.nan, 0.5))[:, 0]))
 
 
 def test_y_zero_uses_y_equal_zero() -> None:
