@@ -6,8 +6,8 @@ solve time, and the speed ratio (goal: direct >= 100x faster with an objective n
 Sections:
 * synthetic: forces from the contact model itself (planner.contact) plus seeded Gaussian noise,
   for several sensing times, noise levels, stiffness pairs and the y_zero position error.
-* MuJoCo (to be added by the sim team): build (A, b) with planner.contact.contact_model from the
-  sensed pose/theta/omega of a run and call :func:`compare` with the sensed total force.
+* MuJoCo: the samples the force-feedback strategy senses in a real run (sim.probe.sensed_window),
+  without oscillation, with oscillation, and with the y_zero position error.
 
 Run: .venv/bin/python bench/estimation_speed.py
 """
@@ -170,11 +170,53 @@ def summary(rows: list[dict[str, float]]) -> None:
     )
 
 
+def mujoco_section() -> list[dict[str, float]]:
+    from sim.config import BeamsConfig, OscillationConfig, RunConfig, SensingConfig
+    from sim.probe import sensed_window
+
+    print("\nMuJoCo: forces sensed in the simulation, k = (0.5, 0.5)")
+    rows = []
+    cases = (
+        ("no oscillation, T_s = 0.1 s", OscillationConfig(), "none"),
+        ("A = 2 mm, f = 4 Hz + vertical", OscillationConfig(2.0, 4.0, True), "none"),
+        ("y_zero, A = 3 mm, f = 6 Hz", OscillationConfig(3.0, 6.0, True), "y_zero"),
+    )
+    for label, oscillation, error in cases:
+        config = RunConfig(
+            beams=BeamsConfig(k1=0.5, k2=0.5),
+            oscillation=oscillation,
+            sensing=SensingConfig(position_error=error),
+            seed=1,
+        )
+        w = sensed_window(config)
+        model = contact_model(w["pose"], w["theta"], w["omega"], position_error=error)
+        rows.append(compare(model.A, model.b, w["force"], label=label, k_true=(0.5, 0.5)))
+    return rows
+
+
+def force_feedback_run_time() -> None:
+    from sim.config import BeamsConfig, RunConfig
+    from sim.run import simulate
+
+    print("\nwhole force-feedback runs (warm geometry cache), k = 0.2 stiff / 0.01 flimsy")
+    for k in (0.2, 0.01):
+        config = RunConfig(strategy="force_feedback", beams=BeamsConfig(k1=k, k2=k))
+        simulate(config)  # warm the cache and imports
+        walls = [simulate(config) for _ in range(3)]
+        r = walls[-1]
+        wall = statistics.median(x.wall_s for x in walls)
+        plan = r.extras.get("plan_wall_s") or 0.0
+        print(
+            f"  k = {k:<5} {r.outcome:>9}, mode {r.mode}: wall {wall:.2f} s (planning {plan:.2f} s)"
+            f" for {r.sim_time_s:.2f} s simulated  (goal < 2 s)"
+        )
+
+
 def main() -> None:
     rows = synthetic_section()
-    # MuJoCo section: the sim team adds a function here that reads a run's sensed samples and calls
-    # compare(A, b, F_sensed, label=..., k_true=...); its rows join the summary.
+    rows += mujoco_section()
     summary(rows)
+    force_feedback_run_time()
 
 
 if __name__ == "__main__":

@@ -60,3 +60,38 @@ def _place(d: mujoco.MjData, pose: np.ndarray, height: float) -> None:
     d.qpos[0], d.qpos[1], d.qpos[2] = pose[0], 0.0, height
     d.qpos[3], d.qpos[4] = pose[1], pose[2]
     d.qvel[:5] = 0.0
+
+
+class _Listener:
+    """Pushes like ``push`` and keeps the latest observation (and so the force log)."""
+
+    name = "push"
+
+    def __init__(self) -> None:
+        self.last = None
+
+    def control(self, obs):
+        from sim.strategies.base import PUSH
+
+        self.last = obs
+        return PUSH
+
+    def report(self) -> dict:
+        return {}
+
+
+def sensed_window(config: RunConfig) -> dict[str, np.ndarray]:
+    """The samples the force-feedback strategy would sense with ``config``: push until the first
+    contact, then floor(T_s rate) + 1 samples at ``sensing.rate_hz``. Arrays as
+    :meth:`sim.sensing.ForceLog.window` returns them."""
+    from sim.run import simulate
+
+    listener = _Listener()
+    s = config.sensing
+    limit = min(config.time_limit_s, 4.0 + s.sensing_time_s)
+    simulate(config.replace(strategy="push", time_limit_s=limit), strategy=listener)
+    log = listener.last.sensor
+    if not log.t:
+        raise ValueError("the body never touched the beams within the time limit")
+    n = int(math.floor(s.sensing_time_s * s.rate_hz + 1e-9)) + 1
+    return log.window(log.t[0], log.t[min(n, len(log.t)) - 1] + 1e-6)

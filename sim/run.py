@@ -257,6 +257,9 @@ class _Loop:
         theta = d.qpos[5:7]
         if x >= TRAVERSED_X and d.ncon == 0 and np.all(np.abs(theta) < UPRIGHT):
             return "traversed", f"passed the beams at t = {t:.2f} s"
+        pause = getattr(self.strategy, "deliberate_pause", None)
+        if pause is not None and pause(t):
+            self.x_history.clear()  # a planned in-place manoeuvre is not being stuck
         self.x_history.append((t, x))
         while self.x_history and self.x_history[0][0] < t - STUCK_WINDOW - 1e-9:
             self.x_history.pop(0)

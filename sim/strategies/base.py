@@ -35,3 +35,6 @@ class Strategy(Protocol):
     def report(self) -> dict[str, Any]:
         """Strategy-specific result fields: any of estimate, classification, mode, plan, extras."""
         ...
+
+    # Optional: ``deliberate_pause(t) -> bool``, true while the strategy holds X on purpose (an
+    # in-place turn), so the run loop does not call that being stuck.

@@ -149,7 +149,7 @@ class ForceFeedback:
         n = len(log.t)
         if n == 0 or (n < self.samples_needed and not final):
             return
-        window = log.window(log.t[0], log.t[-1] + 1e-9)
+        window = log.window(log.t[0], log.t[-1] + 1e-6)
         model = contact_model(
             window["pose"],
             window["theta"],
@@ -255,6 +255,9 @@ class ForceFeedback:
         return Command(
             x_velocity=moving, x_force=-fx, roll_torque=float(roll), pitch_torque=float(pitch)
         )
+
+    def deliberate_pause(self, t: float) -> bool:
+        return self.reference is not None and self.reference.x_velocity(t) == 0.0
 
     # -- result --------------------------------------------------------------------------------
     def report(self) -> dict[str, Any]:

@@ -1,0 +1,127 @@
+"""Issue 4: the force-feedback strategy in MuJoCo, and the estimator on MuJoCo's sensed data."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from planner.contact import contact_model
+from planner.estimation import estimate
+from sim.config import BeamsConfig, ControlConfig, RunConfig
+from sim.run import simulate
+from sim.strategies.base import PUSH
+from tests.sim.conftest import FLIMSY, STIFF, beams
+
+
+@pytest.fixture(scope="module")
+def ff_runs():
+    return {
+        name: simulate(RunConfig(strategy="force_feedback", beams=beams(k)))
+        for name, k in (("flimsy", FLIMSY), ("stiff", STIFF))
+    }
+
+
+class _Sensing:
+    name = "push"
+
+    def __init__(self):
+        self.last = None
+
+    def control(self, obs):
+        self.last = obs
+        return PUSH
+
+    def report(self):
+        return {}
+
+
+@pytest.fixture(scope="module")
+def sensed_k05():
+    """Forces sensed by pushing k = 0.5 beams, no oscillation, T_s = 100 ms (5 samples)."""
+    strategy = _Sensing()
+    config = RunConfig(strategy="push", beams=BeamsConfig(k1=0.5, k2=0.5), time_limit_s=2.5)
+    simulate(config, strategy=strategy)
+    log = strategy.last.sensor
+    w = log.window(log.t[0], log.t[0] + 0.1 + 1e-6)
+    model = contact_model(w["pose"], w["theta"], w["omega"])
+    return model, w["force"]
+
+
+def test_estimate_from_mujoco_forces_is_within_5_percent(sensed_k05):
+    model, force = sensed_k05
+    est = estimate(model.A, model.b, force, method="direct")
+    assert est.samples == 5
+    assert np.all(est.relative_error((0.5, 0.5)) < 0.05)
+
+
+def test_both_estimators_agree_on_mujoco_data(sensed_k05):
+    model, force = sensed_k05
+    direct = estimate(model.A, model.b, force, method="direct")
+    nm = estimate(model.A, model.b, force, method="nelder_mead", rng=np.random.default_rng(0))
+    assert direct.k1 == pytest.approx(nm.k1, abs=1e-4) and direct.k2 == pytest.approx(
+        nm.k2, abs=1e-4
+    )
+    assert direct.residual <= nm.residual * (1 + 1e-9)
+    assert direct.solve_s < nm.solve_s
+
+
+def test_flimsy_beams_are_pushed_over_by_pitching(ff_runs):
+    run = ff_runs["flimsy"]
+    assert run.outcome == "traversed"
+    assert run.mode == "pitch"
+    assert run.classification["beam1"] == "flimsy" == run.classification["beam2"]
+    assert max(abs(run.summary()["roll_min_deg"]), run.summary()["roll_max_deg"]) < 5
+    assert np.max(np.degrees(run.series["theta1_rad"])) > 45  # pushed over
+    assert np.all(np.array(run.estimate["relative_error"]) < 0.1)
+
+
+def test_stiff_beams_are_passed_by_rolling_within_the_limits(ff_runs):
+    run = ff_runs["stiff"]
+    assert run.outcome == "traversed"
+    assert run.mode == "roll"
+    assert run.classification["beam1"] == "stiff" == run.classification["beam2"]
+    s = run.series
+    assert np.max(np.abs(np.degrees(s["roll_rad"]))) > 25
+    assert np.max(np.abs(s["force_x_n"])) <= 1.0 + 1e-9
+    assert np.max(np.abs(s["torque_roll_nm"])) <= 0.1 + 1e-9
+    assert np.max(np.abs(s["torque_pitch_nm"])) <= 0.1 + 1e-9
+    assert run.plan["predicted_cost_mj"] > 0 and run.plan["path"]["x_m"][-1] == pytest.approx(0.1)
+    assert run.extras["tracking_error"]["roll_max_deg"] < 10
+
+
+def test_force_feedback_beats_pushing_on_stiff_and_matches_it_on_flimsy(ff_runs, baseline_runs):
+    push_stiff = baseline_runs["push", "stiff"].energy.total_mj
+    push_flimsy = baseline_runs["push", "flimsy"].energy.total_mj
+    assert ff_runs["stiff"].energy.total_mj < 0.5 * push_stiff
+    assert abs(ff_runs["flimsy"].energy.total_mj - push_flimsy) < 0.25 * push_flimsy
+
+
+def test_energy_rises_with_sensorimotor_delay():
+    energies = []
+    for delay in (0.32, 0.48, 0.64):
+        run = simulate(
+            RunConfig(
+                strategy="force_feedback",
+                beams=beams(STIFF),
+                control=ControlConfig(sensorimotor_delay_s=delay),
+            )
+        )
+        assert run.outcome == "traversed"
+        assert run.extras["control_start_s"] == pytest.approx(
+            run.first_contact_s + delay, abs=0.003
+        )
+        energies.append(run.energy.total_mj)
+    assert energies[0] < energies[1] < energies[2]
+
+
+def test_result_json_records_estimate_plan_and_energy_split(ff_runs):
+    data = ff_runs["stiff"].to_json()
+    est = data["estimate"]
+    assert est["method"] == "direct" and est["samples"] >= 5
+    assert est["k1"] == pytest.approx(STIFF, rel=0.1)
+    assert set(data["energy"]["by_actuator_mj"]) == {"x", "roll", "pitch"}
+    assert data["mode"] == "roll" and data["plan"]["mode"] == "roll"
+    assert len(data["plan"]["path"]["alpha_deg"]) == len(data["plan"]["path"]["x_m"])
+    assert math.isfinite(data["extras"]["tracking_error"]["roll_rms_deg"])
