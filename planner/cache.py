@@ -1,0 +1,72 @@
+"""The planner's only I/O: an on-disk npz cache of the k-independent geometry grid.
+
+Keyed by :meth:`planner.params.Geometry.key` and :meth:`planner.geometry.GridSpec.key` (and a
+format version), so a change of body, beams or grid never reads a stale file. Writes are atomic
+(temporary file, then rename), so concurrent workers never read a half-written file; a file that
+fails to load is rebuilt.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from planner.geometry import (
+    DEFAULT_DIRECTIONS,
+    DEFAULT_GEOMETRY,
+    DEFAULT_GRID,
+    GeometryGrid,
+    GridSpec,
+    build_geometry_grid,
+)
+from planner.params import Geometry
+
+FORMAT_VERSION = 1
+CACHE_ENV = "BEAMSENSE_CACHE_DIR"
+_ARRAYS = ("z_com", "theta_push", "cut", "in_reach")
+
+
+def default_cache_dir() -> Path:
+    """$BEAMSENSE_CACHE_DIR if set, else ~/.cache/beamsense."""
+    env = os.environ.get(CACHE_ENV)
+    return Path(env) if env else Path.home() / ".cache" / "beamsense"
+
+
+def cached_geometry_grid(
+    *,
+    geometry: Geometry = DEFAULT_GEOMETRY,
+    grid: GridSpec = DEFAULT_GRID,
+    cache_dir: str | os.PathLike[str] | None = None,
+    n_directions: int = DEFAULT_DIRECTIONS,
+) -> GeometryGrid:
+    """Load the geometry grid from the cache, or build it and store it there.
+
+    ``cache_dir`` defaults to :func:`default_cache_dir`. Returns the same arrays as
+    :func:`planner.geometry.build_geometry_grid` with ``geometry`` attached (the masses that eq 6
+    needs are not part of the key, so one file serves every mass).
+    """
+    folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    name = f"geometry-{geometry.key()}-{grid.key()}-d{n_directions}-v{FORMAT_VERSION}.npz"
+    path = folder / name
+    if path.exists():
+        try:
+            with np.load(path) as data:
+                arrays = {k: data[k] for k in _ARRAYS}
+            return GeometryGrid(geometry=geometry, grid=grid, **arrays)
+        except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+            pass  # unreadable or wrong shape: rebuild below and overwrite
+    built = build_geometry_grid(geometry=geometry, grid=grid, n_directions=n_directions)
+    folder.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".npz")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, **{k: getattr(built, k) for k in _ARRAYS})
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return built

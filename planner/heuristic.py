@@ -1,0 +1,154 @@
+"""The A* heuristic: minimax ("pass height") lower bounds on a coarse grid.
+
+Any path's cost (summed rises of eq 6) is at least the highest energy it climbs to minus its start
+energy. So h(node) = max(0, B(node) - E(node)), with B a lower bound of the highest energy on every
+path from the node to the target, is admissible; it is also consistent whenever
+B(u) <= max(E(u), B(v)) along each edge u -> v (then h(u) <= max(0, B(v) - E(u)) <= c(u, v) + h(v)).
+
+B here is a minimax level over blocks of 2 x 2 x 2 grid cells (block value = the lowest energy of
+its cells, so the coarse level never exceeds the fine one), computed exactly with a minimum
+spanning tree and a pointer-doubling sweep to a super node that stands for "done".
+
+The block energies relax the engagement flags: each cell takes the cheapest engagement feasible
+there (a beam must be engaged where it would cut the body, may be either where merely in reach,
+is upright out of reach). (A bound layered by engagement, keeping an engaged beam pressed until it
+leaves reach, was tried: computed from below it settles on a cycle between layers and gains
+nothing, and an exact directed minimax costs more than the search it would save.)
+
+Roll-mode searches also need the path to reach |alpha| >= threshold first: for nodes without that
+flag, B additionally includes the minimax level to the roll region and the lowest bound from it.
+Each ingredient satisfies B(u) <= max(E(u), B(v)), hence so does their maximum.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
+
+from planner.landscape import N_FLAGS, Landscape
+
+
+def coarse_shape(shape: tuple[int, int, int]) -> tuple[int, int, int]:
+    return (-(-shape[0] // 2), -(-shape[1] // 2), -(-shape[2] // 2))
+
+
+def coarse_index(shape: tuple[int, int, int]) -> np.ndarray:
+    """(n_cells,) the 2 x 2 x 2 block of each grid cell, C order."""
+    cs = coarse_shape(shape)
+    cx, ca, cb = np.meshgrid(*(np.arange(s) // 2 for s in shape), indexing="ij")
+    return ((cx * cs[1] + ca) * cs[2] + cb).ravel()
+
+
+def block_min(values: np.ndarray) -> np.ndarray:
+    """(nX, nA, nB) -> (n_blocks,) minimum over each 2 x 2 x 2 block (+inf padding)."""
+    cs = coarse_shape(values.shape)
+    padded = np.full(tuple(2 * c for c in cs), np.inf)
+    padded[: values.shape[0], : values.shape[1], : values.shape[2]] = values
+    return padded.reshape(cs[0], 2, cs[1], 2, cs[2], 2).min(axis=(1, 3, 5)).ravel()
+
+
+def _block_edges(cs: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray]:
+    idx = np.arange(cs[0] * cs[1] * cs[2]).reshape(cs)
+    rows, cols = [], []
+    for axis in range(3):
+        rows.append(np.take(idx, np.arange(cs[axis] - 1), axis=axis).ravel())
+        cols.append(np.take(idx, np.arange(1, cs[axis]), axis=axis).ravel())
+    return np.concatenate(rows), np.concatenate(cols)
+
+
+def minimax_to_sinks(
+    values: np.ndarray, cs: tuple[int, int, int], *, sinks: np.ndarray, weights: np.ndarray
+) -> np.ndarray:
+    """Minimax level from every block to "done" (n_blocks,), +inf where unreachable.
+
+    values: (n_blocks,) block energies (+inf = removed). A path ends through a sink block s with
+    terminal level weights[s] (several entries per block allowed: the lowest counts). The level of
+    a path is the max of its block values and its terminal weight.
+    """
+    n = values.size
+    term = np.full(n, np.inf)
+    np.minimum.at(term, sinks, weights)
+    term = np.maximum(term, values)
+    r, c = _block_edges(cs)
+    ok = np.isfinite(values[r]) & np.isfinite(values[c])
+    r, c = r[ok], c[ok]
+    s = np.flatnonzero(np.isfinite(term))
+    bound = np.full(n, np.inf)
+    if s.size == 0:
+        return bound
+    rows = np.concatenate([r, s])
+    cols = np.concatenate([c, np.full(s.size, n)])
+    w = np.concatenate([np.maximum(values[r], values[c]), term[s]])
+    # all weights are energies > 0 J, so none is dropped as an explicit zero by the MST
+    graph = sp.csr_matrix((w, (rows, cols)), shape=(n + 1, n + 1))
+    tree = minimum_spanning_tree(graph).tocsr()
+    order, pred = breadth_first_order(tree, n, directed=False, return_predecessors=True)
+    # level of the edge to the parent: vertex values, and the terminal weight on edges to "done"
+    level = np.full(n + 1, np.inf)
+    level[order] = np.append(values, -np.inf)[order]
+    to_done = pred[:n] == n
+    level[:n][to_done] = term[to_done]
+    anc = np.where(pred >= 0, pred, n)
+    anc[n] = n
+    level[n] = -np.inf
+    while True:  # max along the tree path to "done", by pointer doubling
+        np.maximum(level, level[anc], out=level)
+        nxt = anc[anc]
+        if np.array_equal(nxt, anc):
+            break
+        anc = nxt
+    bound[:] = level[:n]
+    return bound
+
+
+def relaxed_energy(landscape: Landscape, *, allowed: np.ndarray) -> np.ndarray:
+    """(nX, nA, nB) J: the lowest E over the engagements feasible in each cell, +inf where not
+    allowed."""
+    geo = landscape.geometry_grid
+    best = np.full(landscape.grid.shape, np.inf)
+    for f in range(N_FLAGS):
+        ok = allowed.copy()
+        for i in range(2):
+            ok &= geo.in_reach[i] if (f >> i) & 1 else ~geo.cut[i]
+        np.minimum(best, np.where(ok, landscape.energy[f], np.inf), out=best)
+    return best
+
+
+def relaxed_bounds(landscape: Landscape, *, allowed: np.ndarray, target_cell: int) -> np.ndarray:
+    """(n_blocks,) J: the minimax level to the target over the relaxed block energies.
+
+    allowed: (nX, nA, nB) bool states the search may visit; target_cell: flat index.
+    """
+    shape = landscape.grid.shape
+    layer = relaxed_energy(landscape, allowed=allowed)
+    t_e = layer.ravel()[target_cell]
+    if not np.isfinite(t_e):
+        raise ValueError(f"the target cell {target_cell} is not an allowed state")
+    return minimax_to_sinks(
+        block_min(layer),
+        coarse_shape(shape),
+        sinks=np.array([coarse_index(shape)[target_cell]]),
+        weights=np.array([t_e]),
+    )
+
+
+def roll_entry_bounds(
+    landscape: Landscape, *, allowed: np.ndarray, region: np.ndarray, bounds: np.ndarray
+) -> np.ndarray:
+    """(n_blocks,) J: for nodes that have yet to reach the roll region, the max of the minimax
+    level to the region (layer-0 energies) and the lowest layer-0 bound inside it.
+
+    region: (nX, nA, nB) bool, the states with |alpha| >= threshold; bounds: relaxed_bounds().
+    """
+    shape = landscape.grid.shape
+    cs = coarse_shape(shape)
+    coarse = coarse_index(shape)
+    layer = relaxed_energy(landscape, allowed=allowed)
+    values = block_min(layer)
+    cells = np.flatnonzero(region.ravel() & np.isfinite(layer.ravel()))
+    if cells.size == 0:
+        return np.full(values.size, np.inf)
+    to_region = minimax_to_sinks(values, cs, sinks=coarse[cells], weights=layer.ravel()[cells])
+    from_region = float(np.min(bounds[coarse[cells]]))
+    return np.maximum(to_region, from_region)
