@@ -114,7 +114,8 @@ def _print_summary(result) -> None:
         f"outcome       {result.outcome}: {result.reason}",
         f"energy        {e.total_mj:.1f} mJ  (X {e.x_mj:.1f}, roll {e.roll_mj:.1f}, "
         f"pitch {e.pitch_mj:.1f})",
-        f"peak force    {s['peak_contact_force_n']:.3f} N",
+        f"peak force    {s['peak_contact_force_n']:.3f} N "
+        f"(resistive, against X: {s['peak_resistive_force_n']:.3f} N)",
         f"pitch range   {s['pitch_min_deg']:.1f} .. {s['pitch_max_deg']:.1f} deg",
         f"roll range    {s['roll_min_deg']:.1f} .. {s['roll_max_deg']:.1f} deg",
     ]

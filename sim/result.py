@@ -91,6 +91,8 @@ class RunResult:
             "wall_s": self.wall_s,
             "first_contact_s": self.first_contact_s,
             "peak_contact_force_n": float(np.max(s["contact_force_n"], initial=0.0)),
+            # the beams' force against the direction of travel (the paper's "resistive force")
+            "peak_resistive_force_n": float(np.max(-s["force_total_n"][:, 0], initial=0.0)),
             "pitch_min_deg": math.degrees(float(np.min(s["pitch_rad"], initial=0.0))),
             "pitch_max_deg": math.degrees(float(np.max(s["pitch_rad"], initial=0.0))),
             "roll_min_deg": math.degrees(float(np.min(s["roll_rad"], initial=0.0))),
