@@ -37,9 +37,9 @@ def default_cache_dir() -> Path:
 
 
 def cached_geometry_grid(
-    *,
     geometry: Geometry = DEFAULT_GEOMETRY,
     grid: GridSpec = DEFAULT_GRID,
+    *,
     cache_dir: str | os.PathLike[str] | None = None,
     n_directions: int = DEFAULT_DIRECTIONS,
 ) -> GeometryGrid:

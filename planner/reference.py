@@ -1,0 +1,78 @@
+"""Plan -> reference trajectory q_d(t) = (X_d, alpha_d, beta_d) (paper sections 2.6-2.7).
+
+A planned path is a staircase on the grid: each step moves X, alpha or beta alone, and X need not
+be monotone (a path may back off). The path is therefore timed by its arc length, not by X: each
+step's arc is |dX| for an X step and ``length_per_radian`` |d angle| for a roll or pitch step
+(default: one grid step of either kind is one X step of arc, 2 mm per 2 deg), and the arc is
+travelled at the forward speed v_X = 0.05 m/s. So on X steps the reference moves forward at v_X,
+an orientation step takes as long as an X step, and a backward X step takes its time like any
+other. The reference starts at the body's actual X at control start (the path starts at the
+nearest grid state) and, after the path's end (the target), keeps X moving at v_X with the final
+orientation held, so the body carries on past the beams.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from planner.search import Plan
+
+FORWARD_SPEED = 0.05  # m/s, v_X (paper section 2.3)
+DEFAULT_LENGTH_PER_RADIAN = 0.002 / math.radians(2.0)  # m of arc per rad: one grid step each
+
+
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """A piecewise-linear q_d(t). ``t`` (n,) s increasing; ``x`` m, ``alpha``, ``beta`` rad (n,).
+
+    Before ``t[0]`` it holds the first state; after ``t[-1]`` X continues at ``speed`` and the
+    angles hold.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    alpha: np.ndarray
+    beta: np.ndarray
+    speed: float
+
+    def __call__(self, t: float | np.ndarray) -> np.ndarray:
+        """q_d at time(s) t: shape (3,) for a scalar, (n, 3) for an array; (X m, alpha, beta rad)."""
+        tt = np.asarray(t, float)
+        x = np.interp(tt, self.t, self.x) + self.speed * np.maximum(tt - self.t[-1], 0.0)
+        out = np.stack(
+            [x, np.interp(tt, self.t, self.alpha), np.interp(tt, self.t, self.beta)], axis=-1
+        )
+        return out
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+
+def plan_reference(
+    plan: Plan,
+    *,
+    t_start: float,
+    x_start: float,
+    speed: float = FORWARD_SPEED,
+    length_per_radian: float = DEFAULT_LENGTH_PER_RADIAN,
+) -> Reference:
+    """Time ``plan``'s path by arc length at ``speed`` from (t_start, x_start) (module docstring)."""
+    for name, v in (("speed", speed), ("length_per_radian", length_per_radian)):
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} must be finite and > 0, got {v!r}")
+    if not (math.isfinite(t_start) and math.isfinite(x_start)):
+        raise ValueError(f"t_start and x_start must be finite, got {t_start!r}, {x_start!r}")
+    s = plan.states
+    x = np.concatenate([[x_start], s[:, 0]])
+    alpha = np.concatenate([[s[0, 1]], s[:, 1]])
+    beta = np.concatenate([[s[0, 2]], s[:, 2]])
+    step = np.abs(np.diff(x)) + length_per_radian * (np.abs(np.diff(alpha)) + np.abs(np.diff(beta)))
+    keep = np.concatenate([[True], step > 0])  # drop zero-length steps (t must increase)
+    arc = np.concatenate([[0.0], np.cumsum(step)])[keep]
+    return Reference(
+        t=t_start + arc / speed, x=x[keep], alpha=alpha[keep], beta=beta[keep], speed=speed
+    )
