@@ -1,0 +1,207 @@
+"""A* on the PE landscape graph against scipy's Dijkstra on the same graph, the heuristic against
+true distances, modes, plans and the reference trajectory."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.sparse.csgraph import dijkstra
+
+from planner.cache import cached_geometry_grid
+from planner.geometry import GridSpec, build_geometry_grid, update_engagement
+from planner.landscape import build_landscape
+from planner.params import Geometry
+from planner.reference import FORWARD_SPEED, plan_reference
+from planner.search import (
+    ROLL_MODE_THRESHOLD,
+    astar,
+    build_csgraph,
+    build_problem,
+    dijkstra_cost,
+    plan_path,
+    start_node,
+)
+
+GEO = Geometry()
+COARSE = GridSpec.from_degrees(x_step=0.01, angle_step_deg=10.0)
+
+
+@pytest.fixture(scope="module")
+def coarse():
+    return build_geometry_grid(geometry=GEO, grid=COARSE)
+
+
+@pytest.fixture(scope="session")
+def full(tmp_path_factory):
+    # one cold build per session, shared by every module through the session's base temp dir
+    return cached_geometry_grid(GEO, GridSpec(), cache_dir=tmp_path_factory.getbasetemp() / "geo")
+
+
+def grid_states(grid: GridSpec, rng: np.random.Generator, n: int):
+    for _ in range(n):
+        yield (
+            float(rng.choice(grid.x)),
+            float(rng.choice(grid.alpha)),
+            float(rng.choice(grid.beta)),
+            (bool(rng.integers(2)), bool(rng.integers(2))),
+        )
+
+
+@settings(
+    max_examples=10, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    k1=st.floats(0.005, 1.0),
+    k2=st.floats(0.005, 1.0),
+    mode=st.sampled_from([None, "pitch", "roll"]),
+    seed=st.integers(0, 2**16),
+)
+def test_astar_cost_equals_dijkstra_coarse(coarse, k1, k2, mode, seed):
+    problem = build_problem(build_landscape(coarse, k1=k1, k2=k2), mode=mode)
+    graph = build_csgraph(problem)
+    rng = np.random.default_rng(seed)
+    for x, alpha, beta, engaged in grid_states(COARSE, rng, 3):
+        if mode == "pitch" and abs(alpha) >= ROLL_MODE_THRESHOLD - 1e-9:
+            alpha = 0.0
+        start = start_node(problem, x=x, alpha=alpha, beta=beta, engaged=engaged)
+        expect, reached, _ = dijkstra_cost(problem, graph, start=start)
+        if not math.isfinite(expect):
+            with pytest.raises(ValueError, match="no path"):
+                astar(problem, x=x, alpha=alpha, beta=beta, engaged=engaged)
+            continue
+        plan = astar(problem, x=x, alpha=alpha, beta=beta, engaged=engaged)
+        assert plan.cost == pytest.approx(expect, abs=1e-9)
+        assert plan.edge_costs.sum() == pytest.approx(plan.cost, abs=1e-12)
+        assert plan.expanded <= problem.n_nodes
+
+
+def test_astar_cost_equals_dijkstra_full_grid(full):
+    problem = build_problem(build_landscape(full, k1=0.2, k2=0.2))
+    graph = build_csgraph(problem)
+    for x, engaged in ((-0.12, None), (-0.09, (True, True))):
+        start = start_node(problem, x=x, alpha=0.0, beta=0.0, engaged=engaged)
+        expect, reached, _ = dijkstra_cost(problem, graph, start=start)
+        plan = astar(problem, x=x, alpha=0.0, beta=0.0, engaged=engaged)
+        assert plan.cost == pytest.approx(expect, abs=1e-9)
+        assert plan.expanded < reached  # A* expands fewer nodes than Dijkstra settles
+
+
+@pytest.mark.parametrize(
+    ("k1", "k2", "mode"),
+    [(0.01, 0.01, None), (0.3, 0.05, None), (0.2, 0.2, "roll"), (0.02, 0.02, "pitch")],
+)
+def test_heuristic_never_overestimates_and_is_consistent(coarse, k1, k2, mode):
+    problem = build_problem(build_landscape(coarse, k1=k1, k2=k2), mode=mode)
+    graph = build_csgraph(problem)
+    to_target = dijkstra(
+        graph.T.tocsr(), directed=True, indices=problem.target_nodes(), min_only=True
+    )
+    nodes = np.arange(problem.n_nodes)
+    h = problem.heuristic(nodes)
+    # only flag combinations a path can arrive with (a start is normalised to one of them)
+    cells, flags = nodes % problem.n_cells, nodes // problem.n_cells
+    feasible = flags == (problem.set_bits[cells] | (flags & problem.keep_bits[cells]))
+    feasible &= problem.allowed[cells]
+    finite = np.isfinite(to_target) & feasible
+    assert finite.sum() > 1000
+    assert np.all(h[finite] <= to_target[finite] + 1e-12)
+    climbing = finite & (to_target > 1e-6)
+    assert h[climbing].sum() > 0.02 * to_target[climbing].sum()  # not the trivial h = 0
+    pos, heads, costs = problem.successors(nodes[feasible])
+    hu, hv = h[feasible][pos], h[heads]
+    ok = np.isfinite(hu)
+    assert np.all(hu[ok] <= costs[ok] + hv[ok] + 1e-12)
+
+
+def test_planner_picks_pitch_for_flimsy_and_roll_for_stiff(full):
+    flimsy = plan_path(build_landscape(full, k1=0.01, k2=0.01), x=-0.12, alpha=0.0, beta=0.0)
+    stiff = plan_path(build_landscape(full, k1=0.2, k2=0.2), x=-0.12, alpha=0.0, beta=0.0)
+    assert flimsy.mode == "pitch" and flimsy.peak_roll < ROLL_MODE_THRESHOLD
+    assert stiff.mode == "roll" and stiff.peak_roll >= ROLL_MODE_THRESHOLD
+    assert flimsy.engaged.any() and not stiff.engaged.any()  # pushed over vs rolled through
+    assert flimsy.cost < stiff.cost
+    for plan in (flimsy, stiff):
+        np.testing.assert_allclose(plan.states[-1], [0.1, 0.0, 0.0], atol=1e-12)
+        np.testing.assert_allclose(plan.states[0], [-0.12, 0.0, 0.0], atol=1e-12)
+
+
+def assert_consistent_path(plan, geometry_grid, start_engaged):
+    grid = geometry_grid.grid
+    steps = np.abs(np.diff(plan.states, axis=0)) / [grid.x_step, grid.alpha_step, grid.beta_step]
+    np.testing.assert_allclose(
+        np.sort(steps, axis=1), np.tile([0, 0, 1], (len(steps), 1)), atol=1e-9
+    )
+    # flags follow the engagement rule from state to state
+    flags = np.array(start_engaged, bool)
+    for i, s in enumerate(plan.states):
+        ix, ia, ib = grid.index(x=s[0], alpha=s[1], beta=s[2])
+        flags = update_engagement(
+            flags,
+            cut=geometry_grid.cut[:, ix, ia, ib],
+            in_reach=geometry_grid.in_reach[:, ix, ia, ib],
+        )
+        np.testing.assert_array_equal(plan.engaged[i], flags)
+    assert plan.cost == pytest.approx(np.maximum(np.diff(plan.energy), 0).sum(), abs=1e-12)
+
+
+def test_unequal_beams_give_a_consistent_plan(full):
+    land = build_landscape(full, k1=0.01, k2=0.2)
+    plan = plan_path(land, x=-0.1, alpha=0.0, beta=0.0, engaged=(True, True))
+    assert_consistent_path(plan, full, (True, True))
+    # the energies along the path are the landscape's at those states and flags
+    for s, e, fl in zip(plan.states, plan.energy, plan.engaged, strict=True):
+        ix, ia, ib = full.grid.index(x=s[0], alpha=s[1], beta=s[2])
+        assert land.energy[int(fl[0]) + 2 * int(fl[1]), ix, ia, ib] == e
+    mirrored = plan_path(
+        build_landscape(full, k1=0.2, k2=0.01), x=-0.1, alpha=0.0, beta=0.0, engaged=(True, True)
+    )
+    assert mirrored.cost == pytest.approx(plan.cost, rel=1e-6)  # mirror symmetry of the beams
+
+
+def test_mode_constrained_searches(coarse):
+    land = build_landscape(coarse, k1=0.05, k2=0.05)
+    free = plan_path(land, x=-0.12, alpha=0.0, beta=0.0)
+    pitch = plan_path(land, x=-0.12, alpha=0.0, beta=0.0, mode="pitch")
+    roll = plan_path(land, x=-0.12, alpha=0.0, beta=0.0, mode="roll")
+    assert pitch.mode == "pitch" and roll.mode == "roll"
+    assert free.cost == pytest.approx(min(pitch.cost, roll.cost), abs=1e-12)
+    assert_consistent_path(pitch, coarse, (False, False))
+    assert_consistent_path(roll, coarse, (False, False))
+    with pytest.raises(ValueError, match="outside the pitch"):
+        plan_path(land, x=-0.12, alpha=math.radians(40), beta=0.0, mode="pitch")
+
+
+def test_plan_to_dict_is_json(coarse):
+    plan = plan_path(build_landscape(coarse, k1=0.2, k2=0.2), x=-0.12, alpha=0.0, beta=0.0)
+    d = json.loads(json.dumps(plan.to_dict()))
+    assert d["predicted_cost_mj"] == pytest.approx(plan.cost_mj)
+    assert len(d["path"]["x_m"]) == len(plan.states) and d["mode"] == plan.mode
+
+
+def test_reference_trajectory(coarse):
+    plan = plan_path(build_landscape(coarse, k1=0.2, k2=0.2), x=-0.12, alpha=0.0, beta=0.0)
+    ref = plan_reference(plan, t_start=1.5, x_start=-0.1234)
+    assert ref.t[0] == 1.5 and np.all(np.diff(ref.t) > 0)
+    np.testing.assert_allclose(ref(1.5), [-0.1234, 0.0, 0.0])
+    # every grid state of the path is visited, in order
+    for s in plan.states:
+        hit = np.flatnonzero(
+            np.all(np.isclose(np.stack([ref.x, ref.alpha, ref.beta], 1), s), axis=1)
+        )
+        assert hit.size > 0
+    # on X-only segments the reference moves at the forward speed
+    dx, dt = np.diff(ref.x), np.diff(ref.t)
+    x_only = (np.diff(ref.alpha) == 0) & (np.diff(ref.beta) == 0) & (dx != 0)
+    np.testing.assert_allclose(np.abs(dx[x_only]) / dt[x_only], FORWARD_SPEED)
+    # after the target X keeps going and the orientation holds
+    end = ref(ref.t[-1] + 2.0)
+    assert end[0] == pytest.approx(ref.x[-1] + 2.0 * FORWARD_SPEED)
+    np.testing.assert_allclose(end[1:], [0.0, 0.0], atol=1e-12)
+    assert ref(np.array([1.0, 2.0])).shape == (2, 3)
+    with pytest.raises(ValueError, match="speed"):
+        plan_reference(plan, t_start=0.0, x_start=-0.12, speed=0.0)
