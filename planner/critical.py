@@ -19,11 +19,16 @@ Two values, side by side:
 
 The paper prints k0 = 0.146 N m/rad; :data:`PAPER_PRINTED_K0` holds it for comparison only and
 nothing here computes with it. With the parameters of DESIGN section 2 neither value comes near it:
-the closed form gives about 0.012 N m/rad (H = 0.075 m) and the landscape about 0.02 N m/rad. The
-numeric value is higher mainly because the roll barrier on the landscape is the full lift to the
-clearing roll (h_c (1 - cos 34 deg) = 1.7 mm, 16.8 mJ) rather than the similar-triangle 1.4 mm,
-and the pressed beams peak near 54 deg rather than acos(H / L) = 61 deg. Reaching 0.146 with the
-closed form would need H near 0.148 m (a pitch barrier angle of about 17 deg).
+the closed form gives 0.0119 N m/rad (H = 0.075 m) and the landscape 0.0185 N m/rad (bench/
+planner_speed.py). They differ in both barriers. Roll: on the landscape the barrier is the full
+CoM lift to the clearing roll on the 2 deg grid, h_c (1 - cos 34 deg) = 1.71 mm, i.e. 16.77 mJ,
+against the similar-triangle h_c (1 - d / (2 b)) = 1.38 mm (13.5 mJ). Pitch: the best pitch-mode
+path keeps the body level and its peak energy is at the target itself, X = 0.1 m, where both beams
+are still pressed under the body at 55.7 deg (they are released only once the body's slab section
+leaves their reach), against acos(H / L) = 61 deg in the closed form; the beams' own weight
+(1/2) m g L (cos theta - 1) lowers it a little further. Reaching 0.146 with the closed form would
+need H of about 0.148 m (a pitch barrier angle of about 17 deg), or a roll barrier twelve times
+higher; we found no reading of the paper's parameters that gives it.
 """
 
 from __future__ import annotations
