@@ -11,6 +11,9 @@ completion lost to a power cut is recovered by the lease machinery: the job simp
 
 from __future__ import annotations
 
+import random
+import sqlite3
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -36,7 +39,9 @@ def ensure_sqlite_dir(url: str) -> None:
         Path(parsed.database).expanduser().parent.mkdir(parents=True, exist_ok=True)
 
 
-def make_engine(url: str, *, synchronous: Synchronous = "FULL") -> Engine:
+def make_engine(
+    url: str, *, synchronous: Synchronous = "FULL", autocheckpoint_pages: int = 1000
+) -> Engine:
     if not is_sqlite(url):
         return create_engine(url, pool_pre_ping=True)
     ensure_sqlite_dir(url)
@@ -50,15 +55,41 @@ def make_engine(url: str, *, synchronous: Synchronous = "FULL") -> Engine:
         cursor.execute("PRAGMA journal_mode=WAL")
         cursor.execute(f"PRAGMA busy_timeout={BUSY_TIMEOUT_MS}")
         cursor.execute(f"PRAGMA synchronous={synchronous}")
+        cursor.execute(f"PRAGMA wal_autocheckpoint={int(autocheckpoint_pages)}")
         cursor.execute("PRAGMA foreign_keys=ON")
         cursor.close()
 
     @event.listens_for(engine, "begin")
     def _on_begin(conn) -> None:  # type: ignore[no-untyped-def]
-        mode = conn.get_execution_options().get("sqlite_begin", "DEFERRED")
-        conn.exec_driver_sql(f"BEGIN {mode}")
+        if conn.get_execution_options().get("sqlite_begin") == "IMMEDIATE":
+            begin_immediate(conn.connection.dbapi_connection)
+        else:
+            conn.exec_driver_sql("BEGIN")
 
     return engine
+
+
+def begin_immediate(dbapi_connection: sqlite3.Connection) -> None:
+    """BEGIN IMMEDIATE, waiting for the write lock in short, fine steps.
+
+    SQLite's own busy handler backs off in coarse steps (1, 2, 5, 10, 15, 20, 25 ... 100 ms), so a
+    writer that finds the lock held for 1 ms may sleep 50 ms. Writes here are short (a few ms), so
+    we poll in sub-millisecond to 2 ms steps instead, with the same overall timeout."""
+    deadline = time.monotonic() + BUSY_TIMEOUT_MS / 1000
+    delay = 0.0002
+    dbapi_connection.execute("PRAGMA busy_timeout=0")
+    try:
+        while True:
+            try:
+                dbapi_connection.execute("BEGIN IMMEDIATE")
+                return
+            except sqlite3.OperationalError as err:
+                if "locked" not in str(err) or time.monotonic() > deadline:
+                    raise
+            time.sleep(delay * (0.5 + random.random()))
+            delay = min(delay * 2, 0.002)
+    finally:
+        dbapi_connection.execute(f"PRAGMA busy_timeout={BUSY_TIMEOUT_MS}")
 
 
 @dataclass(frozen=True)
@@ -71,7 +102,11 @@ class Database:
 
     @classmethod
     def connect(cls, url: str, *, synchronous: Synchronous = "FULL") -> Database:
-        engine = make_engine(url, synchronous=synchronous)
+        # Checkpoints (copying the WAL back into the database file, with fsyncs) are left to the
+        # workers' connections where there are any: the API's threshold is 10x higher, so
+        # submissions rarely pay for one, and the WAL stays bounded even with no workers.
+        pages = 10_000 if synchronous == "FULL" else 1000
+        engine = make_engine(url, synchronous=synchronous, autocheckpoint_pages=pages)
         writer = engine.execution_options(sqlite_begin="IMMEDIATE")
         return cls(
             engine=engine,

@@ -16,6 +16,7 @@ Guarantees:
 
 from __future__ import annotations
 
+import functools
 import json
 import time
 import uuid
@@ -23,12 +24,10 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import func, insert, select, update
+from sqlalchemy import Float, bindparam, func, insert, select, update
 from sqlalchemy.orm import Session
 
 from app.models import Attempt, AttemptOutcome, Job, JobStatus, Result
-
-_NO_SYNC = {"synchronize_session": False}
 
 
 def new_id() -> str:
@@ -53,6 +52,11 @@ class Completion:
     summary: dict[str, Any] | None = None
     result_gzip: bytes | None = None
     result_size: int = 0
+
+
+JOBS = Job.__table__
+ATTEMPTS = Attempt.__table__
+RESULTS = Result.__table__
 
 
 def enqueue(
@@ -86,8 +90,98 @@ def enqueue(
             }
         )
     if rows:
-        session.execute(insert(Job), rows)
+        session.connection().execute(insert(JOBS), rows)
     return [r["id"] for r in rows]
+
+
+# The hot path (claim, heartbeat, complete) runs Core statements on the session's connection,
+# built once with bind parameters: the ORM unit of work and statement construction would
+# otherwise cost more than SQLite itself. The statements are immutable, so caching them is safe.
+@functools.cache
+def _claim_statement():  # type: ignore[no-untyped-def]
+    oldest = (
+        select(JOBS.c.id)
+        .where(JOBS.c.status == JobStatus.queued)
+        .order_by(JOBS.c.created_at, JOBS.c.seq)
+        .limit(1)
+        .scalar_subquery()
+    )
+    return (
+        update(JOBS)
+        .where(JOBS.c.id == oldest, JOBS.c.status == JobStatus.queued)
+        .values(
+            status=JobStatus.running,
+            lease_token=bindparam("token"),
+            lease_expires_at=bindparam("expires"),
+            attempts=JOBS.c.attempts + 1,
+            started_at=func.coalesce(JOBS.c.started_at, bindparam("now")),
+        )
+        .returning(JOBS.c.id, JOBS.c.config_json, JOBS.c.attempts)
+    )
+
+
+@functools.cache
+def _new_attempt_statement():  # type: ignore[no-untyped-def]
+    number = (
+        select(func.count() + 1)
+        .select_from(ATTEMPTS)
+        .where(ATTEMPTS.c.job_id == bindparam("job_id"))
+        .scalar_subquery()
+    )
+    return insert(ATTEMPTS).values(
+        id=bindparam("token"),
+        job_id=bindparam("job_id"),
+        number=number,
+        worker=bindparam("worker"),
+        started_at=bindparam("now"),
+        heartbeat_at=bindparam("now"),
+        outcome=AttemptOutcome.running,
+    )
+
+
+def _fenced(job_id: Any = None, token: Any = None):  # type: ignore[no-untyped-def]
+    """UPDATE jobs ... WHERE the given attempt still holds the lease (bind params by default)."""
+    return update(JOBS).where(
+        JOBS.c.id == (bindparam("job_id") if job_id is None else job_id),
+        JOBS.c.lease_token == (bindparam("token") if token is None else token),
+        JOBS.c.status == JobStatus.running,
+    )
+
+
+@functools.cache
+def _heartbeat_statements():  # type: ignore[no-untyped-def]
+    job = _fenced().values(
+        lease_expires_at=bindparam("expires"),
+        progress_s=func.coalesce(bindparam("progress", type_=Float), JOBS.c.progress_s),
+    )
+    attempt = update(ATTEMPTS).where(ATTEMPTS.c.id == bindparam("token"))
+    return job, attempt.values(heartbeat_at=bindparam("now"))
+
+
+@functools.cache
+def _complete_statement():  # type: ignore[no-untyped-def]
+    columns = ("outcome", "energy_mj", "sim_time_s", "wall_s", "mode", "summary_json", "error")
+    return _fenced().values(
+        status=bindparam("status"),
+        finished_at=bindparam("now"),
+        lease_expires_at=None,
+        progress_s=func.coalesce(bindparam("progress", type_=Float), JOBS.c.progress_s),
+        **{c: bindparam(f"v_{c}") for c in columns},
+    )
+
+
+@functools.cache
+def _end_attempt_statement():  # type: ignore[no-untyped-def]
+    return (
+        update(ATTEMPTS)
+        .where(ATTEMPTS.c.id == bindparam("token"), ATTEMPTS.c.outcome == AttemptOutcome.running)
+        .values(
+            outcome=bindparam("outcome"),
+            finished_at=bindparam("now"),
+            heartbeat_at=bindparam("now"),
+            error=bindparam("error"),
+        )
+    )
 
 
 def claim(
@@ -96,61 +190,26 @@ def claim(
     """Atomically take the oldest queued job under a lease, or return None if there is none."""
     now = time.time() if now is None else now
     token = new_id()
-    oldest = (
-        select(Job.id)
-        .where(Job.status == JobStatus.queued)
-        .order_by(Job.created_at, Job.seq)
-        .limit(1)
-        .scalar_subquery()
-    )
-    stmt = (
-        update(Job)
-        .where(Job.id == oldest, Job.status == JobStatus.queued)
-        .values(
-            status=JobStatus.running,
-            lease_token=token,
-            lease_expires_at=now + lease_s,
-            attempts=Job.attempts + 1,
-            started_at=func.coalesce(Job.started_at, now),
-        )
-        .returning(Job.id, Job.config_json, Job.attempts)
-        .execution_options(**_NO_SYNC)
-    )
-    row = session.execute(stmt).one_or_none()
+    conn = session.connection()
+    row = conn.execute(
+        _claim_statement(), {"token": token, "expires": now + lease_s, "now": now}
+    ).one_or_none()
     if row is None:
         return None
-    number = session.scalar(select(func.count()).where(Attempt.job_id == row.id)) or 0
-    session.add(
-        Attempt(
-            id=token,
-            job_id=row.id,
-            number=number + 1,
-            worker=worker,
-            started_at=now,
-            heartbeat_at=now,
-            outcome=AttemptOutcome.running,
-        )
+    conn.execute(
+        _new_attempt_statement(), {"token": token, "job_id": row.id, "worker": worker, "now": now}
     )
-    session.flush()
     return Claim(
         job_id=row.id, token=token, config=json.loads(row.config_json), attempt=row.attempts
-    )
-
-
-def _fenced(job_id: str, token: str):  # type: ignore[no-untyped-def]
-    return update(Job).where(
-        Job.id == job_id, Job.lease_token == token, Job.status == JobStatus.running
     )
 
 
 def _end_attempt(
     session: Session, token: str, outcome: AttemptOutcome, now: float, error: str | None = None
 ) -> None:
-    session.execute(
-        update(Attempt)
-        .where(Attempt.id == token, Attempt.outcome == AttemptOutcome.running)  # ends once
-        .values(outcome=outcome, finished_at=now, heartbeat_at=now, error=error)
-        .execution_options(**_NO_SYNC)
+    """Close a still-running attempt (an attempt ends once)."""
+    session.connection().execute(
+        _end_attempt_statement(), {"token": token, "outcome": outcome, "now": now, "error": error}
     )
 
 
@@ -164,28 +223,26 @@ def heartbeat(
 ) -> bool:
     """Extend the lease and record progress; False if the lease was lost (stop working on it)."""
     now = time.time() if now is None else now
-    values: dict[str, Any] = {"lease_expires_at": now + lease_s}
-    if progress_s is not None:
-        values["progress_s"] = progress_s
-    res = session.execute(
-        _fenced(claim.job_id, claim.token).values(**values).execution_options(**_NO_SYNC)
-    )
-    if res.rowcount != 1:
+    job, attempt = _heartbeat_statements()
+    conn = session.connection()
+    params = {"job_id": claim.job_id, "token": claim.token, "now": now}
+    if conn.execute(job, params | {"expires": now + lease_s, "progress": progress_s}).rowcount != 1:
         return False
-    session.execute(
-        update(Attempt)
-        .where(Attempt.id == claim.token)
-        .values(heartbeat_at=now)
-        .execution_options(**_NO_SYNC)
-    )
+    conn.execute(attempt, params)
     return True
 
 
 def should_stop(session: Session, claim: Claim) -> bool:
     """True if the job's cancellation was requested or this attempt no longer holds the lease."""
-    row = session.execute(
-        select(Job.cancel_requested, Job.lease_token, Job.status).where(Job.id == claim.job_id)
-    ).one_or_none()
+    row = (
+        session.connection()
+        .execute(
+            select(JOBS.c.cancel_requested, JOBS.c.lease_token, JOBS.c.status).where(
+                JOBS.c.id == claim.job_id
+            )
+        )
+        .one_or_none()
+    )
     if row is None:
         return True
     return bool(row.cancel_requested) or row.lease_token != claim.token or row.status != "running"
@@ -197,56 +254,49 @@ def complete(
     """Record the attempt's end and, if it still holds the lease, the job's. False if stale."""
     now = time.time() if now is None else now
     summary = completion.summary or {}
-    values: dict[str, Any] = {
+    params = {
+        "job_id": claim.job_id,
+        "token": claim.token,
         "status": completion.status,
-        "finished_at": now,
-        "lease_expires_at": None,
-        "error": completion.error,
+        "now": now,
+        "progress": summary.get("sim_time_s"),
+        "v_outcome": summary.get("outcome"),
+        "v_energy_mj": summary.get("energy_mj"),
+        "v_sim_time_s": summary.get("sim_time_s"),
+        "v_wall_s": summary.get("wall_s"),
+        "v_mode": summary.get("mode"),
+        "v_summary_json": json.dumps(summary) if completion.summary is not None else None,
+        "v_error": completion.error,
     }
-    if completion.summary is not None:
-        values.update(
-            outcome=summary.get("outcome"),
-            energy_mj=summary.get("energy_mj"),
-            sim_time_s=summary.get("sim_time_s"),
-            wall_s=summary.get("wall_s"),
-            mode=summary.get("mode"),
-            summary_json=json.dumps(summary),
-        )
-        if summary.get("sim_time_s") is not None:
-            values["progress_s"] = summary["sim_time_s"]
-    res = session.execute(
-        _fenced(claim.job_id, claim.token).values(**values).execution_options(**_NO_SYNC)
-    )
-    if res.rowcount != 1:
+    conn = session.connection()
+    if conn.execute(_complete_statement(), params).rowcount != 1:
         _end_attempt(session, claim.token, AttemptOutcome.stale, now, completion.error)
         return False
     if completion.result_gzip is not None:
-        session.add(
-            Result(
-                job_id=claim.job_id,
-                attempt_id=claim.token,
-                json_gzip=completion.result_gzip,
-                size_bytes=completion.result_size,
-                created_at=now,
-            )
+        conn.execute(
+            insert(RESULTS),
+            {
+                "job_id": claim.job_id,
+                "attempt_id": claim.token,
+                "json_gzip": completion.result_gzip,
+                "size_bytes": completion.result_size,
+                "created_at": now,
+            },
         )
     _end_attempt(session, claim.token, completion.outcome, now, completion.error)
-    session.flush()
     return True
 
 
 def release(session: Session, claim: Claim, *, now: float | None = None) -> bool:
     """Hand a job back to the queue (graceful shutdown); the attempt does not count."""
     now = time.time() if now is None else now
-    res = session.execute(
-        _fenced(claim.job_id, claim.token)
-        .values(
+    res = session.connection().execute(
+        _fenced(claim.job_id, claim.token).values(
             status=JobStatus.queued,
             lease_token=None,
             lease_expires_at=None,
-            attempts=Job.attempts - 1,
+            attempts=JOBS.c.attempts - 1,
         )
-        .execution_options(**_NO_SYNC)
     )
     released = res.rowcount == 1
     outcome = AttemptOutcome.released if released else AttemptOutcome.stale
@@ -263,10 +313,15 @@ class Expired:
 def requeue_expired(session: Session, *, now: float | None = None) -> list[Expired]:
     """Re-queue running jobs whose lease ran out; fail (or cancel) those out of attempts."""
     now = time.time() if now is None else now
-    rows = session.execute(
-        select(Job.id, Job.lease_token, Job.attempts, Job.max_attempts, Job.cancel_requested).where(
-            Job.status == JobStatus.running, Job.lease_expires_at < now
-        )
+    conn = session.connection()
+    rows = conn.execute(
+        select(
+            JOBS.c.id,
+            JOBS.c.lease_token,
+            JOBS.c.attempts,
+            JOBS.c.max_attempts,
+            JOBS.c.cancel_requested,
+        ).where(JOBS.c.status == JobStatus.running, JOBS.c.lease_expires_at < now)
     ).all()
     changed: list[Expired] = []
     for row in rows:
@@ -281,11 +336,8 @@ def requeue_expired(session: Session, *, now: float | None = None) -> list[Expir
             )
         else:
             values.update(status=JobStatus.queued, progress_s=0.0)
-        res = session.execute(
-            _fenced(row.id, row.lease_token)
-            .where(Job.lease_expires_at < now)
-            .values(**values)
-            .execution_options(**_NO_SYNC)
+        res = conn.execute(
+            _fenced(row.id, row.lease_token).where(JOBS.c.lease_expires_at < now).values(**values)
         )
         if res.rowcount == 1:
             _end_attempt(session, row.lease_token, AttemptOutcome.expired, now, "lease expired")
@@ -298,30 +350,25 @@ def request_cancel(session: Session, job_id: str, *, now: float | None = None) -
 
     Returns the job's status afterwards, or None if there is no such job."""
     now = time.time() if now is None else now
-    status = session.scalar(select(Job.status).where(Job.id == job_id))
+    conn = session.connection()
+    status = conn.execute(select(JOBS.c.status).where(JOBS.c.id == job_id)).scalar()
     if status is None:
         return None
     if status == JobStatus.queued:
-        session.execute(
-            update(Job)
-            .where(Job.id == job_id, Job.status == JobStatus.queued)
+        conn.execute(
+            update(JOBS)
+            .where(JOBS.c.id == job_id, JOBS.c.status == JobStatus.queued)
             .values(
                 status=JobStatus.cancelled,
                 cancel_requested=True,
                 finished_at=now,
                 error="cancelled",
             )
-            .execution_options(**_NO_SYNC)
         )
         return JobStatus.cancelled
     if status == JobStatus.running:
-        session.execute(
-            update(Job)
-            .where(Job.id == job_id)
-            .values(cancel_requested=True)
-            .execution_options(**_NO_SYNC)
-        )
-    return status
+        conn.execute(update(JOBS).where(JOBS.c.id == job_id).values(cancel_requested=True))
+    return JobStatus(status)
 
 
 def count_by_status(session: Session) -> dict[str, int]:

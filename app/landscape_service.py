@@ -15,9 +15,13 @@ class LandscapeService:
     def __init__(self) -> None:
         self._grid: Any = None
         self._lock = threading.Lock()
+        self._grid_lock = threading.Lock()
+        self._critical: dict[str, Any] | None = None
+        self._critical_error: str | None = None
+        self._critical_thread: threading.Thread | None = None
 
     def geometry_grid(self) -> Any:
-        with self._lock:
+        with self._grid_lock:
             if self._grid is None:
                 from planner.cache import cached_geometry_grid
 
@@ -32,27 +36,36 @@ class LandscapeService:
         return digest.to_dict()  # type: ignore[no-any-return]
 
     def critical_stiffness(self) -> dict[str, Any]:
-        """The paper's closed form k0 (section 2.5) and, if the planner provides it, the stiffness
-        at which the planned pitch- and roll-mode costs cross on the numeric landscape."""
-        from planner.params import BeamParams, BodyParams, critical_stiffness_closed_form
+        """The paper's closed form k0 (section 2.5) and the stiffness at which the planned pitch-
+        and roll-mode costs cross on the numeric landscape (planner.critical).
 
-        body = BodyParams()
-        out: dict[str, Any] = {
+        The crossing takes several seconds of A* searches, so the first request starts it in a
+        background thread and reports ``"numeric_status": "computing"``; later ones get the
+        value (computed once per process: it depends on the geometry only)."""
+        from planner.params import critical_stiffness_closed_form
+
+        with self._lock:
+            if self._critical is not None:
+                return {**self._critical, "numeric_status": "done"}
+            error = self._critical_error
+            if error is None and self._critical_thread is None:
+                self._critical_thread = threading.Thread(
+                    target=self._compute_critical, name="critical-stiffness", daemon=True
+                )
+                self._critical_thread.start()
+        return {
             "closed_form_n_m_per_rad": critical_stiffness_closed_form(),
-            "closed_form_height_m": body.centre_height - body.c,
-            "closed_form_height": "H = H_o - c, the level body's bottom",
-            "landscape_crossing_n_m_per_rad": None,
-            "beam_length_m": BeamParams().length,
+            "numeric_n_m_per_rad": None,
+            "numeric_status": "computing" if error is None else f"unavailable: {error}",
         }
+
+    def _compute_critical(self) -> None:
         try:
             critical = importlib.import_module("planner.critical")
-        except ImportError:
-            out["note"] = "planner.critical is not available; only the closed form is reported"
-            return out
-        crossing = getattr(critical, "landscape_critical_stiffness", None)
-        if crossing is None:
-            out["note"] = "planner.critical has no landscape_critical_stiffness()"
-            return out
-        value = crossing(self.geometry_grid())
-        out["landscape_crossing_n_m_per_rad"] = float(getattr(value, "k", value))
-        return out
+            value = critical.critical_stiffness(self.geometry_grid()).to_dict()
+        except Exception as err:  # reported in the response, never raised into a request
+            with self._lock:
+                self._critical_error = f"{type(err).__name__}: {err}"
+            return
+        with self._lock:
+            self._critical = value

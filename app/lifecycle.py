@@ -65,6 +65,7 @@ def make_executor(settings: Settings, db: Database, frame_sink: FrameSink | None
         heartbeat_s=settings.heartbeat_s,
         poll_s=settings.poll_s,
         frame_sink=frame_sink,
+        nice=settings.worker_nice,
     )
 
 

@@ -51,6 +51,7 @@ class Settings(BaseSettings):
     heartbeat_s: float = Field(2.0, gt=0, le=600)
     max_attempts: int = Field(3, ge=1, le=20)
     poll_s: float = Field(0.5, gt=0, le=60)
+    worker_nice: int = Field(10, ge=0, le=19)  # batch simulations yield the CPU to the API
     max_sweep_runs: int = Field(2000, ge=1, le=100_000)
     max_body_bytes: int = Field(1024 * 1024, ge=1024, le=64 * 1024 * 1024)
 

@@ -32,12 +32,12 @@ class Reaper(threading.Thread):
         self.db = db
         self.interval_s = interval_s
         self.on_requeue = on_requeue
-        self._stop = threading.Event()
+        self._halt = threading.Event()
 
     def run(self) -> None:
-        while not self._stop.is_set():
+        while not self._halt.is_set():
             self.reap_once()
-            self._stop.wait(self.interval_s)
+            self._halt.wait(self.interval_s)
 
     def reap_once(self) -> int:
         try:
@@ -53,7 +53,7 @@ class Reaper(threading.Thread):
         return len(changed)
 
     def stop(self) -> None:
-        self._stop.set()
+        self._halt.set()
         self.join(timeout=5)
 
 

@@ -7,6 +7,7 @@ a worker process that died (e.g. SIGKILL) so the pool stays at N.
 
 from __future__ import annotations
 
+import gc
 import logging
 import multiprocessing as mp
 import os
@@ -30,6 +31,8 @@ class _Slot:
     index: int
     process: Any
     frames: Any
+    started: float = 0.0
+    quick_deaths: int = 0  # consecutive deaths soon after start: back off before respawning
 
     @property
     def name(self) -> str:
@@ -48,6 +51,7 @@ class LocalExecutor:
         poll_s: float,
         frame_sink: FrameSink | None = None,
         runner: str = DEFAULT_RUNNER,
+        nice: int = 10,
     ):
         self.db = db
         self.database_url = database_url
@@ -55,6 +59,7 @@ class LocalExecutor:
         self.lease_s, self.heartbeat_s, self.poll_s = lease_s, heartbeat_s, poll_s
         self.frame_sink = frame_sink
         self.runner = runner
+        self.nice = nice
         self.ctx = mp.get_context("spawn")
         self.stop_event = self.ctx.Event()
         self.wake = self.ctx.RawValue("Q", 0)  # lock-free: a killed worker cannot wedge it
@@ -98,6 +103,12 @@ class LocalExecutor:
         for slot in self._slots:
             slot.frames.close()
             slot.frames.cancel_join_thread()
+        # Drop the queues and events now, so their named semaphores are unlinked here rather
+        # than reported as leaked by the resource tracker at exit.
+        with self._slots_lock:
+            self._slots = []
+        self.stop_event = None  # type: ignore[assignment]
+        gc.collect()
 
     def notify(self) -> None:
         with self._wake_lock:
@@ -122,6 +133,7 @@ class LocalExecutor:
             poll_s=self.poll_s,
             parent_pid=os.getpid(),
             runner=self.runner,
+            nice=self.nice,
         )
         process = self.ctx.Process(
             target=worker_main,
@@ -130,20 +142,32 @@ class LocalExecutor:
             daemon=True,
         )
         process.start()
-        return _Slot(index=index, process=process, frames=frames or _NoQueue())
+        return _Slot(
+            index=index, process=process, frames=frames or _NoQueue(), started=time.monotonic()
+        )
 
     def _supervise(self) -> None:
-        """Restart dead workers; their jobs come back through the reaper when the lease expires."""
+        """Restart dead workers; their jobs come back through the reaper when the lease expires.
+
+        A worker that keeps dying right after start (a broken install) is restarted with an
+        exponential back-off (up to a minute) instead of in a tight loop."""
         while not self._stopping.wait(0.5):
+            now = time.monotonic()
             with self._slots_lock:
                 for i, slot in enumerate(self._slots):
-                    if not slot.process.is_alive() and not self._stopping.is_set():
-                        log.warning(
-                            "worker %s exited with %s; restarting", slot.name, slot.process.exitcode
-                        )
-                        slot.frames.close()
-                        self._slots[i] = self._spawn(slot.index)
-                        self.restarts += 1
+                    if slot.process.is_alive() or self._stopping.is_set():
+                        continue
+                    quick = now - slot.started < 10
+                    deaths = slot.quick_deaths + 1 if quick else 0
+                    if quick and now - slot.started < min(60.0, 2.0**deaths):
+                        continue  # not yet: wait out the back-off
+                    log.warning(
+                        "worker %s exited with %s; restarting", slot.name, slot.process.exitcode
+                    )
+                    slot.frames.close()
+                    self._slots[i] = self._spawn(slot.index)
+                    self._slots[i].quick_deaths = deaths
+                    self.restarts += 1
 
     def _drain_frames(self) -> None:
         if self.frame_sink is None:

@@ -41,6 +41,7 @@ class WorkerSpec:
     poll_s: float
     parent_pid: int
     runner: str = DEFAULT_RUNNER
+    nice: int = 10
 
 
 class Heartbeat(threading.Thread):
@@ -187,5 +188,9 @@ def worker_main(spec: WorkerSpec, stop: Any, wake: Any, frames: Any) -> None:
     # One simulation per core: keep BLAS from oversubscribing.
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
+    # Simulations are batch work: let the API process (same cores) answer requests first.
+    if spec.nice:
+        with contextlib.suppress(OSError):
+            os.nice(spec.nice)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     Worker(spec, stop=stop, wake=wake, frames=frames).serve_forever()

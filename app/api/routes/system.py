@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from importlib import metadata
 from typing import Any
 
@@ -21,6 +22,21 @@ def _version(name: str) -> str:
         return "unknown"
 
 
+@functools.cache
+def software_versions() -> dict[str, Any]:
+    """Looked up once: installed versions do not change while the process runs."""
+    from sim.result import SCHEMA_VERSION
+
+    return {
+        "beamsense": _version("beamsense"),
+        "api": "1",
+        "result_schema_version": SCHEMA_VERSION,
+        "mujoco": _version("mujoco"),
+        "fastapi": _version("fastapi"),
+        "sqlalchemy": _version("sqlalchemy"),
+    }
+
+
 @router.get("/health")
 def health(session: SessionDep, services: ServicesDep) -> dict[str, Any]:
     """Database reachable, queue depth by status, executor and worker processes (with pids)."""
@@ -37,13 +53,5 @@ def health(session: SessionDep, services: ServicesDep) -> dict[str, Any]:
 
 @router.get("/version")
 def version() -> dict[str, Any]:
-    from sim.result import SCHEMA_VERSION
-
-    return {
-        "beamsense": _version("beamsense"),
-        "api": "1",
-        "result_schema_version": SCHEMA_VERSION,
-        "mujoco": _version("mujoco"),
-        "fastapi": _version("fastapi"),
-        "sqlalchemy": _version("sqlalchemy"),
-    }
+    """Software versions of this server and the result schema version it writes."""
+    return software_versions()

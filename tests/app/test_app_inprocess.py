@@ -1,0 +1,191 @@
+"""The app in-process (TestClient runs the real lifespan): settings, auth, docs, studies, viewer."""
+
+from __future__ import annotations
+
+import importlib.util
+import time
+
+import pytest
+from fastapi.testclient import TestClient
+from live_server import free_port, wait_for
+from pydantic import ValidationError
+
+from app.main import create_app
+from app.settings import Settings
+
+TOKEN = "t" * 24
+
+
+def _settings(db_url: str, **kw) -> Settings:
+    base = {"database_url": db_url, "workers": 0, "viewer_enabled": False, "port": free_port()}
+    return Settings(**(base | kw))
+
+
+@pytest.mark.parametrize(
+    ("kw", "text"),
+    [
+        ({"host": "0.0.0.0"}, "not a loopback address"),
+        ({"api_token": "short"}, "at least 16 characters"),
+        ({"port": 9000, "viewer_port": 9000}, "must differ"),
+        ({"executor": "dask"}, "BEAMSENSE_DASK_SCHEDULER"),
+        ({"lease_s": 1, "heartbeat_s": 1}, "at least twice"),
+        ({"workers": -1}, "greater than or equal to 0"),
+        ({"database_url": "beamsense.db"}, "SQLAlchemy URL"),
+        ({"executor": "threads"}, "'local' or 'dask'"),
+    ],
+)
+def test_settings_refuse_unsafe_values(kw, text):
+    with pytest.raises(ValidationError, match=text):
+        Settings(**kw)
+
+
+def test_settings_from_environment(monkeypatch):
+    for var in ("BEAMSENSE_DATABASE_URL", "DATABASE_URL"):
+        monkeypatch.delenv(var, raising=False)
+    monkeypatch.setenv("DATABASE_URL", "sqlite:////tmp/fallback.db")
+    monkeypatch.setenv("BEAMSENSE_PORT", "8123")
+    monkeypatch.setenv("BEAMSENSE_HOST", "0.0.0.0")
+    monkeypatch.setenv("BEAMSENSE_API_TOKEN", TOKEN)
+    s = Settings()
+    assert (s.database_url, s.port, s.host) == ("sqlite:////tmp/fallback.db", 8123, "0.0.0.0")
+    monkeypatch.setenv("BEAMSENSE_DATABASE_URL", "sqlite:////tmp/preferred.db")
+    assert Settings().database_url == "sqlite:////tmp/preferred.db"
+    assert Settings().workers >= 1 and Settings().executor == "local"
+
+
+def test_token_guards_writes_only(db_url):
+    with TestClient(create_app(_settings(db_url, api_token=TOKEN))) as client:
+        r = client.post("/api/runs", json={})
+        assert r.status_code == 401 and "Bearer" in r.json()["detail"][0]["message"]
+        assert r.headers["www-authenticate"] == "Bearer"
+        wrong = client.post("/api/runs", json={}, headers={"Authorization": "Bearer nope"})
+        assert wrong.status_code == 401
+        ok = client.post("/api/runs", json={}, headers={"Authorization": f"Bearer {TOKEN}"})
+        assert ok.status_code == 202
+        assert client.get("/api/runs").json()["count"] == 1  # reads stay open
+
+
+def test_docs_are_served_offline(db_url):
+    with TestClient(create_app(_settings(db_url))) as client:
+        html = client.get("/docs").text
+        assert "/docs-assets/swagger-ui-bundle.js" in html and "/docs-assets/swagger-ui.css" in html
+        assert "cdn" not in html.lower()
+        js = client.get("/docs-assets/swagger-ui-bundle.js")
+        assert js.status_code == 200 and len(js.content) > 100_000
+        assert client.get("/docs-assets/swagger-ui.css").status_code == 200
+        redoc = client.get("/redoc").text
+        assert "/docs-assets/redoc.standalone.js" in redoc and "fonts.googleapis" not in redoc
+        schema = client.get("/openapi.json").json()
+        k1 = schema["components"]["schemas"]["BeamsConfigIn"]["properties"]["k1"]
+        assert (k1["minimum"], k1["maximum"]) == (0.001, 5.0)  # from sim.config.BOUNDS
+        assert client.get("/api/version").json()["result_schema_version"] == 1
+
+
+def test_listing_filters_and_pages(db_url):
+    with TestClient(create_app(_settings(db_url))) as client:
+        for strategy in ["push", "push", "push_limited", "push", "push_limited"]:
+            assert client.post("/api/runs", json={"strategy": strategy}).status_code == 202
+        page = client.get("/api/runs", params={"limit": 2}).json()
+        assert page["count"] == 5 and len(page["data"]) == 2 and page["links"]["next"]
+        assert "config" not in page["data"][0]
+        last = client.get("/api/runs", params={"limit": 2, "offset": 4}).json()
+        assert len(last["data"]) == 1 and last["links"]["next"] is None
+        seen = {r["id"] for r in page["data"]} | {r["id"] for r in last["data"]}
+        assert len(seen) == 3
+        limited = client.get("/api/runs", params={"strategy": "push_limited"}).json()
+        assert limited["count"] == 2
+        assert all(r["strategy"] == "push_limited" for r in limited["data"])
+        assert client.get("/api/runs", params={"status": "queued"}).json()["count"] == 5
+        run_id = page["data"][0]["id"]
+        cancelled = client.post(f"/api/runs/{run_id}/cancel").json()
+        assert cancelled["status"] == "cancelled"  # queued: cancelled at once
+        assert client.get("/api/runs", params={"status": "cancelled"}).json()["count"] == 1
+        assert client.get(f"/api/runs/{run_id}/result").status_code == 409
+
+
+@pytest.mark.skipif(importlib.util.find_spec("sim.studies") is None, reason="sim.studies missing")
+def test_named_study_sweep(db_url):
+    from sim.studies import study_configs, study_names
+
+    name = study_names()[0]
+    with TestClient(create_app(_settings(db_url))) as client:
+        r = client.post("/api/sweeps", json={"study": name})
+        assert r.status_code == 202, r.text
+        sweep = r.json()
+        assert sweep["n_runs"] == len(study_configs(name))
+        body = client.get(f"/api/sweeps/{sweep['id']}").json()
+        assert body["kind"] == "study" and body["progress"]["counts"]["queued"] == sweep["n_runs"]
+        first = client.get(f"/api/runs/{sweep['run_ids'][0]}").json()
+        assert first["config"] == study_configs(name)[0].to_dict()
+        cancel = client.post(f"/api/sweeps/{sweep['id']}/cancel").json()
+        assert cancel["cancelled_queued"] == sweep["n_runs"]
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("planner.landscape") is None, reason="planner.landscape missing"
+)
+def test_landscape(db_url):
+    with TestClient(create_app(_settings(db_url))) as client:
+        r = client.get("/api/landscape", params={"k1": 0.2, "k2": 0.3, "max_points": 500})
+        assert r.status_code == 200, r.text
+        body = r.json()
+        assert body["critical_stiffness"]["numeric_status"] in ("computing", "done")
+        # The landscape crossing is computed once, in the background; wait for it.
+        critical = wait_for(
+            lambda: (
+                (c := client.get("/api/landscape", params={"max_points": 1}).json())[
+                    "critical_stiffness"
+                ]["numeric_status"]
+                != "computing"
+                and c["critical_stiffness"]
+            ),
+            180,
+            interval_s=0.5,
+            what="the numeric critical stiffness",
+        )
+    assert critical["numeric_status"] == "done", critical
+    assert 0 < critical["closed_form_n_m_per_rad"] < 1
+    assert 0 < critical["numeric_n_m_per_rad"] < 1
+    assert critical["pitch_cost_mj"] == pytest.approx(critical["roll_cost_mj"], rel=1e-2)
+    points = body["points"]
+    assert 0 < len(points["x_m"]) <= 500
+    assert len(points["x_m"]) == len(points["alpha_deg"]) == len(points["energy_j"])
+    assert body["k1"] == 0.2 and body["k2"] == 0.3
+    assert body["energy_min_j"] <= min(points["energy_j"]) <= body["energy_max_j"]
+
+
+def test_viewer_redirect_unavailable_when_disabled(db_url):
+    with TestClient(create_app(_settings(db_url))) as client:
+        r = client.get("/viewer", params={"run": "abc"}, follow_redirects=False)
+        assert r.status_code == 503
+
+
+@pytest.mark.skipif(importlib.util.find_spec("viser") is None, reason="viser missing")
+def test_viewer_gets_live_frames_and_stored_runs(db_url):
+    settings = _settings(
+        db_url, workers=1, viewer_enabled=True, viewer_port=free_port(), heartbeat_s=0.25
+    )
+    app = create_app(settings)
+    with TestClient(app) as client:
+        viewer = app.state.services.viewer
+        if viewer is None:
+            pytest.skip("app.viewer is not available")
+        run_id = client.post(
+            "/api/runs", json={"strategy": "push", "time_limit_s": 1.5, "pace": "realtime"}
+        ).json()["id"]
+        wait_for(
+            lambda: client.get(f"/api/runs/{run_id}").json()["status"] == "succeeded",
+            30,
+            what="the realtime run",
+        )
+        time.sleep(0.3)  # the drain thread publishes the last frames
+        track = viewer.hub.live(run_id)
+        r = client.get("/viewer", params={"run": run_id}, follow_redirects=False)
+        source = viewer.hub.source
+        listed = source.list_runs(10)
+        stored = source.load_result(run_id)
+    assert track is not None and track.n >= 100  # 1.5 s at 100 Hz, streamed live
+    assert r.status_code == 307 and r.headers["location"] == f"{viewer.url}?run={run_id}"
+    assert listed[0]["id"] == run_id and listed[0]["status"] == "succeeded"
+    assert {"strategy", "created_at", "energy_mj", "outcome"} <= set(listed[0])
+    assert stored is not None and stored["config"]["pace"] == "realtime"
