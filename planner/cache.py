@@ -70,3 +70,43 @@ def cached_geometry_grid(
         Path(tmp).unlink(missing_ok=True)
         raise
     return built
+
+
+def cached_critical_stiffness(
+    geometry: Geometry = DEFAULT_GEOMETRY,
+    grid: GridSpec = DEFAULT_GRID,
+    *,
+    cache_dir: str | os.PathLike[str] | None = None,
+) -> dict:
+    """:func:`planner.critical.numeric_critical_stiffness` (about 10 s) stored as JSON beside the
+    geometry grid, keyed by the *whole* geometry (masses included: eq 6 weighs them) and the grid.
+    Returns the :meth:`CriticalStiffness.to_dict` record."""
+    import dataclasses
+    import hashlib
+    import json
+
+    from planner.critical import numeric_critical_stiffness
+
+    folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    params = dataclasses.asdict(geometry)
+    for per_run in ("k1", "k2", "damping"):  # a run's stiffness is what k0 is compared with
+        params["beams"].pop(per_run)
+    blob = json.dumps(params, sort_keys=True) + grid.key()
+    key = hashlib.sha256(blob.encode()).hexdigest()[:16]
+    path = folder / f"critical-{key}-v{FORMAT_VERSION}.json"
+    if path.exists():
+        try:
+            return json.loads(path.read_text())
+        except (OSError, ValueError):
+            pass  # unreadable: recompute and overwrite
+    record = numeric_critical_stiffness(geometry, grid=grid, cache_dir=cache_dir).to_dict()
+    folder.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".json")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(record, fh)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return record

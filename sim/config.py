@@ -45,7 +45,7 @@ class ControlConfig:
     sensorimotor_delay_s: float = 0.32  # Delta_t, from first contact to control start
     kp: float = 0.1  # eq 7 gain as printed; see the force-feedback strategy for the gains used
     limits: bool = True  # |F_X| <= 1 N, |tau_roll|, |tau_pitch| <= 0.1 N m for limited strategies
-    # force_feedback: rate of the plan's in-place turns (X_d pauses); 0 = turn while moving on
+    # force_feedback: rate of the reference's in-place turns (X_d holds while it turns)
     turn_rate_deg_s: float = 30.0
 
 
@@ -116,7 +116,7 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "sensing.rate_hz": (10.0, 500.0),
     "control.sensorimotor_delay_s": (0.025, 2.0),
     "control.kp": (0.0, 1.0e4),
-    "control.turn_rate_deg_s": (0.0, 720.0),
+    "control.turn_rate_deg_s": (1.0, 720.0),
     "contact.stiffness_n_per_m": (500.0, 1.0e5),
     "contact.damping_ratio": (0.0, 5.0),
     "seed": (0, 2**31 - 1),

@@ -18,12 +18,11 @@ def _push(config: RunConfig, world: Any) -> Strategy:
 def _force_feedback(config: RunConfig, world: Any) -> Strategy:
     from sim.strategies.force_feedback import ForceFeedback
 
-    rate = config.control.turn_rate_deg_s
     return ForceFeedback(
         config=config,
         body=world.body,
         beams=world.beams,
-        turn_rate=math.radians(rate) if rate > 0 else None,
+        turn_rate=math.radians(config.control.turn_rate_deg_s),
     )
 
 

@@ -16,10 +16,10 @@ Phases, measured from the first contact t_c:
    K_d = 2 sqrt(K_p I), and the X velocity servo (v_X, position term toward X_d). Limits as the
    world sets them (|F_X| <= 1 N, |tau| <= 0.1 N m).
    The planner is quasi-static: its roll-mode paths start by rolling in place while the beams are
-   still pressed. Done at constant forward speed, that roll (torque-limited, ~1 s) keeps pushing
-   stiff beams and costs ~50 mJ; so X_d pauses during in-place turns, which the reference takes at
-   ``control.turn_rate_deg_s`` (30 deg/s: ~29 mJ on stiff beams, roll tracked within ~2 deg). A
-   rate of 0 gives the strict constant-speed reference.
+   still pressed. The reference (``planner.reference.plan_reference``) times the path by arc
+   length: X steps at v_X, orientation steps with X_d holding, at ``control.turn_rate_deg_s``.
+   Rotating while moving on at v_X instead (torque-limited, the roll takes ~1 s) keeps pushing
+   stiff beams and costs ~50 mJ against ~29 mJ at 30 deg/s, where roll is tracked within ~2 deg.
 After the path's end, the reference holds level and v_X until the run ends.
 """
 
@@ -44,79 +44,18 @@ MODEL_EVERY = 5  # control ticks between evaluations of the contact model for F_
 
 
 @dataclass
-class Reference:
-    """q_d(t) from a planned path. Each node gets a time: an X step of dX takes dX / v_X (constant
-    forward speed); a run of in-place rotations (nodes at the same X) takes its angle change at
-    ``turn_rate`` while X_d holds, or, with ``turn_rate`` None, shares the next X step's time (the
-    reference then rotates while it moves forward, at constant speed throughout)."""
-
-    times: np.ndarray  # (n,) s
-    x: np.ndarray  # (n,) m
-    alpha: np.ndarray  # (n,) rad
-    beta: np.ndarray  # (n,) rad
-    speed: float = FORWARD_SPEED
-
-    @classmethod
-    def from_path(
-        cls, states: np.ndarray, *, t_start: float, x_start: float, turn_rate: float | None = None
-    ) -> Reference:
-        x = states[:, 0] - states[0, 0] + x_start
-        dx = np.abs(np.diff(x))
-        dang = np.max(np.abs(np.diff(states[:, 1:], axis=0)), axis=1)
-        step = float(np.max(dx)) if np.any(dx > 0) else 0.002
-        if turn_rate is None:
-            durations = dx / FORWARD_SPEED
-            # in-place runs share the following X step's time
-            i, n = 0, len(durations)
-            while i < n:
-                j = i
-                while j < n and durations[j] == 0:
-                    j += 1
-                if j > i:
-                    share = (step / FORWARD_SPEED) / (j - i + 1)
-                    durations[i:j] = share
-                    if j < n:
-                        durations[j] = share
-                i = j + 1
-        else:
-            durations = np.where(dx > 0, dx / FORWARD_SPEED, dang / turn_rate)
-        times = t_start + np.concatenate([[0.0], np.cumsum(durations)])
-        return cls(times, x, states[:, 1].copy(), states[:, 2].copy())
-
-    def x_velocity(self, t: float) -> float:
-        """dX_d/dt: v_X, or 0 during an in-place turn."""
-        if t >= self.times[-1]:
-            return self.speed
-        i = int(np.searchsorted(self.times, t, side="right")) - 1
-        i = min(max(i, 0), len(self.x) - 2)
-        return self.speed if self.x[i + 1] != self.x[i] else 0.0
-
-    def at(self, t: float) -> tuple[float, float, float, float, float]:
-        """(X_d, alpha_d, beta_d, alpha_d rate, beta_d rate) at time t."""
-        if t >= self.times[-1]:
-            return float(self.x[-1]) + (t - self.times[-1]) * self.speed, 0.0, 0.0, 0.0, 0.0
-        x = float(np.interp(t, self.times, self.x))
-        a = float(np.interp(t, self.times, self.alpha))
-        b = float(np.interp(t, self.times, self.beta))
-        h = 1e-3
-        a2 = float(np.interp(t + h, self.times, self.alpha))
-        b2 = float(np.interp(t + h, self.times, self.beta))
-        return x, a, b, (a2 - a) / h, (b2 - b) / h
-
-
-@dataclass
 class ForceFeedback:
     config: RunConfig
     body: BodyParams
     beams: BeamParams
     name: str = "force_feedback"
-    turn_rate: float | None = None  # rad/s for in-place turns; None: constant forward speed
+    turn_rate: float = math.radians(30.0)  # rad/s of the reference's in-place turns
     estimate: Estimate | None = None
     estimate_t: float | None = None
     sensing_used_s: float | None = None
     plan: Any = None
     plan_wall_s: float | None = None
-    reference: Reference | None = None
+    reference: Any = None  # planner.reference.Reference once planned
     control_start_t: float | None = None
     critical_stiffness: float | None = None
     _ticks: int = 0
@@ -182,8 +121,9 @@ class ForceFeedback:
         return (k1, k2)
 
     def _plan(self, obs: Observation) -> None:
-        from planner.cache import cached_geometry_grid
+        from planner.cache import cached_critical_stiffness, cached_geometry_grid
         from planner.landscape import build_landscape
+        from planner.reference import plan_reference
         from planner.search import plan_path
 
         t0 = time.perf_counter()
@@ -197,15 +137,16 @@ class ForceFeedback:
         engaged = tuple(bool(th > ENGAGED_THETA) for th in obs.theta)
         x = float(np.clip(q[0], grid.grid.x[0], grid.grid.x[-1]))
         self.plan = plan_path(landscape, x=x, alpha=float(q[3]), beta=float(q[4]), engaged=engaged)
-        self.reference = Reference.from_path(
-            self.plan.states, t_start=obs.t, x_start=float(q[0]), turn_rate=self.turn_rate
+        self.reference = plan_reference(
+            self.plan,
+            t_start=obs.t,
+            x_start=float(q[0]),
+            length_per_radian=FORWARD_SPEED / self.turn_rate,
         )
         self.control_start_t = obs.t
-        try:
-            from planner.critical import numeric_critical_stiffness
-
-            self.critical_stiffness = float(numeric_critical_stiffness(geometry).k)
-        except Exception:  # reporting only; the plan above already chose the mode
+        try:  # reporting only (the plan above already chose the mode); cached per geometry
+            self.critical_stiffness = cached_critical_stiffness(geometry)["numeric_n_m_per_rad"]
+        except ValueError:
             self.critical_stiffness = None
         self.plan_wall_s = time.perf_counter() - t0
 
@@ -240,8 +181,11 @@ class ForceFeedback:
         if self._ticks % MODEL_EVERY == 0:
             self._f_ext = self._external_load(obs)
         self._ticks += 1
-        x_d, a_d, b_d, ad_d, bd_d = self.reference.at(obs.t)
-        moving = self.reference.x_velocity(obs.t)
+        h = 1e-3
+        x_d, a_d, b_d = self.reference(obs.t)
+        x_h, a_h, b_h = self.reference(obs.t + h)
+        ad_d, bd_d = (a_h - a_d) / h, (b_h - b_d) / h
+        moving = FORWARD_SPEED if x_h > x_d + 1e-12 else 0.0
         q, qd = obs.q, obs.qd
         kp = self.config.control.kp
         ix, iy, _ = self.body.inertia
@@ -257,7 +201,10 @@ class ForceFeedback:
         )
 
     def deliberate_pause(self, t: float) -> bool:
-        return self.reference is not None and self.reference.x_velocity(t) == 0.0
+        """True during the reference's in-place turns (X_d holds)."""
+        if self.reference is None:
+            return False
+        return bool(self.reference(t + 1e-3)[0] <= self.reference(t)[0] + 1e-12)
 
     # -- result --------------------------------------------------------------------------------
     def report(self) -> dict[str, Any]:
