@@ -48,7 +48,7 @@ class Settings(BaseSettings):
 
     # Queue tuning: a lease must outlive several heartbeats, or a live worker loses its job.
     lease_s: float = Field(15.0, gt=0, le=3600)
-    heartbeat_s: float = Field(2.0, gt=0, le=600)
+    heartbeat_s: float = Field(1.0, gt=0, le=600)
     max_attempts: int = Field(3, ge=1, le=20)
     poll_s: float = Field(0.5, gt=0, le=60)
     worker_nice: int = Field(10, ge=0, le=19)  # batch simulations yield the CPU to the API
