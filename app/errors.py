@@ -14,6 +14,7 @@ from typing import Any
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from sqlalchemy.exc import IntegrityError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
@@ -116,6 +117,14 @@ async def _on_http(_request: Request, exc: StarletteHTTPException) -> JSONRespon
     return JSONResponse(status_code=exc.status_code, content=content, headers=exc.headers)
 
 
+async def _on_integrity(_request: Request, _exc: IntegrityError) -> JSONResponse:
+    # Only reachable on databases without BEGIN IMMEDIATE serialisation: two requests raced
+    # (e.g. one Idempotency-Key); the loser is told to retry and will then see the winner's job.
+    return JSONResponse(
+        status_code=409, content=error_body("a concurrent request conflicted with this one; retry")
+    )
+
+
 async def _on_unexpected(_request: Request, exc: Exception) -> JSONResponse:
     log.exception("unhandled error", exc_info=exc)
     return JSONResponse(status_code=500, content=error_body("internal error; see the server log"))
@@ -125,6 +134,7 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(RequestValidationError, _on_validation)  # type: ignore[arg-type]
     app.add_exception_handler(InvalidField, _on_invalid_field)  # type: ignore[arg-type]
     app.add_exception_handler(StarletteHTTPException, _on_http)  # type: ignore[arg-type]
+    app.add_exception_handler(IntegrityError, _on_integrity)  # type: ignore[arg-type]
     app.add_exception_handler(Exception, _on_unexpected)
 
 

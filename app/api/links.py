@@ -18,6 +18,7 @@ def sweep_links(sweep_id: str) -> SweepLinks:
     return SweepLinks(
         self=base,
         csv=f"{base}?format=csv",
+        plot=f"{base}/plot.png",
         runs=f"/api/runs?sweep_id={sweep_id}",
         cancel=f"{base}/cancel",
     )

@@ -207,6 +207,11 @@ def test_sweep_of_12_runs_and_csv(server):
         r = client.get(f"/api/sweeps/{sweep['id']}", params={"format": "csv"})
         assert r.status_code == 200 and r.headers["content-type"].startswith("text/csv")
         rows = list(csv.DictReader(io.StringIO(r.text)))
+        plot = client.get(sweep["links"]["plot"])
+        assert plot.status_code == 200 and plot.headers["content-type"] == "image/png"
+        assert plot.content.startswith(b"\x89PNG") and len(plot.content) > 5000
+        bad_axis = client.get(sweep["links"]["plot"], params={"x": "nope"})
+        assert bad_axis.status_code == 422 and bad_axis.json()["detail"][0]["field"] == "x"
         runs = {rid: client.get(f"/api/runs/{rid}").json() for rid in sweep["run_ids"]}
     assert len(rows) == 12
     assert list(rows[0])[:6] == ["index", "run_id", "status", "beams.k1", "strategy", "seed"]

@@ -5,9 +5,9 @@ from __future__ import annotations
 import csv
 import io
 import json
-from typing import Literal
+from typing import Annotated, Literal
 
-from fastapi import APIRouter, HTTPException, Response
+from fastapi import APIRouter, HTTPException, Query, Response
 
 from app.api.deps import (
     ExecutorDep,
@@ -22,7 +22,9 @@ from app.models import TERMINAL
 from app.repository import idempotency
 from app.repository import sweeps as sweeps_repo
 from app.schemas.common import ERROR_RESPONSES, iso
+from app.schemas.run_config import InvalidField
 from app.schemas.sweeps import SweepAccepted, SweepCreate, SweepProgress, SweepPublic
+from app.sweep_plot import NUMERIC_Y, default_x, render_png
 from app.sweep_spec import expand
 
 router = APIRouter(prefix="/sweeps", tags=["sweeps"], responses=ERROR_RESPONSES)
@@ -109,6 +111,34 @@ def get_sweep(
         table=table,
         links=sweep_links(sweep_id),
     )
+
+
+@router.get(
+    "/{sweep_id}/plot.png",
+    response_class=Response,
+    responses={200: {"content": {"image/png": {}}, "description": "A PNG plot of the table"}},
+)
+def plot_sweep(
+    sweep_id: str,
+    session: SessionDep,
+    y: Literal[NUMERIC_Y] = "energy_mj",  # type: ignore[valid-type]
+    x: Annotated[str | None, Query(max_length=100)] = None,
+    group: Annotated[str, Query(max_length=100)] = "strategy",
+) -> Response:
+    """``y`` (default energy_mj) against ``x`` (default: the first numeric varied parameter),
+    one line per value of ``group`` (default strategy)."""
+    sweep = sweeps_repo.get(session, sweep_id)
+    if sweep is None:
+        raise HTTPException(404, f"no sweep with id {sweep_id!r}")
+    columns = sweeps_repo.columns(sweep)
+    table = sweeps_repo.table(session, sweep)
+    x = x or default_x(json.loads(sweep.varied_json), table)
+    for field, value in (("x", x), ("group", group)):
+        if value not in columns:
+            raise InvalidField(field, f"must be a column of the table {columns}, got {value!r}")
+    title = f"sweep {sweep.name or sweep.id} ({sweep.n_runs} runs)"
+    png = render_png(table, x=x, y=y, group=group, title=title)
+    return Response(png, media_type="image/png")
 
 
 @router.post("/{sweep_id}/cancel", status_code=202, dependencies=[WriterDep])
