@@ -76,7 +76,7 @@ class LandscapeLayer:
             "/landscape/plan",
             points=np.zeros((1, 2, 3), dtype=np.float32),
             colors=PLAN_COLOR,
-            thickness=3.0,
+            thickness=5.0,
             thickness_units="screen",
             visible=False,
         )
@@ -84,7 +84,7 @@ class LandscapeLayer:
             "/landscape/executed",
             points=np.zeros((1, 2, 3), dtype=np.float32),
             colors=EXECUTED_COLOR,
-            thickness=3.0,
+            thickness=2.5,
             thickness_units="screen",
             visible=False,
         )
@@ -152,7 +152,7 @@ class LandscapeLayer:
                 "/landscape/cloud",
                 points=points,
                 colors=colors,
-                point_size=0.004,
+                point_size=0.0022,
                 point_shape="circle",
             )
         else:
@@ -169,11 +169,21 @@ class LandscapeLayer:
         _set_polyline(self.plan, None if path is None else self.frame.to_scene(path))
 
     def set_executed(self, path: np.ndarray) -> None:
-        """The executed path so far, (M, 3) rows of (X, alpha, beta)."""
+        """The executed path so far, (M, 3) rows of (X, alpha, beta), inside the frame's X range
+        (the run goes on past the landscape's X = 0.12 m)."""
+        path = np.asarray(path, dtype=float).reshape(-1, 3)
+        x0, x1 = self.frame.x_range
+        path = path[(path[:, 0] >= x0) & (path[:, 0] <= x1)]
         _set_polyline(self.executed, self.frame.to_scene(path))
 
     def set_now(self, q: tuple[float, float, float]) -> None:
+        """The current state's marker; hidden while X is outside the landscape."""
         if not np.isfinite(q).all():
+            return
+        inside = self.frame.x_range[0] <= q[0] <= self.frame.x_range[1]
+        if not inside:
+            if self.now.visible:
+                self.now.visible = False
             return
         self.now.position = tuple(float(v) for v in self.frame.to_scene(np.array(q))[0])
         self.now.visible = True

@@ -44,36 +44,43 @@ def run_stiffness(result: dict[str, Any]) -> tuple[float, float, str] | None:
 def plan_path(result: dict[str, Any]) -> np.ndarray | None:
     """``result["plan"]["path"]`` as (M, 3) rows of (X m, alpha rad, beta rad), or None.
 
-    Accepts rows of 3 numbers, or a dict of columns (``x_m``/``X``, ``alpha_rad``/``alpha``,
-    ``beta_rad``/``beta``).
+    The planner writes columns ``x_m``, ``alpha_deg``, ``beta_deg`` (``planner.search``); columns
+    in radians (``alpha_rad``, ``beta_rad``) and rows of three numbers (SI) are read too.
     """
     plan = result.get("plan") or {}
     path = plan.get("path")
     if not path:
         return None
     if isinstance(path, dict):
-        cols = []
-        for names in (
-            ("x_m", "X", "x"),
-            ("alpha_rad", "alpha", "roll_rad"),
-            ("beta_rad", "beta", "pitch_rad"),
-        ):
-            col = next((path[n] for n in names if n in path), None)
-            if col is None:
-                return None
-            cols.append(np.asarray(col, dtype=float))
-        return np.stack(cols, axis=1)
+        cols = [_column(path, ("x_m",), ())]
+        cols.append(_column(path, ("alpha_rad", "roll_rad"), ("alpha_deg", "roll_deg")))
+        cols.append(_column(path, ("beta_rad", "pitch_rad"), ("beta_deg", "pitch_deg")))
+        if any(c is None for c in cols):
+            return None
+        return np.stack(cols, axis=1)  # type: ignore[arg-type]
     arr = np.asarray(path, dtype=float)
     if arr.ndim != 2 or arr.shape[1] < 3:
         return None
     return arr[:, :3]
 
 
+def _column(
+    path: dict[str, Any], si: tuple[str, ...], degrees: tuple[str, ...]
+) -> np.ndarray | None:
+    for name in si:
+        if name in path:
+            return np.asarray(path[name], dtype=float)
+    for name in degrees:
+        if name in path:
+            return np.radians(np.asarray(path[name], dtype=float))
+    return None
+
+
 class LandscapeProvider:
     """Landscape clouds from ``planner.landscape``; the k-independent geometry grid is loaded once
     (from the planner's disk cache) and kept here. Thread-safe; owned by the viewer."""
 
-    def __init__(self, *, max_points: int = 5000) -> None:
+    def __init__(self, *, max_points: int = 3000) -> None:
         self.max_points = max_points
         self._grid: Any = None
         self._lock = threading.Lock()

@@ -94,7 +94,12 @@ class Session:
                 self.playing = False
                 self.panel.set_playing(False)
                 self._set_status()
-                self.panel.summary.content = live_markdown(run_id, self.hub.find_run(run_id), 0.0)
+                row = self.hub.find_run(run_id)
+                self.panel.summary.content = live_markdown(run_id, row, 0.0)
+                if row is not None:  # draw the landscape of the true k while the run is live
+                    self._load_landscape(
+                        {"config": {"beams": {"k1": row.get("k1"), "k2": row.get("k2")}}}
+                    )
             self._refresh_views()
         self.refresh_runs()
 

@@ -68,5 +68,7 @@ def _classification(classification: Any) -> str:
     if not classification:
         return "-"
     if isinstance(classification, dict):
-        return ", ".join(f"{k} {v}" for k, v in classification.items())
+        return ", ".join(
+            f"{k} {_fmt(v) if isinstance(v, float) else v}" for k, v in classification.items()
+        )
     return str(classification)

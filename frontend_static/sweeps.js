@@ -1,0 +1,223 @@
+// Sweeps: submit a grid (over the run form's values), a named study or a list of configs; then
+// follow the sweep's progress, its aggregate table and a plot of any column against another.
+
+import uPlot from "./vendor/uplot/uPlot.esm.js";
+import { ApiError, api, el, showMessage } from "./api.js";
+
+// Suggestions only: the service checks the name and lists the valid ones if it is unknown.
+const STUDY_SUGGESTIONS = ["table1", "table2", "table3", "table4", "fig6", "fig8"];
+const NUMERIC_HINT = ["energy_mj", "sim_time_s", "peak_contact_force_n", "final_x_m", "k1_hat", "k2_hat", "wall_s"];
+
+function parseValue(text) {
+  const t = text.trim();
+  if (t === "true" || t === "false") return t === "true";
+  const n = Number(t);
+  return t !== "" && Number.isFinite(n) ? n : t.replace(/^["']|["']$/g, "");
+}
+
+// "beams.k1 = 0.05, 0.2" lines -> {"beams.k1": [0.05, 0.2]}
+export function parseGrid(text) {
+  const grid = {};
+  text.split("\n").forEach((line, i) => {
+    if (!line.trim() || line.trim().startsWith("#")) return;
+    const m = line.match(/^\s*([\w.]+)\s*[=:]\s*(.+)$/);
+    if (!m) {
+      throw new ApiError(0, [{ field: `grid line ${i + 1}`, message: `expected "path = v1, v2", got ${JSON.stringify(line)}` }]);
+    }
+    grid[m[1]] = m[2].split(",").map(parseValue);
+  });
+  return grid;
+}
+
+export class Sweeps {
+  constructor({ form, runForm, message, view, onSubmitted }) {
+    this.form = form;
+    this.runForm = runForm;
+    this.message = message;
+    this.view = view;
+    this.onSubmitted = onSubmitted;
+    this.sweepId = null;
+    this.timer = null;
+    this.plot = null;
+    this.data = null;
+    const list = document.getElementById("study-names");
+    for (const name of STUDY_SUGGESTIONS) list.append(el("option", { value: name }));
+    form.addEventListener("change", (e) => {
+      if (e.target.name === "kind") this.showKind();
+    });
+    form.addEventListener("submit", (e) => {
+      e.preventDefault();
+      this.submit();
+    });
+    document.getElementById("sweep-open").addEventListener("click", () => {
+      const id = document.getElementById("sweep-open-id").value.trim();
+      if (id) this.open(id);
+    });
+    for (const id of ["sweep-x", "sweep-y"]) {
+      const select = document.getElementById(id);
+      select.addEventListener("change", () => {
+        select.dataset.chosen = "true"; // the user's choice survives refreshes
+        this.drawPlot();
+      });
+    }
+    this.showKind();
+  }
+
+  kind() {
+    return this.form.querySelector('input[name="kind"]:checked').value;
+  }
+
+  showKind() {
+    const kind = this.kind();
+    for (const k of ["grid", "study", "configs"]) this.form.querySelector(`.kind-${k}`).hidden = k !== kind;
+  }
+
+  body() {
+    const kind = this.kind();
+    const name = document.getElementById("sweep-name").value.trim();
+    const body = name ? { name } : {};
+    if (kind === "grid") {
+      body.base = this.runForm.values();
+      body.grid = parseGrid(document.getElementById("sweep-grid").value);
+    } else if (kind === "study") {
+      body.study = document.getElementById("sweep-study").value.trim();
+    } else {
+      try {
+        body.configs = JSON.parse(document.getElementById("sweep-configs").value);
+      } catch (err) {
+        throw new ApiError(0, [{ field: "configs", message: `not valid JSON: ${err.message}` }]);
+      }
+    }
+    return body;
+  }
+
+  async submit() {
+    const button = document.getElementById("sweep-submit");
+    button.disabled = true;
+    try {
+      const accepted = await api("/api/sweeps", { method: "POST", body: this.body() });
+      showMessage(this.message, "ok", `Sweep ${accepted.id} accepted: ${accepted.n_runs} runs queued.`);
+      this.runForm.clearErrors();
+      this.open(accepted.id);
+      if (this.onSubmitted) this.onSubmitted();
+    } catch (err) {
+      showMessage(this.message, "error", err, err.status ? undefined : "Please fix the sweep:");
+      if (err instanceof ApiError && this.kind() === "grid") this.runForm.showErrors(err.items);
+    } finally {
+      button.disabled = false;
+    }
+  }
+
+  open(id) {
+    this.sweepId = id;
+    this.data = null;
+    document.getElementById("sweep-open-id").value = id;
+    clearInterval(this.timer);
+    this.refresh();
+    this.timer = setInterval(() => this.refresh(), 1500);
+  }
+
+  async refresh() {
+    if (!this.sweepId) return;
+    try {
+      const sweep = await api(`/api/sweeps/${encodeURIComponent(this.sweepId)}`);
+      this.render(sweep);
+      if (sweep.progress.done >= sweep.progress.total) clearInterval(this.timer);
+    } catch (err) {
+      clearInterval(this.timer);
+      showMessage(this.message, "error", err, `Could not load sweep ${this.sweepId}:`);
+    }
+  }
+
+  render(sweep) {
+    this.view.hidden = false;
+    this.data = sweep;
+    document.getElementById("sweep-title").textContent =
+      `Sweep ${sweep.id}${sweep.name ? ` (${sweep.name})` : ""}: ${sweep.kind}, varied ${sweep.varied.join(", ") || "nothing"}`;
+    const counts = Object.entries(sweep.progress.counts)
+      .filter(([, n]) => n)
+      .map(([s, n]) => `${n} ${s}`)
+      .join(", ");
+    document.getElementById("sweep-progress").textContent =
+      `${sweep.progress.done} / ${sweep.progress.total} done (${counts})`;
+    document.getElementById("sweep-csv").href = sweep.links.csv;
+    this.renderTable(sweep);
+    this.fillAxes(sweep);
+    this.drawPlot();
+  }
+
+  renderTable(sweep) {
+    const table = document.getElementById("sweep-table");
+    const head = el("tr", {}, ...sweep.columns.map((c) => el("th", { textContent: c })));
+    const rows = sweep.table.map((row) =>
+      el(
+        "tr",
+        {},
+        ...sweep.columns.map((c) => {
+          const v = row[c];
+          if (c === "run_id") {
+            return el("td", {}, el("a", { href: `/viewer?run=${v}`, target: "_blank", rel: "noopener", textContent: v }));
+          }
+          const text = v === null || v === undefined ? "" : typeof v === "number" ? String(+v.toPrecision(5)) : String(v);
+          return el("td", { class: typeof v === "number" ? "num" : "", textContent: text });
+        }),
+      ),
+    );
+    table.replaceChildren(el("thead", {}, head), el("tbody", {}, ...rows));
+  }
+
+  fillAxes(sweep) {
+    const xs = document.getElementById("sweep-x");
+    const ys = document.getElementById("sweep-y");
+    const numeric = sweep.columns.filter((c) => c !== "index" && sweep.table.some((r) => typeof r[c] === "number"));
+    const key = numeric.join("|");
+    if (xs.dataset.key === key) return;
+    const keepX = xs.dataset.chosen ? xs.value : null;
+    const keepY = ys.dataset.chosen ? ys.value : null;
+    xs.replaceChildren(...["index", ...numeric].map((c) => el("option", { value: c, textContent: c })));
+    ys.replaceChildren(...numeric.map((c) => el("option", { value: c, textContent: c })));
+    xs.dataset.key = key;
+    const firstVaried = sweep.varied.find((c) => numeric.includes(c));
+    xs.value = numeric.includes(keepX) || keepX === "index" ? keepX : firstVaried || "index";
+    ys.value = numeric.includes(keepY) ? keepY : NUMERIC_HINT.find((c) => numeric.includes(c)) || numeric[0] || "";
+  }
+
+  drawPlot() {
+    const host = document.getElementById("sweep-plot");
+    const sweep = this.data;
+    const xName = document.getElementById("sweep-x").value;
+    const yName = document.getElementById("sweep-y").value;
+    if (!sweep || !xName || !yName) return;
+    const points = sweep.table
+      .map((r) => [r[xName], r[yName]])
+      .filter(([x, y]) => typeof x === "number" && typeof y === "number")
+      .sort((a, b) => a[0] - b[0]);
+    const data = [points.map((p) => p[0]), points.map((p) => p[1])];
+    const opts = {
+      width: Math.max(300, host.clientWidth || 420),
+      height: 220,
+      scales: {
+        x: {
+          time: false,
+          range: (u, lo, hi) => {
+            const pad = hi > lo ? 0.06 * (hi - lo) : Math.abs(lo) * 0.1 || 1;
+            return [lo - pad, hi + pad];
+          },
+        },
+      },
+      axes: [{ label: xName }, { label: yName }],
+      series: [
+        { label: xName },
+        { label: yName, stroke: "#1f6feb", paths: () => null, points: { show: true, size: 7, fill: "#1f6feb" } },
+      ],
+      legend: { show: false },
+    };
+    if (this.plot && this.plot.__key === `${xName}|${yName}`) {
+      this.plot.setData(data);
+      return;
+    }
+    if (this.plot) this.plot.destroy();
+    this.plot = new uPlot(opts, data, host);
+    this.plot.__key = `${xName}|${yName}`;
+  }
+}

@@ -1,0 +1,119 @@
+"""Reading the 3D viewer's scene from the page itself.
+
+viser's client exposes its scene for end-to-end tests: ``window.__viserMutable.nodeRefFromName``
+maps scene-node names to the three.js objects it renders, and ``window.__viserSceneTree``
+holds each node's props as applied in the browser. ``SCENE_JS`` measures, in the page, what
+was drawn: the extents of each node's meshes in its parent's frame (the true dimensions), the
+body's position, the beams' hinge angles and each contact arrow's visibility and length.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from playwright.sync_api import Page
+
+SCENE_JS = """
+() => {
+  const m = window.__viserMutable;
+  const tree = window.__viserSceneTree;
+  if (!m || !tree || !m.nodeRefFromName['/robot/body']) return null;
+  const refs = m.nodeRefFromName;
+  const state = tree.getState();
+  function extent(name) {
+    const node = refs[name];
+    if (!node || !node.parent) return null;
+    node.updateWorldMatrix(true, true);
+    const inv = node.parent.matrixWorld.clone().invert();
+    const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+    node.traverse((o) => {
+      if (!o.isMesh || o.isInstancedMesh || !o.geometry) return;
+      o.geometry.computeBoundingBox();
+      const bb = o.geometry.boundingBox;
+      const mtx = o.matrixWorld.clone().premultiply(inv);
+      for (const x of [bb.min.x, bb.max.x]) for (const y of [bb.min.y, bb.max.y]) for (const z of [bb.min.z, bb.max.z]) {
+        const v = bb.min.clone().set(x, y, z).applyMatrix4(mtx).toArray();
+        for (let i = 0; i < 3; i++) { lo[i] = Math.min(lo[i], v[i]); hi[i] = Math.max(hi[i], v[i]); }
+      }
+    });
+    return hi[0] === -Infinity ? null : hi.map((h, i) => h - lo[i]);
+  }
+  function arrow(name) {
+    const node = refs[name], s = state[name];
+    if (!node || !s) return null;
+    const p = s.message.props.points;
+    const len = p.length >= 6 ? Math.hypot(p[3] - p[0], p[4] - p[1], p[5] - p[2]) : 0;
+    return { visible: !!(node.visible && s.effectiveVisibility), length: len };
+  }
+  const body = refs['/robot/body'];
+  return {
+    names: Object.keys(refs),
+    body: body.position.toArray(),
+    bodyQuat: body.quaternion.toArray(),
+    hinges: ['/robot/beam1', '/robot/beam2'].map((n) => refs[n] ? refs[n].quaternion.toArray() : null),
+    shell: extent('/robot/body/shell'),
+    plates: [extent('/robot/beam1/plate'), extent('/robot/beam2/plate')],
+    arrows: [arrow('/robot/force1'), arrow('/robot/force2')],
+  };
+}
+"""
+
+
+@dataclass(frozen=True)
+class Scene:
+    names: list[str]
+    body: tuple[float, float, float]
+    beam_angles_rad: tuple[float, float]  # rotation of each hinge about +Y
+    shell_extent: tuple[float, float, float] | None
+    plate_extents: list[tuple[float, float, float] | None]
+    arrows: list[dict[str, Any] | None]
+
+    @property
+    def visible_arrows(self) -> int:
+        return sum(1 for a in self.arrows if a and a["visible"] and a["length"] > 1e-4)
+
+
+def _about_y(q: list[float] | None) -> float:
+    if q is None:
+        return math.nan
+    x, y, z, w = q
+    return 2.0 * math.atan2(y, w)
+
+
+def read_scene(page: Page) -> Scene | None:
+    raw = page.evaluate(SCENE_JS)
+    if raw is None:
+        return None
+    return Scene(
+        names=raw["names"],
+        body=tuple(raw["body"]),
+        beam_angles_rad=tuple(_about_y(q) for q in raw["hinges"]),
+        shell_extent=None if raw["shell"] is None else tuple(raw["shell"]),
+        plate_extents=[None if p is None else tuple(p) for p in raw["plates"]],
+        arrows=raw["arrows"],
+    )
+
+
+def wait_scene(page: Page, timeout_s: float = 60.0) -> Scene:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        scene = read_scene(page)
+        if scene is not None and scene.shell_extent is not None:
+            return scene
+        time.sleep(0.25)
+    raise AssertionError("the viewer's scene did not appear in the page")
+
+
+def dismiss_notifications(page: Page) -> None:
+    """Close viser's toasts (e.g. the software-rendering warning) before a screenshot."""
+    toasts = page.locator(".mantine-Notification-root")
+    deadline = time.monotonic() + 5
+    while toasts.count() and time.monotonic() < deadline:
+        for button in toasts.locator("button").all():
+            with contextlib.suppress(Exception):  # a toast that closed by itself
+                button.click(timeout=1000)
+        time.sleep(0.3)

@@ -1,0 +1,198 @@
+"""The 3D viewer, opened from the page's "3D view" link. Every assertion reads the scene from the
+viewer page (three.js objects and viser's client-side scene tree; see browser_scene), never the
+server's Python state."""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+
+import pytest
+from browser_scene import Scene, dismiss_notifications, read_scene, wait_scene
+from browser_service import wait_for
+from playwright.sync_api import BrowserContext, Page, expect
+
+pytestmark = pytest.mark.browser
+
+BODY_SEMI_AXES = (0.11, 0.08, 0.03)
+BEAM_PLATE = (0.01, 0.04, 0.155)  # h (along X), w (along Y), L
+RUN_DONE_S = 120
+
+
+def submit(service, **config) -> str:  # type: ignore[no-untyped-def]
+    with service.api() as api:
+        reply = api.post("/api/runs", json=config)
+    assert reply.status_code == 202, reply.text
+    return reply.json()["id"]
+
+
+def open_3d_view(context: BrowserContext, page: Page, url: str, run_id: str) -> Page:
+    """Click the run's "3D view" link on the page; returns the viewer tab."""
+    page.goto(url + "/")
+    row = page.locator(f'#runs-table tr[data-run-id="{run_id}"]')
+    expect(row).to_be_visible()
+    with context.expect_page() as new_tab:
+        row.locator("a.view-link").click()
+    viewer = new_tab.value
+    viewer.wait_for_load_state()
+    assert re.search(rf"[?&]run={run_id}\b", viewer.url), viewer.url
+    return viewer
+
+
+def scene_now(viewer: Page, *, front: bool = False) -> Scene:
+    """The scene as the page draws it now. With several tabs, ``front`` first shows this tab:
+    a hidden tab gets no animation frames, so its three.js poses wait for its return."""
+    if front:
+        viewer.bring_to_front()
+        time.sleep(0.5)
+    scene = read_scene(viewer)
+    assert scene is not None
+    return scene
+
+
+def settled_x(viewer: Page, timeout_s: float = 30, *, front: bool = False) -> float:
+    """The body's x once the page has applied everything sent so far (two equal reads 1 s apart);
+    a busy software-rendered page can apply a backlog of updates after a click."""
+    last = [scene_now(viewer, front=front).body[0]]
+
+    def steady() -> bool:
+        time.sleep(1.0)
+        x = scene_now(viewer, front=front).body[0]
+        same = x == last[0]
+        last[0] = x
+        return same
+
+    wait_for(steady, timeout_s, interval_s=0.0, what="the paused body to settle")
+    return last[0]
+
+
+def assert_true_geometry(scene: Scene) -> None:
+    for name in ("/robot/body", "/robot/beam1", "/robot/beam2", "/robot/force1", "/robot/force2"):
+        assert name in scene.names, f"{name} missing from the page's scene"
+    assert scene.shell_extent is not None
+    # The ellipsoid's extents in the body frame are its diameters (an icosphere's vertices lie
+    # on the surface, so the mesh is a hair inside the ellipsoid).
+    for got, semi in zip(scene.shell_extent, BODY_SEMI_AXES, strict=True):
+        assert got == pytest.approx(2 * semi, rel=0.03)
+    for plate in scene.plate_extents:
+        assert plate is not None
+        assert plate == pytest.approx(BEAM_PLATE, rel=1e-3)
+
+
+def test_3d_view_shows_body_beams_arrows_and_playback_moves_the_body(
+    context: BrowserContext, page: Page, service, screenshot
+) -> None:
+    run_id = submit(service, strategy="push", time_limit_s=12)
+    wait_for(
+        lambda: service.run_status(run_id)["status"] == "succeeded", RUN_DONE_S, what="the run"
+    )
+    viewer = open_3d_view(context, page, service.url, run_id)
+    first = wait_scene(viewer)
+    assert_true_geometry(first)
+
+    # Playback starts on open: follow it until the body has moved, a beam has tipped and a
+    # contact arrow has been drawn.
+    xs: list[float] = [first.body[0]]
+    tilt = 0.0
+    arrow_seen: Scene | None = None
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        scene = scene_now(viewer)
+        xs.append(scene.body[0])
+        tilt = max(tilt, *scene.beam_angles_rad)
+        if scene.visible_arrows and arrow_seen is None:
+            arrow_seen = scene
+            viewer.get_by_role("button", name="Pause").click()
+        if arrow_seen is not None and max(xs) - min(xs) > 0.05 and tilt > math.radians(5):
+            break
+        time.sleep(0.2)
+    assert arrow_seen is not None, "no contact arrow was drawn during playback"
+    assert max(xs) - min(xs) > 0.05, f"the body did not move: x went {min(xs)} .. {max(xs)}"
+    assert tilt > math.radians(5), f"the beams did not rotate on their hinges: {tilt} rad"
+
+    # Paused: the body stays put, with the arrow showing.
+    settled_x(viewer)
+    paused = scene_now(viewer)
+    time.sleep(1.5)
+    still = scene_now(viewer)
+    assert still.body == paused.body
+    assert still.visible_arrows >= 1
+    dismiss_notifications(viewer)
+    time.sleep(0.5)
+    screenshot(viewer, "paused-in-contact")
+
+    # Play again: it moves on.
+    viewer.get_by_role("button", name="Play").click()
+    wait_for(
+        lambda: scene_now(viewer).body[0] > still.body[0] + 0.005, 30, what="playback to resume"
+    )
+    screenshot(viewer, "resumed")
+
+
+def test_each_tab_has_its_own_playback(
+    context: BrowserContext, page: Page, service, screenshot
+) -> None:
+    run_id = submit(service, strategy="push", time_limit_s=12)
+    wait_for(
+        lambda: service.run_status(run_id)["status"] == "succeeded", RUN_DONE_S, what="the run"
+    )
+    one = open_3d_view(context, page, service.url, run_id)
+    wait_scene(one)
+    # Tab one: let it play a little, then pause it.
+    start = scene_now(one, front=True).body[0]
+    wait_for(lambda: scene_now(one, front=True).body[0] > start + 0.01, 30, what="tab one to play")
+    one.get_by_role("button", name="Pause").click()
+    held = settled_x(one, front=True)
+    final_x = service.run_status(run_id)["summary"]["final_x_m"]
+    assert held < final_x - 0.01, f"tab one was not paused before the end ({held} vs {final_x})"
+    # Tab two: the same run, its own playback from the start, playing while tab one holds.
+    two = context.new_page()
+    two.goto(one.url)
+    wait_scene(two)
+    x2 = scene_now(two, front=True).body[0]
+    wait_for(lambda: scene_now(two, front=True).body[0] > x2 + 0.01, 30, what="tab two to play")
+    assert scene_now(one, front=True).body[0] == held, "tab one moved while paused"
+    two.bring_to_front()
+    dismiss_notifications(two)
+    screenshot(two, "second-tab")
+
+
+def test_realtime_run_is_seen_moving_before_it_finishes(
+    context: BrowserContext, page: Page, service, screenshot
+) -> None:
+    page.goto(service.url + "/")
+    page.wait_for_selector("body[data-ready=true]")
+    page.select_option("#f-strategy", "push")
+    page.select_option("#f-pace", "realtime")
+    page.click("#run-submit")
+    expect(page.locator("#run-message")).to_have_class(re.compile(r"\bok\b"))
+    run_id = page.locator("#run-message").get_attribute("data-run-id")
+    row = page.locator(f'#runs-table tr[data-run-id="{run_id}"]')
+    expect(row).to_be_visible()
+    with context.expect_page() as new_tab:
+        row.locator("a.view-link").click()
+    viewer = new_tab.value
+
+    wait_scene(viewer)
+    seen: list[float] = []
+
+    def moved_while_running() -> bool:
+        x = scene_now(viewer).body[0]
+        running = row.get_attribute("data-status") == "running"  # the page's live status
+        if not running:
+            seen.clear()
+            return False
+        seen.append(x)
+        return max(seen) - min(seen) > 0.01
+
+    wait_for(moved_while_running, 60, interval_s=0.3, what="live motion while running")
+    status = service.run_status(run_id)
+    assert status["status"] == "running", "the run finished before the motion was seen"
+    dismiss_notifications(viewer)
+    screenshot(viewer, "live")
+
+    expect(row).to_have_attribute("data-status", "succeeded", timeout=RUN_DONE_S * 1000)
+    # Once stored, the tab switches to the full result (the panel says so).
+    expect(viewer.get_by_text("stored result")).to_be_visible(timeout=30_000)
+    screenshot(viewer, "stored")
