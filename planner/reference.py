@@ -59,8 +59,14 @@ def plan_reference(
     x_start: float,
     speed: float = FORWARD_SPEED,
     length_per_radian: float = DEFAULT_LENGTH_PER_RADIAN,
+    min_turn_in_place: float = 0.0,
 ) -> Reference:
-    """Time ``plan``'s path by arc length at ``speed`` from (t_start, x_start) (module docstring)."""
+    """Time ``plan``'s path by arc length at ``speed`` from (t_start, x_start) (module docstring).
+
+    ``min_turn_in_place`` (rad): a run of consecutive orientation steps turning less than this in
+    all is not timed apart but folded into the neighbouring X step (the reference turns while it
+    moves on), so a path that interleaves single angle steps with X steps does not stop and start
+    the body at every one of them; longer runs (a roll in place) keep their own time."""
     for name, v in (("speed", speed), ("length_per_radian", length_per_radian)):
         if not (math.isfinite(v) and v > 0):
             raise ValueError(f"{name} must be finite and > 0, got {v!r}")
@@ -70,9 +76,29 @@ def plan_reference(
     x = np.concatenate([[x_start], s[:, 0]])
     alpha = np.concatenate([[s[0, 1]], s[:, 1]])
     beta = np.concatenate([[s[0, 2]], s[:, 2]])
-    step = np.abs(np.diff(x)) + length_per_radian * (np.abs(np.diff(alpha)) + np.abs(np.diff(beta)))
+    turn = np.abs(np.diff(alpha)) + np.abs(np.diff(beta))
+    if min_turn_in_place > 0:
+        turn = np.where(_in_place_run_total(np.diff(x), turn) < min_turn_in_place, 0.0, turn)
+    step = np.abs(np.diff(x)) + length_per_radian * turn
     keep = np.concatenate([[True], step > 0])  # drop zero-length steps (t must increase)
     arc = np.concatenate([[0.0], np.cumsum(step)])[keep]
     return Reference(
         t=t_start + arc / speed, x=x[keep], alpha=alpha[keep], beta=beta[keep], speed=speed
     )
+
+
+def _in_place_run_total(dx: np.ndarray, turn: np.ndarray) -> np.ndarray:
+    """For each step, the total turn of the run of consecutive in-place steps it belongs to (inf
+    for X steps, which are never folded)."""
+    out = np.full(len(dx), np.inf)
+    i, n = 0, len(dx)
+    while i < n:
+        if dx[i] != 0:
+            i += 1
+            continue
+        j = i
+        while j < n and dx[j] == 0:
+            j += 1
+        out[i:j] = turn[i:j].sum()
+        i = j
+    return out

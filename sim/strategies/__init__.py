@@ -26,9 +26,19 @@ def _force_feedback(config: RunConfig, world: Any) -> Strategy:
     )
 
 
+def _avoid(config: RunConfig, world: Any) -> Strategy:
+    from planner.avoidance import avoidance_plan
+    from planner.params import Geometry
+    from sim.strategies.avoid import Avoid
+
+    plan = avoidance_plan(geometry=Geometry(body=world.body, beams=world.beams))
+    return Avoid(plan=plan, body=world.body, kp=config.control.kp)
+
+
 FACTORIES: dict[str, Callable[[RunConfig, Any], Strategy]] = {
     "push": _push,
     "push_limited": _push,
+    "avoid": _avoid,
     "force_feedback": _force_feedback,
 }
 

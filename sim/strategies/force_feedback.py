@@ -17,7 +17,9 @@ Phases, measured from the first contact t_c:
    world sets them (|F_X| <= 1 N, |tau| <= 0.1 N m).
    The planner is quasi-static: its roll-mode paths start by rolling in place while the beams are
    still pressed. The reference (``planner.reference.plan_reference``) times the path by arc
-   length: X steps at v_X, orientation steps with X_d holding, at ``control.turn_rate_deg_s``.
+   length: X steps at v_X, orientation steps with X_d holding, at ``control.turn_rate_deg_s``
+   (runs of in-place turns below 10 deg are folded into the next X step: stopping and restarting
+   the body for every 2 deg step costs (1/2) M v^2 each time).
    Rotating while moving on at v_X instead (torque-limited, the roll takes ~1 s) keeps pushing
    stiff beams and costs ~50 mJ against ~29 mJ at 30 deg/s, where roll is tracked within ~2 deg.
 After the path's end, the reference holds level and v_X until the run ends.
@@ -34,12 +36,19 @@ import numpy as np
 
 from planner.contact import contact_model
 from planner.estimation import Estimate, estimate
-from planner.params import GRAVITY, BeamParams, BodyParams, Geometry
+from planner.params import BeamParams, BodyParams, Geometry
 from sim.config import RunConfig
 from sim.sensing import Observation
-from sim.strategies.base import FORWARD_SPEED, PUSH, Command
+from sim.strategies.base import (
+    FORWARD_SPEED,
+    PUSH,
+    Command,
+    attitude_torques,
+    gravity_torques,
+)
 
 ENGAGED_THETA = math.radians(1.0)  # a beam deflected more than this counts as engaged at t_s
+MIN_TURN_IN_PLACE = math.radians(10.0)  # shorter in-place turns are taken while moving on
 MODEL_EVERY = 5  # control ticks between evaluations of the contact model for F_ext (100 Hz)
 
 
@@ -142,6 +151,7 @@ class ForceFeedback:
             t_start=obs.t,
             x_start=float(q[0]),
             length_per_radian=FORWARD_SPEED / self.turn_rate,
+            min_turn_in_place=MIN_TURN_IN_PLACE,
         )
         self.control_start_t = obs.t
         try:  # reporting only (the plan above already chose the mode); cached per geometry
@@ -167,9 +177,7 @@ class ForceFeedback:
         torque = model.torque(k)[0]
         alpha, beta = float(q[3]), float(q[4])
         pitch_axis = np.array([0.0, math.cos(alpha), math.sin(alpha)])
-        mgh = self.body.mass * GRAVITY * self.body.com_offset
-        g_roll = -mgh * math.sin(alpha) * math.cos(beta)
-        g_pitch = -mgh * math.sin(beta) * math.cos(alpha)
+        g_roll, g_pitch = gravity_torques(self.body, alpha, beta)
         return (
             float(force[0]),
             float(torque[0]) + g_roll,
@@ -186,19 +194,19 @@ class ForceFeedback:
         x_h, a_h, b_h = self.reference(obs.t + h)
         ad_d, bd_d = (a_h - a_d) / h, (b_h - b_d) / h
         moving = FORWARD_SPEED if x_h > x_d + 1e-12 else 0.0
-        q, qd = obs.q, obs.qd
-        kp = self.config.control.kp
-        ix, iy, _ = self.body.inertia
-        kd_roll = 2 * math.sqrt(kp * ix)
-        kd_pitch = 2 * math.sqrt(kp * iy)
+        q = obs.q
         fx, froll, fpitch = self._f_ext
-        roll = -froll + kp * (a_d - q[3]) + kd_roll * (ad_d - qd[3])
-        pitch = -fpitch + kp * (b_d - q[4]) + kd_pitch * (bd_d - qd[4])
+        roll, pitch = attitude_torques(
+            obs,
+            body=self.body,
+            kp=self.config.control.kp,
+            target=(a_d, b_d),
+            rate=(ad_d, bd_d),
+            load=(froll, fpitch),
+        )
         if self._ticks % 5 == 1:
             self._errors.append((obs.t, float(q[0] - x_d), float(q[3] - a_d), float(q[4] - b_d)))
-        return Command(
-            x_velocity=moving, x_force=-fx, roll_torque=float(roll), pitch_torque=float(pitch)
-        )
+        return Command(x_velocity=moving, x_force=-fx, roll_torque=roll, pitch_torque=pitch)
 
     def deliberate_pause(self, t: float) -> bool:
         """True during the reference's in-place turns (X_d holds)."""

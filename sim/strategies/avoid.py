@@ -1,0 +1,75 @@
+"""Obstacle avoidance (paper section 3.1.3): from geometry alone, roll to the least angle at which
+the body passes the gap without touching a beam (plus a margin, ``planner.avoidance``), hold it
+while passing, roll back. Forward speed v_X throughout; roll by eq 7's structure with gravity
+balanced; limits as the world sets them. The beams' stiffness plays no part, so flimsy and stiff
+beams are passed the same way."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from planner.avoidance import AvoidancePlan
+from planner.params import BodyParams
+from sim.sensing import Observation
+from sim.strategies.base import FORWARD_SPEED, Command, attitude_torques, gravity_torques
+from sim.world import START_X
+
+LEAD = 0.01  # m: reach the roll this far before the body could first touch a plate
+ROLL_BACK = 0.03  # m of travel over which it rolls back to level after passing
+
+
+@dataclass
+class Avoid:
+    plan: AvoidancePlan
+    body: BodyParams
+    kp: float
+    name: str = "avoid"
+
+    def roll_reference(self, x: float) -> tuple[float, float]:
+        """(alpha_d, d alpha_d / dX) as a function of the body's X: a smoothstep up from the start
+        to x_start - LEAD, hold to x_end, a smoothstep down over ROLL_BACK."""
+        p = self.plan
+        up0, up1 = START_X, p.x_start - LEAD
+        down0, down1 = p.x_end, p.x_end + ROLL_BACK
+        if x <= up0 or x >= down1:
+            return 0.0, 0.0
+        if x < up1:
+            s, ds = _smoothstep((x - up0) / (up1 - up0))
+            return p.roll * s, p.roll * ds / (up1 - up0)
+        if x <= down0:
+            return p.roll, 0.0
+        s, ds = _smoothstep((x - down0) / (down1 - down0))
+        return p.roll * (1 - s), -p.roll * ds / (down1 - down0)
+
+    def control(self, obs: Observation) -> Command:
+        alpha_d, slope = self.roll_reference(float(obs.q[0]))
+        load = gravity_torques(self.body, float(obs.q[3]), float(obs.q[4]))
+        roll, pitch = attitude_torques(
+            obs,
+            body=self.body,
+            kp=self.kp,
+            target=(alpha_d, 0.0),
+            rate=(slope * FORWARD_SPEED, 0.0),
+            load=load,
+        )
+        return Command(roll_torque=roll, pitch_torque=pitch)
+
+    def report(self) -> dict[str, Any]:
+        p = self.plan
+        return {
+            "mode": "avoid",
+            "extras": {
+                "avoid_roll_deg": float(np.degrees(p.roll)),
+                "clearance_roll_deg": float(np.degrees(p.clearance_roll)),
+                "hold_x_m": [p.x_start, p.x_end],
+            },
+        }
+
+
+def _smoothstep(u: float) -> tuple[float, float]:
+    """3u^2 - 2u^3 on [0, 1] and its derivative."""
+    u = min(max(u, 0.0), 1.0)
+    return u * u * (3 - 2 * u), 6 * u * (1 - u)

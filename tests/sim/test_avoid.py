@@ -1,0 +1,45 @@
+"""Issue 3: obstacle avoidance passes flimsy and stiff beams the same way, without contact."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from planner.avoidance import avoidance_plan
+from sim.config import RunConfig
+from sim.run import simulate
+from tests.sim.conftest import FLIMSY, STIFF, beams
+
+
+@pytest.fixture(scope="module")
+def avoid_runs():
+    return {
+        name: simulate(RunConfig(strategy="avoid", beams=beams(k)))
+        for name, k in (("flimsy", FLIMSY), ("stiff", STIFF))
+    }
+
+
+def test_avoid_traverses_both_without_contact_at_the_same_cost(avoid_runs):
+    flimsy, stiff = avoid_runs["flimsy"], avoid_runs["stiff"]
+    for run in (flimsy, stiff):
+        assert run.outcome == "traversed"
+        assert run.first_contact_s is None
+        assert np.max(run.series["contact_force_n"]) == 0.0
+        assert np.max(np.abs(run.series["theta1_rad"])) == 0.0
+    assert flimsy.energy.total_mj == pytest.approx(stiff.energy.total_mj, rel=1e-9)
+    np.testing.assert_allclose(flimsy.series["roll_rad"], stiff.series["roll_rad"], atol=1e-12)
+
+
+def test_avoid_rolls_past_the_clearance_angle_while_passing_and_back(avoid_runs):
+    run = avoid_runs["stiff"]
+    plan = avoidance_plan()
+    s = run.series
+    passing = (s["x_m"] > plan.contact_x[0]) & (s["x_m"] < plan.contact_x[1])
+    assert np.all(np.abs(s["roll_rad"][passing]) > plan.clearance_roll)
+    assert abs(math.degrees(s["roll_rad"][-1])) < 2.0
+    # the roll is paid for: at least the CoM lift of rolling to the clearance angle
+    lift_mj = 1e3 * 1.0 * 9.81 * 0.01 * (1 - math.cos(plan.clearance_roll))
+    assert run.energy.roll_mj > lift_mj
+    assert np.max(np.abs(s["torque_roll_nm"])) <= 0.1 + 1e-9
