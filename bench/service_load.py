@@ -38,7 +38,7 @@ from sim.config import RunConfig  # noqa: E402
 
 RUN = {"strategy": "push", "time_limit_s": 2}
 CLIENTS = 8  # concurrent keep-alive connections
-SIM_JOB = {"strategy": "force_feedback", "time_limit_s": 20}  # about 2 s of wall time each
+SIM_JOB = {"strategy": "force_feedback", "time_limit_s": 20}  # under a second of wall time each
 
 
 def load() -> str:
@@ -148,12 +148,7 @@ def throughput(tmp: Path, *, workers: int, jobs: int) -> float:
             return s.query(Job).filter(Job.status == JobStatus.succeeded).count()
 
     def submit(n: int, offset: int) -> None:
-        configs = [
-            RunConfig.from_dict(
-                {"strategy": "push", "seed": offset + i, "time_limit_s": 20}
-            ).to_dict()
-            for i in range(n)
-        ]
+        configs = [RunConfig.from_dict({**SIM_JOB, "seed": offset + i}).to_dict() for i in range(n)]
         with db.transaction() as s:
             enqueue(s, configs, max_attempts=3)
         executor.notify()

@@ -133,6 +133,17 @@ def test_bad_requests_are_4xx_and_change_nothing(server):
             assert isinstance(detail, list) and detail, r.text
             assert detail[0]["field"] == field, (path, r.text)
             assert text in detail[0]["message"], (path, r.text)
+
+        def chunked():  # no Content-Length: the limit is enforced while streaming
+            yield b'{"seed": 1, "pad": "'
+            for _ in range(300):
+                yield b"x" * 4096
+            yield b'"}'
+
+        r = client.post(
+            "/api/runs", content=chunked(), headers={"content-type": "application/json"}
+        )
+        assert r.status_code == 413 and "too large" in r.json()["detail"][0]["message"]
     assert len(BAD_REQUESTS) >= 20
     assert _db_fingerprint(server) == before
 
