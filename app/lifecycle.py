@@ -44,7 +44,15 @@ def start_viewer(settings: Settings, db: Database) -> Any | None:
     viewer = create_viewer(
         host=settings.host, port=settings.viewer_port, source=DatabaseResultsSource(db)
     )
-    viewer.start()
+    try:
+        viewer.start()
+    except OSError as err:  # e.g. the port is taken: the API and the queue still work
+        log.error(
+            "viewer could not start on port %s (%s); continuing without it",
+            settings.viewer_port,
+            err,
+        )
+        return None
     return viewer
 
 

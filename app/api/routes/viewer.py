@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from typing import Annotated
-from urllib.parse import urlencode
+from urllib.parse import urlencode, urlsplit, urlunsplit
 
-from fastapi import APIRouter, HTTPException, Query
+from fastapi import APIRouter, HTTPException, Query, Request
 from fastapi.responses import RedirectResponse
 
 from app.api.deps import ServicesDep
@@ -15,12 +15,19 @@ router = APIRouter(tags=["viewer"])
 
 @router.get("/viewer", response_class=RedirectResponse, status_code=307)
 def open_viewer(
-    services: ServicesDep, run: Annotated[str | None, Query(max_length=64)] = None
+    services: ServicesDep,
+    request: Request,
+    run: Annotated[str | None, Query(max_length=64)] = None,
 ) -> RedirectResponse:
+    """307 to the viewer's URL with ``?run=ID`` appended."""
     viewer = services.viewer
     if viewer is None:
         raise HTTPException(503, "the 3D viewer is not running (BEAMSENSE_VIEWER_ENABLED=false?)")
     url = str(viewer.url)
+    parts = urlsplit(url)
+    if parts.hostname in ("0.0.0.0", "::") and request.url.hostname:
+        # Bound to every interface: send the browser to the host it reached the API on.
+        url = urlunsplit(parts._replace(netloc=f"{request.url.hostname}:{parts.port}"))
     if run:
         url += ("&" if "?" in url else "?") + urlencode({"run": run})
     return RedirectResponse(url, status_code=307)
