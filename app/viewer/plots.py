@@ -94,7 +94,7 @@ def with_cursor(
 class PlotPanel:
     """The uPlot elements of one client's GUI."""
 
-    def __init__(self, gui: viser.GuiApi, *, max_points: int = 300) -> None:
+    def __init__(self, gui: viser.GuiApi, *, max_points: int = 200) -> None:
         self.max_points = max_points
         self._t = np.zeros(0)
         self._curves: list[tuple[np.ndarray, ...]] = [tuple() for _ in PLOTS]

@@ -33,7 +33,7 @@ SLIDER_PERIOD_S = 0.1
 PLOT_PERIOD_S = 0.5
 POLL_PERIOD_S = 0.5  # a live or pending run: has its result been stored yet?
 LIST_PERIOD_S = 5.0
-PATH_POINTS = 300
+PATH_POINTS = 120  # trail and executed path, decimated: each redraw resends the polyline
 
 
 class Session:
