@@ -84,6 +84,8 @@ class LocalExecutor:
             self._threads.append(t)
 
     def stop(self, timeout_s: float = 15.0) -> None:
+        if self._stopping.is_set():
+            return
         self._stopping.set()
         self.stop_event.set()  # workers release their jobs at the next cancel poll and exit
         self.reaper.stop()
