@@ -2,7 +2,10 @@
 
 Lateral: a triangle wave of amplitude A and frequency f. Vertical: a sum of 30 sines with
 amplitudes U(-0.5, 0.5) mm, phases U(-pi, pi) and frequencies j f / 50, j = 1..30, drawn from a
-seeded generator so the same seed gives the same oscillation.
+seeded generator so the same seed gives the same oscillation. The triangle wave's phase is drawn
+from the same generator (U(0, 1) of a period; our choice, the paper is silent): otherwise every
+trial would meet the beams at the same point of its lateral swing, and the trials of an
+estimation study would differ only by the slow, sub-millimetre vertical sines.
 """
 
 from __future__ import annotations
@@ -23,17 +26,24 @@ class Oscillation:
     sine_amplitudes: np.ndarray  # (30,) m, zero when vertical oscillation is off
     sine_phases: np.ndarray  # (30,) rad
     sine_frequencies: np.ndarray  # (30,) Hz
+    lateral_phase: float = 0.0  # fraction of a period at t = 0
 
     @classmethod
     def from_config(cls, config: OscillationConfig, rng: np.random.Generator) -> Oscillation:
         # Draw the sines even when off, so toggling `vertical` leaves the rest of the stream alone.
         amplitudes = rng.uniform(-0.5e-3, 0.5e-3, N_SINES)
         phases = rng.uniform(-np.pi, np.pi, N_SINES)
+        lateral_phase = float(rng.uniform(0.0, 1.0))
         if not config.vertical:
             amplitudes = np.zeros(N_SINES)
         freqs = np.arange(1, N_SINES + 1) * config.frequency_hz / 50.0
         return cls(
-            config.lateral_amplitude_mm * 1e-3, config.frequency_hz, amplitudes, phases, freqs
+            config.lateral_amplitude_mm * 1e-3,
+            config.frequency_hz,
+            amplitudes,
+            phases,
+            freqs,
+            lateral_phase,
         )
 
     @property
@@ -45,10 +55,10 @@ class Oscillation:
         return bool(np.any(self.sine_amplitudes))
 
     def lateral(self, t: float) -> tuple[float, float]:
-        """(y, dy/dt) of the triangle wave: 0 at t = 0, peaks +-A at quarter periods."""
+        """(y, dy/dt) of the triangle wave, peaks +-A; ``lateral_phase`` 0 starts at y = 0 rising."""
         if self.lateral_amplitude == 0:
             return 0.0, 0.0
-        phase = (t * self.frequency + 0.25) % 1.0  # phase 0.25 -> y = 0 rising
+        phase = (t * self.frequency + self.lateral_phase + 0.25) % 1.0
         a, f = self.lateral_amplitude, self.frequency
         if phase < 0.5:
             return a * (4 * phase - 1), 4 * a * f

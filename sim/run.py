@@ -152,6 +152,13 @@ class _Loop:
         self.qpos, self.qvel, self.ctrl = d.qpos, d.qvel, d.ctrl
         self.qfrc_actuator = d.qfrc_actuator
         self.oscillating = oscillation.active
+        if self.oscillating:  # start on the oscillation, not with a jump onto it
+            (d.qpos[1], d.qvel[1]), (dz, d.qvel[2]) = (
+                oscillation.lateral(0.0),
+                oscillation.vertical(0.0),
+            )
+            d.qpos[2] += dz
+            mujoco.mj_forward(self.model, d)
         d.ctrl[world.act_z] = servo_ctrl(
             world.body.centre_height, 0.0, YZ_KP, YZ_KV, self.z_feedforward
         )

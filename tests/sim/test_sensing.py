@@ -52,9 +52,14 @@ def test_triangle_wave_and_seeded_sines():
     t = np.linspace(0, 1, 6001)
     y = np.array([osc.lateral(ti)[0] for ti in t])
     assert y.max() == pytest.approx(3e-3, rel=1e-3) and y.min() == pytest.approx(-3e-3, rel=1e-3)
-    assert osc.lateral(0.0)[0] == pytest.approx(0.0, abs=1e-12)
     crossings = np.sum((y[:-1] < 0) & (y[1:] >= 0))
     assert crossings == 6  # 6 Hz over 1 s
+    assert 0.0 <= osc.lateral_phase < 1.0
+    other = Oscillation.from_config(
+        OscillationConfig(lateral_amplitude_mm=3.0, frequency_hz=6.0, vertical=True),
+        np.random.default_rng(8),
+    )
+    assert other.lateral_phase != osc.lateral_phase  # trials meet the beams at other phases
     assert osc.sine_frequencies[0] == pytest.approx(6.0 / 50) and len(osc.sine_frequencies) == 30
     assert np.all(np.abs(osc.sine_amplitudes) <= 0.5e-3)
     again = Oscillation.from_config(
