@@ -2,13 +2,14 @@
 
 The database queue stays the source of truth. The dispatcher claims at most as many jobs as the
 cluster has threads (so queue order and cancellation stay in the database), submits each to the
-scheduler, heartbeats the leases of the jobs in flight on their behalf, relays cancellation via
-``distributed.Event``, and completes each job with the same fencing as a local worker. If the API
+scheduler, heartbeats the leases of the jobs in flight on their behalf (with the progress the tasks publish
+in a ``distributed.Variable``), relays cancellation via ``distributed.Event``, and completes each job with the same fencing as a local worker. If the API
 process dies, the leases expire and the jobs run again after a restart.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import socket
 import threading
@@ -18,7 +19,7 @@ from typing import Any
 
 from app.db import Database
 from app.executors.base import Reaper
-from app.executors.dask_task import cancel_event_name, run_on_dask
+from app.executors.dask_task import cancel_event_name, progress_variable_name, run_on_dask
 from app.executors.execution import DEFAULT_RUNNER, cancelled_completion, completion_for_error
 from app.jobqueue import Claim, claim, complete, heartbeat, release, should_stop
 from app.settings import Settings
@@ -141,12 +142,23 @@ class DaskExecutor:
                     log.warning("job %s finished after losing its lease; discarded", token)
             self._forget_event(token)
 
+    def _progress(self, token: str) -> float | None:
+        from distributed import Variable
+
+        try:
+            return float(Variable(progress_variable_name(token), client=self.client).get(timeout=0))
+        except Exception:  # not published yet
+            return None
+
     def _beat(self) -> None:
         from distributed import Event
 
+        progress = {token: self._progress(token) for token in self._inflight}
         with self.db.transaction() as session:
-            for item in self._inflight.values():
-                if not heartbeat(session, item.claim, lease_s=self.settings.lease_s):
+            for token, item in self._inflight.items():
+                if not heartbeat(
+                    session, item.claim, lease_s=self.settings.lease_s, progress_s=progress[token]
+                ):
                     item.future.cancel()
                     continue
                 if not item.cancel_sent and should_stop(session, item.claim):
@@ -154,9 +166,9 @@ class DaskExecutor:
                     item.cancel_sent = True
 
     def _forget_event(self, token: str) -> None:
-        try:
-            from distributed import Event
+        from distributed import Event, Variable
 
+        with contextlib.suppress(Exception):
             Event(cancel_event_name(token), client=self.client).clear()
-        except Exception:
-            pass
+        with contextlib.suppress(Exception):
+            Variable(progress_variable_name(token), client=self.client).delete()

@@ -6,6 +6,8 @@ It never touches the database (a cluster node may not reach it); cancellation ar
 
 from __future__ import annotations
 
+import contextlib
+import time
 from typing import Any
 
 from app.executors.execution import (
@@ -22,17 +24,40 @@ def cancel_event_name(token: str) -> str:
     return f"beamsense-cancel-{token}"
 
 
+def progress_variable_name(token: str) -> str:
+    return f"beamsense-progress-{token}"
+
+
+class _ProgressPublisher:
+    """hooks.progress for a Dask task: the simulated time, published at most once a second."""
+
+    def __init__(self, variable: Any, interval_s: float = 1.0):
+        self.variable = variable
+        self.interval_s = interval_s
+        self._next = 0.0
+
+    def __call__(self, t: float) -> None:
+        now = time.monotonic()
+        if now >= self._next:
+            self._next = now + self.interval_s
+            with contextlib.suppress(Exception):  # progress is best effort
+                self.variable.set(float(t))
+
+
 def run_on_dask(
     config: dict[str, Any], token: str, runner: str = DEFAULT_RUNNER
 ) -> Completion | None:
     """Returns the Completion, or None if the run was cancelled."""
-    from distributed import Event
+    from distributed import Event, Variable
 
     from sim.config import RunConfig
     from sim.hooks import RunCancelled, RunHooks
 
     event = Event(cancel_event_name(token))
-    hooks = RunHooks(cancelled=Throttled(event.is_set, interval_s=0.5))
+    hooks = RunHooks(
+        progress=_ProgressPublisher(Variable(progress_variable_name(token))),
+        cancelled=Throttled(event.is_set, interval_s=0.5),
+    )
     try:
         result = load_runner(runner)(RunConfig.from_dict(config), hooks=hooks)
     except RunCancelled:
