@@ -187,20 +187,20 @@ def table4_rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def critical_stiffness() -> dict[str, Any]:
-    from planner.params import critical_stiffness_closed_form
+    """Closed-form and landscape-crossing k0 for the paper's geometry (cached on disk)."""
+    from planner.cache import cached_critical_stiffness
 
-    out: dict[str, Any] = {"closed_form": critical_stiffness_closed_form()}
     t0 = time.perf_counter()
-    try:
-        from planner.critical import numeric_critical_stiffness
-    except ImportError as e:
-        out["numeric"] = None
-        out["numeric_note"] = f"not available: {e}"
-        return out
-    numeric = numeric_critical_stiffness()
-    out["numeric"] = float(getattr(numeric, "k", numeric))
-    out["numeric_s"] = time.perf_counter() - t0
-    return out
+    record = cached_critical_stiffness()
+    return {
+        "closed_form": record["closed_form_n_m_per_rad"],
+        "closed_form_height_m": record["closed_form_height_m"],
+        "numeric": record["numeric_n_m_per_rad"],
+        "pitch_cost_mj": record["pitch_cost_mj"],
+        "roll_cost_mj": record["roll_cost_mj"],
+        "search_s": record["solve_s"],
+        "wall_s": time.perf_counter() - t0,
+    }
 
 
 def verdicts(results: dict[str, Any], k0: dict[str, Any] | None) -> list[dict[str, Any]]:

@@ -1,0 +1,87 @@
+"""Issue 5: a reduced reproduction end to end, its report's structure and its verdicts against the
+numbers in report.json."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("repro")
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sim.cli",
+            "reproduce",
+            "table4",
+            "table3",
+            "fig8",
+            "k0",
+            "--out",
+            str(out),
+            "--trials",
+            "1",
+            "--workers",
+            "2",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "runs" in proc.stderr and "claims hold" in proc.stderr  # progress and summary
+    return out, json.loads((out / "report.json").read_text()), (out / "report.md").read_text()
+
+
+def test_report_has_tables_plots_and_wall_time(report):
+    out, data, md = report
+    assert set(data["results"]) == {"table4", "table3", "fig8"}
+    assert len(data["results"]["table4"]) == 8 and len(data["results"]["table3"]) == 4
+    for png in ("table4_energy.png", "table4_series.png", "fig8.png", "table3.png"):
+        assert (out / png).stat().st_size > 5000
+        assert f"({png})" in md
+    assert "## Table 4: energy cost per strategy" in md and "Wall time:" in md
+    assert data["wall_s"] > 0 and data["k0"]["numeric"] > 0
+    # the paper's values appear beside ours, read from the data file
+    assert "185.2 mJ" in md and "0.146" in md
+
+
+def _t4(data, strategy, beams):
+    (r,) = [
+        r
+        for r in data["results"]["table4"]
+        if r["labels"] == {"strategy": strategy, "beams": beams}
+    ]
+    return r
+
+
+def test_verdicts_follow_the_numbers_in_report_json(report):
+    _, data, md = report
+    claims = {c["claim"]: c["verdict"] for c in data["claims"]}
+    stuck = _t4(data, "push_limited", "stiff")["outcome"] == "stuck"
+    assert claims["Pushing with force limits is stuck in front of stiff beams"] == (
+        "holds" if stuck else "does not hold"
+    )
+    avoid = [_t4(data, "avoid", b)["energy"]["total_mj"] for b in ("stiff", "flimsy")]
+    same = abs(avoid[0] - avoid[1]) <= 0.02 * max(avoid)
+    assert claims["Obstacle avoidance costs the same on both beam types"] == (
+        "holds" if same else "does not hold"
+    )
+    ff = _t4(data, "force_feedback", "stiff")["energy"]["total_mj"]
+    others = [_t4(data, s, "stiff")["energy"]["total_mj"] for s in ("push", "avoid")]
+    assert claims["Force feedback is the cheapest way through stiff beams"] == (
+        "holds" if ff < min(others) else "does not hold"
+    )
+    delays = sorted(data["results"]["fig8"], key=lambda r: r["labels"]["delay_ms"])
+    e = [r["energy"]["total_mj"] for r in delays]
+    rises = e[0] < e[1] < e[2] and all(r["outcome"] == "traversed" for r in delays)
+    key = "Energy cost rises with sensorimotor delay (and every run traverses)"
+    assert claims[key] == ("holds" if rises else "does not hold")
+    for c in data["claims"]:
+        assert c["claim"] in md and c["evidence"]
