@@ -236,9 +236,15 @@ def write_report(out: Path, *, results, k0, claims, wall_s, workers, paper) -> P
                 md.append(
                     f"| {beams}: energy | {s['energy_mj']:.1f} mJ | {s31.get(f'push_{beams}_energy_mj', {}).get('value')} mJ |"
                 )
+                force = s31.get(f"push_{beams}_peak_force_n", {})
                 md.append(
-                    f"| {beams}: peak contact force | {s['peak_contact_force_n']:.3f} N | "
-                    f"{s31.get(f'push_{beams}_peak_force_n', {}).get('bound', '')}{s31.get(f'push_{beams}_peak_force_n', {}).get('value')} N |"
+                    f"| {beams}: peak resistive force (against X) | "
+                    f"{s['peak_resistive_force_n']:.3f} N | "
+                    f"{force.get('bound', '')}{force.get('value')} N |"
+                )
+                md.append(
+                    f"| {beams}: peak contact force magnitude (incl. lateral squeeze) | "
+                    f"{s['peak_contact_force_n']:.3f} N | — |"
                 )
                 md.append(
                     f"| {beams}: pitch range | {s['pitch_min_deg']:.1f} to {s['pitch_max_deg']:.1f} deg | "
@@ -298,11 +304,16 @@ def write_report(out: Path, *, results, k0, claims, wall_s, workers, paper) -> P
             "|---|---|---|",
             f"| closed form M g h_c (1 - d/2b) / acos(H/L)^2, H = H_o - c | {k0['closed_form']:.4f} N m/rad | "
             f"{paper.get('k0', {}).get('value')} N m/rad |",
-            f"| landscape crossing (pitch cost = roll cost) | {_fmt(k0.get('numeric'), 4)} N m/rad | — |",
+            f"| landscape crossing (pitch cost = roll cost = {_fmt(k0.get('roll_cost_mj'), 2)} mJ) "
+            f"| {_fmt(k0.get('numeric'), 4)} N m/rad | — |",
+            "",
+            "The closed form takes H as the level body's bottom, H_o - c, and the similar-triangle "
+            "roll barrier; on the landscape the roll barrier is the CoM lift to the clearing roll "
+            "on the grid, and the pitch barrier sits at the target, where both beams are still "
+            "pressed under the body. Neither reading of the listed parameters gives the printed "
+            "0.146 (it would need H of about 0.148 m).",
             "",
         ]
-        if k0.get("numeric_note"):
-            md += [f"Numeric crossing: {k0['numeric_note']}.", ""]
     failed = [(n, r) for n, recs in results.items() for r in recs if r["outcome"] == "failed"]
     if failed:
         md += (
