@@ -141,6 +141,9 @@ export class Sweeps {
     document.getElementById("sweep-progress").textContent =
       `${sweep.progress.done} / ${sweep.progress.total} done (${counts})`;
     document.getElementById("sweep-csv").href = sweep.links.csv;
+    const png = document.getElementById("sweep-png");
+    png.hidden = !sweep.links.plot;
+    if (sweep.links.plot) png.href = sweep.links.plot;
     this.renderTable(sweep);
     this.fillAxes(sweep);
     this.drawPlot();

@@ -136,13 +136,14 @@ class LandscapeLayer:
                     font_screen_scale=0.6,
                 )
 
-    def set_cloud(self, cloud: LandscapeCloud | None, fraction: float) -> None:
-        """Show ``cloud`` (the lowest ``fraction`` of the landscape's states), or nothing."""
+    def set_cloud(self, cloud: LandscapeCloud | None, fraction: float) -> str:
+        """Show ``cloud`` (the lowest ``fraction`` of the landscape's states), or nothing.
+        Returns a one-line description for the panel."""
         if cloud is None:
             if self.cloud is not None:
                 self.cloud.visible = False
             self.title.text = "PE landscape: not available"
-            return
+            return "Landscape cloud not available for this run."
         finite = np.isfinite(cloud.energy)
         q, e = cloud.points[finite], cloud.energy[finite]
         points = self.frame.to_scene(q)
@@ -159,9 +160,11 @@ class LandscapeLayer:
             self.cloud.points = points
             self.cloud.colors = colors
             self.cloud.visible = True
-        self.title.text = (
-            f"PE landscape ({cloud.label} k1={cloud.k1:.3g}, k2={cloud.k2:.3g} N m/rad), "
-            f"lowest {fraction:.0%}: {len(e)} states, {e.min() * 1e3:.0f}-{e.max() * 1e3:.0f} mJ"
+        self.title.text = f"PE landscape, {cloud.label} k = {cloud.k1:.3g}, {cloud.k2:.3g} N m/rad"
+        return (
+            f"Landscape: {cloud.label} k1 = {cloud.k1:.3g}, k2 = {cloud.k2:.3g} N m/rad; lowest "
+            f"{fraction:.0%} of states, {len(e)} drawn, E {e.min() * 1e3:.0f} to "
+            f"{e.max() * 1e3:.0f} mJ. Green: plan, red: executed path."
         )
 
     def set_plan(self, path: np.ndarray | None) -> None:

@@ -92,7 +92,7 @@ class Session:
                 self.follow = True
                 self.panel.follow.value = True
                 self.playing = False
-                self.panel.set_playing(False)
+                self.panel.set_playing(True)  # following the live frames
                 self._set_status()
                 row = self.hub.find_run(run_id)
                 self.panel.summary.content = live_markdown(run_id, row, 0.0)
@@ -149,9 +149,7 @@ class Session:
 
     def _apply_landscape(self) -> None:
         self.landscape.root.visible = self.show_landscape
-        self.landscape.set_cloud(self._cloud, self.fraction)
-        note = "" if self._cloud is not None else "Landscape cloud not available for this run."
-        self.panel.landscape_note.content = note
+        self.panel.landscape_note.content = self.landscape.set_cloud(self._cloud, self.fraction)
 
     def refresh_runs(self) -> None:
         self._submit("list", lambda: self.hub.list_runs(20), self._got_runs)
@@ -166,9 +164,12 @@ class Session:
         with self._lock:
             if self.track is None:
                 return
-            if self.live and self.follow:
+            if self.live and self.follow:  # following a live run reads as playing: pause it
                 self.follow = False
                 self.panel.follow.value = False
+                self.playing = False
+                self.panel.set_playing(False)
+                return
             if not self.playing and self.t >= self.track.duration_s - 1e-9:
                 self.t = 0.0
             self.playing = not self.playing
@@ -189,6 +190,8 @@ class Session:
     def set_follow(self, follow: bool) -> None:
         with self._lock:
             self.follow = follow
+            if self.live:
+                self.panel.set_playing(follow or self.playing)
 
     def set_force_scale(self, scale_m_per_n: float) -> None:
         with self._lock:
@@ -287,6 +290,7 @@ class Session:
             if stored is not None and self.live:
                 self._show_stored(stored, keep_time=True)
                 self._refresh_views()
+                self.refresh_runs()  # its status in the picker changed too
 
     # -- helpers ----------------------------------------------------------------------------
 

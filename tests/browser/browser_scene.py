@@ -110,10 +110,7 @@ def wait_scene(page: Page, timeout_s: float = 60.0) -> Scene:
 
 def dismiss_notifications(page: Page) -> None:
     """Close viser's toasts (e.g. the software-rendering warning) before a screenshot."""
-    toasts = page.locator(".mantine-Notification-root")
-    deadline = time.monotonic() + 5
-    while toasts.count() and time.monotonic() < deadline:
-        for button in toasts.locator("button").all():
-            with contextlib.suppress(Exception):  # a toast that closed by itself
-                button.click(timeout=1000)
-        time.sleep(0.3)
+    for button in page.locator(".mantine-Notification-root button").all():
+        with contextlib.suppress(Exception):  # a toast that closed by itself
+            button.click(timeout=1000)
+    time.sleep(0.3)

@@ -163,7 +163,8 @@ def test_realtime_run_is_seen_moving_before_it_finishes(
 ) -> None:
     page.goto(service.url + "/")
     page.wait_for_selector("body[data-ready=true]")
-    page.select_option("#f-strategy", "push")
+    # force_feedback: about 10 s of simulated time (sense, estimate, plan, roll through).
+    page.select_option("#f-strategy", "force_feedback")
     page.select_option("#f-pace", "realtime")
     page.click("#run-submit")
     expect(page.locator("#run-message")).to_have_class(re.compile(r"\bok\b"))
@@ -175,6 +176,7 @@ def test_realtime_run_is_seen_moving_before_it_finishes(
     viewer = new_tab.value
 
     wait_scene(viewer)
+    dismiss_notifications(viewer)
     seen: list[float] = []
 
     def moved_while_running() -> bool:
@@ -187,12 +189,13 @@ def test_realtime_run_is_seen_moving_before_it_finishes(
         return max(seen) - min(seen) > 0.01
 
     wait_for(moved_while_running, 60, interval_s=0.3, what="live motion while running")
-    status = service.run_status(run_id)
-    assert status["status"] == "running", "the run finished before the motion was seen"
     dismiss_notifications(viewer)
     screenshot(viewer, "live")
+    status = service.run_status(run_id)
+    assert status["status"] == "running", "the run finished before the motion was seen"
 
     expect(row).to_have_attribute("data-status", "succeeded", timeout=RUN_DONE_S * 1000)
     # Once stored, the tab switches to the full result (the panel says so).
     expect(viewer.get_by_text("stored result")).to_be_visible(timeout=30_000)
+    dismiss_notifications(viewer)
     screenshot(viewer, "stored")
