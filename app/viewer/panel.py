@@ -133,7 +133,9 @@ class Panel:
         self.play.icon = viser.Icon.PLAYER_PAUSE if playing else viser.Icon.PLAYER_PLAY
 
     def set_duration(self, duration_s: float) -> None:
-        self.time.max = max(duration_s, 0.01)
+        top = round(max(duration_s, 0.01), 2)
+        if self.time.max != top:  # each assignment is a message to the tab
+            self.time.max = top
 
 
 def _force_legend(scale_m_per_n: float) -> str:
