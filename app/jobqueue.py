@@ -248,6 +248,12 @@ def should_stop(session: Session, claim: Claim) -> bool:
     return bool(row.cancel_requested) or row.lease_token != claim.token or row.status != "running"
 
 
+def cancel_requested(session: Session, job_id: str) -> bool:
+    """Whether cancellation of the job was asked for (by the API)."""
+    stmt = select(JOBS.c.cancel_requested).where(JOBS.c.id == job_id)
+    return bool(session.connection().execute(stmt).scalar())
+
+
 def complete(
     session: Session, claim: Claim, completion: Completion, *, now: float | None = None
 ) -> bool:

@@ -14,7 +14,6 @@ import queue
 import threading
 import time
 from dataclasses import dataclass
-from multiprocessing.sharedctypes import Synchronized
 from typing import Any
 
 from app.db import Database
@@ -27,7 +26,15 @@ from app.executors.execution import (
     completion_for_error,
     load_runner,
 )
-from app.jobqueue import Claim, claim, complete, heartbeat, release, should_stop
+from app.jobqueue import (
+    Claim,
+    cancel_requested,
+    claim,
+    complete,
+    heartbeat,
+    release,
+    should_stop,
+)
 
 log = logging.getLogger("beamsense.worker")
 
@@ -74,7 +81,7 @@ class Heartbeat(threading.Thread):
 
 
 class Worker:
-    def __init__(self, spec: WorkerSpec, *, stop: Any, wake: Synchronized | None, frames: Any):
+    def __init__(self, spec: WorkerSpec, *, stop: Any, wake: Any | None, frames: Any):
         self.spec = spec
         self.stop_event = stop
         self.wake = wake
@@ -163,12 +170,8 @@ class Worker:
                 log.exception("recording job %s failed", job.job_id)
 
     def cancel_requested(self, job: Claim) -> bool:
-        from sqlalchemy import select
-
-        from app.models import Job
-
         with self.db.read() as session:
-            return bool(session.scalar(select(Job.cancel_requested).where(Job.id == job.job_id)))
+            return cancel_requested(session, job.job_id)
 
     def frame_sender(self, job: Claim):  # type: ignore[no-untyped-def]
         frames = self.frames
