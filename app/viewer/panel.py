@@ -17,6 +17,7 @@ from app.viewer.plots import PlotPanel
 
 SPEEDS = ("0.25x", "0.5x", "1x", "2x", "4x")
 NO_RUNS = "(no runs yet)"
+FORCE_SCALE = 0.05  # m/N: 1 N draws 5 cm (push runs reach ~8 N, force feedback ~1 N)
 
 
 class Controls(Protocol):
@@ -64,9 +65,9 @@ class Panel:
             self.follow = gui.add_checkbox("Follow latest", initial_value=True)
         with gui.add_folder("Layers"):
             self.force_scale = gui.add_slider(
-                "Force scale (m/N)", min=0.01, max=0.5, step=0.01, initial_value=0.1
+                "Force scale (m/N)", min=0.005, max=0.5, step=0.005, initial_value=FORCE_SCALE
             )
-            self.force_legend = gui.add_markdown(_force_legend(0.1))
+            self.force_legend = gui.add_markdown(_force_legend(FORCE_SCALE))
             self.trail = gui.add_checkbox("Body trail", initial_value=True)
             self.landscape = gui.add_checkbox("PE landscape", initial_value=True)
             self.fraction = gui.add_slider(
@@ -139,4 +140,4 @@ class Panel:
 
 
 def _force_legend(scale_m_per_n: float) -> str:
-    return f"Arrows: 1 N = **{scale_m_per_n * 100:.0f} cm** (force of each beam on the body)"
+    return f"Arrows: 1 N = **{scale_m_per_n * 100:.3g} cm** (force of each beam on the body)"

@@ -38,7 +38,7 @@ class RobotScene:
         *,
         body: BodyParams | None = None,
         beams: BeamParams | None = None,
-        scale_m_per_n: float = 0.1,
+        scale_m_per_n: float = 0.05,
     ) -> None:
         body = body or BodyParams()
         beams = beams or BeamParams()

@@ -22,7 +22,7 @@ from app.viewer.landscape_source import (
     plan_path,
     run_stiffness,
 )
-from app.viewer.panel import Panel
+from app.viewer.panel import FORCE_SCALE, Panel
 from app.viewer.robot_scene import RobotScene
 from app.viewer.runs import RunHub, StoredRun
 from app.viewer.summary import live_markdown, result_markdown
@@ -68,7 +68,7 @@ class Session:
         self._pending: dict[str, Future[Any]] = {}
         self.updates = 0  # scene updates sent (for the bench)
         with client.atomic():
-            self.robot = RobotScene(client.scene)
+            self.robot = RobotScene(client.scene, scale_m_per_n=FORCE_SCALE)
             self.landscape = LandscapeLayer(client.scene)
             self.panel = Panel(client.gui, self)
 

@@ -114,3 +114,24 @@ def dismiss_notifications(page: Page) -> None:
         with contextlib.suppress(Exception):  # a toast that closed by itself
             button.click(timeout=1000)
     time.sleep(0.3)
+
+
+def number_input(page: Page, label: str):  # type: ignore[no-untyped-def]
+    """The number box of the panel's slider called ``label``."""
+    boxes = page.locator("input.mantine-NumberInput-input")
+    row = page.locator("div").filter(has=page.get_by_text(label, exact=True)).filter(has=boxes)
+    return row.last.locator("input.mantine-NumberInput-input")
+
+
+def seek(page: Page, t_s: float) -> None:
+    """Type a time into the panel, as a user would."""
+    box = number_input(page, "Time (s)")
+    box.fill(f"{t_s:.2f}")
+    box.press("Enter")
+
+
+def pause(page: Page) -> None:
+    """Press Pause if the panel shows it (playback may already have stopped at the end)."""
+    button = page.get_by_role("button", name="Pause")
+    if button.count():
+        button.click()

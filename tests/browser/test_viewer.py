@@ -9,7 +9,15 @@ import re
 import time
 
 import pytest
-from browser_scene import Scene, dismiss_notifications, read_scene, wait_scene
+from browser_scene import (
+    Scene,
+    dismiss_notifications,
+    number_input,
+    pause,
+    read_scene,
+    seek,
+    wait_scene,
+)
 from browser_service import wait_for
 from playwright.sync_api import BrowserContext, Page, expect
 
@@ -67,6 +75,11 @@ def settled_x(viewer: Page, timeout_s: float = 30, *, front: bool = False) -> fl
     return last[0]
 
 
+def settled_scene(viewer: Page) -> Scene:
+    settled_x(viewer)
+    return scene_now(viewer)
+
+
 def assert_true_geometry(scene: Scene) -> None:
     for name in ("/robot/body", "/robot/beam1", "/robot/beam2", "/robot/force1", "/robot/force2"):
         assert name in scene.names, f"{name} missing from the page's scene"
@@ -80,6 +93,25 @@ def assert_true_geometry(scene: Scene) -> None:
         assert plate == pytest.approx(BEAM_PLATE, rel=1e-3)
 
 
+def stored_result(service, run_id: str) -> dict:  # type: ignore[no-untyped-def]
+    """The run's result JSON, as the page's JSON link downloads it."""
+    with service.api() as api:
+        reply = api.get(f"/api/runs/{run_id}/result")
+    reply.raise_for_status()
+    return reply.json()
+
+
+def contact_instant(result: dict) -> tuple[int, int]:  # type: ignore[type-arg]
+    """(sample index, beam) where a beam pushes hardest on the body."""
+    best = (0.0, 0, 1)
+    for beam in (1, 2):
+        for i, f in enumerate(result["series"][f"contact{beam}_force_n"]):
+            if f is not None and None not in f:
+                best = max(best, (math.hypot(*f), i, beam))
+    assert best[0] > 0, "the run never touched a beam"
+    return best[1], best[2]
+
+
 def test_3d_view_shows_body_beams_arrows_and_playback_moves_the_body(
     context: BrowserContext, page: Page, service, screenshot
 ) -> None:
@@ -87,45 +119,47 @@ def test_3d_view_shows_body_beams_arrows_and_playback_moves_the_body(
     wait_for(
         lambda: service.run_status(run_id)["status"] == "succeeded", RUN_DONE_S, what="the run"
     )
+    result = stored_result(service, run_id)
     viewer = open_3d_view(context, page, service.url, run_id)
     first = wait_scene(viewer)
     assert_true_geometry(first)
 
-    # Playback starts on open: follow it until the body has moved, a beam has tipped and a
-    # contact arrow has been drawn.
-    xs: list[float] = [first.body[0]]
-    tilt = 0.0
-    arrow_seen: Scene | None = None
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        scene = scene_now(viewer)
-        xs.append(scene.body[0])
-        tilt = max(tilt, *scene.beam_angles_rad)
-        if scene.visible_arrows and arrow_seen is None:
-            arrow_seen = scene
-            viewer.get_by_role("button", name="Pause").click()
-        if arrow_seen is not None and max(xs) - min(xs) > 0.05 and tilt > math.radians(5):
-            break
-        time.sleep(0.2)
-    assert arrow_seen is not None, "no contact arrow was drawn during playback"
-    assert max(xs) - min(xs) > 0.05, f"the body did not move: x went {min(xs)} .. {max(xs)}"
-    assert tilt > math.radians(5), f"the beams did not rotate on their hinges: {tilt} rad"
-
-    # Paused: the body stays put, with the arrow showing.
-    settled_x(viewer)
-    paused = scene_now(viewer)
+    # Playback starts on open: the body moves forward.
+    wait_for(lambda: scene_now(viewer).body[0] > first.body[0] + 0.02, 60, what="playback to move")
+    pause(viewer)
+    held = settled_x(viewer)
     time.sleep(1.5)
-    still = scene_now(viewer)
-    assert still.body == paused.body
-    assert still.visible_arrows >= 1
+    assert scene_now(viewer).body[0] == held, "the body moved while paused"
+
+    # Seek (typing into the panel) to the hardest push: the page shows the body where the
+    # result has it, the beam tipped on its hinge and that beam's force arrow at the force scale
+    # the panel shows.
+    i, beam = contact_instant(result)
+    series = result["series"]
+    seek(viewer, series["t_s"][i])
+    near = [series["x_m"][j] for j in range(max(i - 1, 0), min(i + 2, len(series["x_m"])))]
+    wait_for(
+        lambda: any(abs(scene_now(viewer).body[0] - x) < 1e-4 for x in near),
+        30,
+        what=f"the body at x = {series['x_m'][i]:.4f} m",
+    )
+    scene = settled_scene(viewer)
+    assert scene.visible_arrows >= 1
+    arrow = scene.arrows[beam - 1]
+    assert arrow is not None and arrow["visible"]
+    force = math.hypot(*series[f"contact{beam}_force_n"][i])
+    scale_m_per_n = float(number_input(viewer, "Force scale (m/N)").input_value())
+    assert arrow["length"] == pytest.approx(scale_m_per_n * force, rel=0.05)
+    theta = series[f"theta{beam}_rad"][i]
+    assert theta > math.radians(5)
+    assert scene.beam_angles_rad[beam - 1] == pytest.approx(theta, abs=math.radians(1))
     dismiss_notifications(viewer)
-    time.sleep(0.5)
-    screenshot(viewer, "paused-in-contact")
+    screenshot(viewer, "in-contact")
 
     # Play again: it moves on.
     viewer.get_by_role("button", name="Play").click()
     wait_for(
-        lambda: scene_now(viewer).body[0] > still.body[0] + 0.005, 30, what="playback to resume"
+        lambda: scene_now(viewer).body[0] > scene.body[0] + 0.005, 60, what="playback to resume"
     )
     screenshot(viewer, "resumed")
 
@@ -139,19 +173,21 @@ def test_each_tab_has_its_own_playback(
     )
     one = open_3d_view(context, page, service.url, run_id)
     wait_scene(one)
-    # Tab one: let it play a little, then pause it.
-    start = scene_now(one, front=True).body[0]
-    wait_for(lambda: scene_now(one, front=True).body[0] > start + 0.01, 30, what="tab one to play")
-    one.get_by_role("button", name="Pause").click()
-    held = settled_x(one, front=True)
-    final_x = service.run_status(run_id)["summary"]["final_x_m"]
-    assert held < final_x - 0.01, f"tab one was not paused before the end ({held} vs {final_x})"
-    # Tab two: the same run, its own playback from the start, playing while tab one holds.
     two = context.new_page()
     two.goto(one.url)
     wait_scene(two)
+    # Tab one: hold at 2 s.
+    pause(one)
+    seek(one, 2.0)
+    held = settled_x(one, front=True)
+    # Tab two: from the start at a quarter speed, playing while tab one holds.
+    two.bring_to_front()
+    pause(two)
+    two.get_by_role("button", name="0.25x").click()
+    seek(two, 0.0)
+    two.get_by_role("button", name="Play").click()
     x2 = scene_now(two, front=True).body[0]
-    wait_for(lambda: scene_now(two, front=True).body[0] > x2 + 0.01, 30, what="tab two to play")
+    wait_for(lambda: scene_now(two, front=True).body[0] > x2 + 0.01, 60, what="tab two to play")
     assert scene_now(one, front=True).body[0] == held, "tab one moved while paused"
     two.bring_to_front()
     dismiss_notifications(two)
