@@ -15,7 +15,8 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from playwright.sync_api import Page
+from playwright.sync_api import Page, expect
+from playwright.sync_api import TimeoutError as PlaywrightTimeoutError
 
 SCENE_JS = """
 () => {
@@ -131,7 +132,10 @@ def seek(page: Page, t_s: float) -> None:
 
 
 def pause(page: Page) -> None:
-    """Press Pause if the panel shows it (playback may already have stopped at the end)."""
+    """Press Pause if the panel shows it; playback may stop at the end on its own, even while
+    we reach for the button. Either way the panel ends up offering Play."""
     button = page.get_by_role("button", name="Pause")
     if button.count():
-        button.click()
+        with contextlib.suppress(PlaywrightTimeoutError):
+            button.click(timeout=3000)
+    expect(page.get_by_role("button", name="Play")).to_be_visible(timeout=30_000)
