@@ -3,9 +3,9 @@
 Phases, measured from the first contact t_c:
 1. until t_c: feedforward pushing (v_X held, roll and pitch passive);
 2. sensing: the total contact force at 40 Hz for T_s, i.e. floor(T_s rate) + 1 samples from t_c
-   on. If a beam has not been touched in that window (lateral oscillation can keep one side off),
-   sensing goes on, sample by sample, until it has been or control starts; the time actually used
-   is reported. Then eq 5 gives k-hat (``planner.estimation``);
+   on. If a beam has not been pushed in that window (lateral oscillation can keep one side off,
+   or let it only touch), sensing goes on, sample by sample, until it has been or control starts;
+   the time actually used is reported. Then eq 5 gives k-hat (``planner.estimation``);
 3. until t_s = t_c + Delta_t (the sensorimotor delay): still pushing, as the paper's robot does;
 4. at t_s: the PE landscape with k-hat, A* from the current state (``planner.search``) and the
    reference q_d(t) at constant forward speed;
@@ -106,9 +106,11 @@ class ForceFeedback:
             beams=self.beams,
             position_error=self.config.sensing.position_error,  # type: ignore[arg-type]
         )
-        seen = model.contact.any(axis=0)
+        # A beam informs k only once it is in contact *and* deflected (its column of A is then
+        # non-zero): touching an upright beam says nothing about its spring.
+        seen = np.any(np.abs(model.A) > 0.0, axis=(0, 1))
         if not seen.all() and not final:
-            return  # keep sensing until both beams have been touched (or control starts)
+            return  # keep sensing until both beams have been pushed (or control starts)
         rng = np.random.default_rng(self.config.seed)
         self.estimate = estimate(
             model.A, model.b, window["force"], method=self.config.estimator, rng=rng
