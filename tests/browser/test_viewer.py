@@ -45,6 +45,8 @@ def open_3d_view(context: BrowserContext, page: Page, url: str, run_id: str) -> 
     viewer = new_tab.value
     viewer.wait_for_load_state()
     assert re.search(rf"[?&]run={run_id}\b", viewer.url), viewer.url
+    # The tab opened that run (read from the page URL's query): its panel names it.
+    expect(viewer.locator("code", has_text=run_id).first).to_be_visible(timeout=30_000)
     return viewer
 
 
@@ -119,8 +121,13 @@ def test_3d_view_shows_body_beams_arrows_and_playback_moves_the_body(
     wait_for(
         lambda: service.run_status(run_id)["status"] == "succeeded", RUN_DONE_S, what="the run"
     )
+    # A newer run, so that showing ``run_id`` proves the tab read ?run= (and did not fall back
+    # to the latest run).
+    newer = submit(service, strategy="push_limited", time_limit_s=5)
+    wait_for(lambda: service.run_status(newer)["status"] != "queued", RUN_DONE_S, what="newer")
     result = stored_result(service, run_id)
     viewer = open_3d_view(context, page, service.url, run_id)
+    expect(viewer.locator("code", has_text=newer)).to_have_count(0)
     first = wait_scene(viewer)
     assert_true_geometry(first)
 
