@@ -39,9 +39,10 @@ class LandscapeService:
         """The paper's closed form k0 (section 2.5) and the stiffness at which the planned pitch-
         and roll-mode costs cross on the numeric landscape (planner.critical).
 
-        The crossing takes several seconds of A* searches, so the first request starts it in a
-        background thread and reports ``"numeric_status": "computing"``; later ones get the
-        value (computed once per process: it depends on the geometry only)."""
+        The crossing takes several seconds of A* searches (unless the planner's disk cache has
+        it), so the first request starts it in a background thread and reports
+        ``"numeric_status": "computing"``; later ones get the value (it depends on the geometry
+        only)."""
         from planner.params import critical_stiffness_closed_form
 
         with self._lock:
@@ -61,8 +62,12 @@ class LandscapeService:
 
     def _compute_critical(self) -> None:
         try:
-            critical = importlib.import_module("planner.critical")
-            value = critical.critical_stiffness(self.geometry_grid()).to_dict()
+            cache = importlib.import_module("planner.cache")
+            if hasattr(cache, "cached_critical_stiffness"):  # on disk, shared with the workers
+                value = dict(cache.cached_critical_stiffness())
+            else:
+                critical = importlib.import_module("planner.critical")
+                value = critical.critical_stiffness(self.geometry_grid()).to_dict()
         except Exception as err:  # reported in the response, never raised into a request
             with self._lock:
                 self._critical_error = f"{type(err).__name__}: {err}"
