@@ -11,6 +11,7 @@ import contextlib
 import logging
 import os
 import queue
+import signal
 import threading
 import time
 from dataclasses import dataclass
@@ -195,5 +196,8 @@ def worker_main(spec: WorkerSpec, stop: Any, wake: Any, frames: Any) -> None:
     if spec.nice:
         with contextlib.suppress(OSError):
             os.nice(spec.nice)
+    # Ctrl-C in `make serve` reaches the whole process group: the API process shuts the pool down
+    # (setting `stop`, so a running job is handed back), so a worker must not die mid-write here.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     Worker(spec, stop=stop, wake=wake, frames=frames).serve_forever()
