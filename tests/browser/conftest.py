@@ -11,7 +11,8 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
-from browser_service import REPO, Service
+
+from tests.live_service import REPO, LiveService, free_port
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = [
@@ -36,8 +37,16 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
 
 
 @pytest.fixture(scope="session")
-def service(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Service]:
-    svc = Service(tmp_path_factory.mktemp("service"), workers=2)
+def service(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveService]:
+    """The service with two workers and its viewer, on free ports over a temp SQLite."""
+    folder = tmp_path_factory.mktemp("service")
+    svc = LiveService(
+        database_url=f"sqlite:///{folder / 'beamsense.db'}",
+        port=free_port(),
+        viewer_port=free_port(),
+        log_path=folder / "service.log",
+        workers=2,
+    )
     svc.start()
     yield svc
     svc.stop()

@@ -18,8 +18,9 @@ from browser_scene import (
     seek,
     wait_scene,
 )
-from browser_service import wait_for
 from playwright.sync_api import BrowserContext, Page, expect
+
+from tests.live_service import wait_for
 
 pytestmark = pytest.mark.browser
 
@@ -29,7 +30,7 @@ RUN_DONE_S = 120
 
 
 def submit(service, **config) -> str:  # type: ignore[no-untyped-def]
-    with service.api() as api:
+    with service.client() as api:
         reply = api.post("/api/runs", json=config)
     assert reply.status_code == 202, reply.text
     return reply.json()["id"]
@@ -97,7 +98,7 @@ def assert_true_geometry(scene: Scene) -> None:
 
 def stored_result(service, run_id: str) -> dict:  # type: ignore[no-untyped-def]
     """The run's result JSON, as the page's JSON link downloads it."""
-    with service.api() as api:
+    with service.client() as api:
         reply = api.get(f"/api/runs/{run_id}/result")
     reply.raise_for_status()
     return reply.json()
