@@ -147,23 +147,21 @@ class Track:
 
     def path(self, end_index: int, max_points: int) -> np.ndarray:
         """Body centre positions (M, 3) from the start to ``end_index``, at most ``max_points``."""
-        with self._lock:
-            end = min(end_index + 1, self._n)
-            if end <= 0:
-                return np.zeros((0, 3))
-            idx = _decimate(end, max_points)
-            c = self._cols
-            return np.stack([c["x_m"][idx], c["y_m"][idx], c["z_m"][idx]], axis=1)
+        return self._rows(("x_m", "y_m", "z_m"), end_index, max_points)
 
     def configuration_path(self, end_index: int, max_points: int) -> np.ndarray:
         """(X, roll, pitch) rows (M, 3) from the start to ``end_index``, at most ``max_points``."""
+        return self._rows(("x_m", "roll_rad", "pitch_rad"), end_index, max_points)
+
+    def _rows(self, names: tuple[str, str, str], end_index: int, max_points: int) -> np.ndarray:
+        """The named scalar columns side by side (M, 3), decimated from the start to
+        ``end_index``."""
         with self._lock:
             end = min(end_index + 1, self._n)
             if end <= 0:
                 return np.zeros((0, 3))
             idx = _decimate(end, max_points)
-            c = self._cols
-            return np.stack([c["x_m"][idx], c["roll_rad"][idx], c["pitch_rad"][idx]], axis=1)
+            return np.stack([self._cols[name][idx] for name in names], axis=1)
 
 
 def _decimate(n: int, max_points: int) -> np.ndarray:
