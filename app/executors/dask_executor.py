@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import os
 import socket
 import threading
 import time
@@ -79,8 +80,11 @@ class DaskExecutor:
         workers: list[dict[str, Any]] = []
         try:
             info = self.client.scheduler_info(n_workers=-1) if self.client else {}
-            for address, w in (info.get("workers") or {}).items():
-                workers.append({"name": address, "pid": w.get("pid"), "alive": True})
+            listed = info.get("workers") or {}
+            # scheduler_info carries no pid in current distributed: ask the workers themselves
+            pids = self.client.run(os.getpid) if self.client and listed else {}
+            for address in listed:
+                workers.append({"name": address, "pid": pids.get(address), "alive": True})
         except Exception as err:  # the scheduler is down: say so, do not fail /api/health
             workers.append({"name": self.address, "pid": None, "alive": False, "error": str(err)})
         return {

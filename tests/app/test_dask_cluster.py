@@ -207,6 +207,7 @@ def test_sweep_runs_on_a_separate_scheduler_and_worker(cluster, tmp_path):
     for h in (health, health_after):
         assert h["kind"] == "dask" and h["scheduler"] == addr
         assert [(w["name"], w["alive"]) for w in h["workers"]] == [(worker_address, True)], h
+        assert h["workers"][0]["pid"] == view["pid"]  # /api/health names the worker's process
     assert health_after["in_flight"] == 0
 
     # Every run succeeded exactly once, on the dispatcher's Dask path, with a downloadable result.
