@@ -14,7 +14,8 @@ from typing import Any
 
 import numpy as np
 
-# The series the viewer draws; a missing one reads as NaN.
+# The series the viewer draws: a subset of the result's, not all of them (a live track
+# grows every column per frame). A missing one reads as NaN.
 SCALARS = (
     "t_s",
     "x_m",

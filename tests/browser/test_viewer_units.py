@@ -7,12 +7,14 @@ import math
 import numpy as np
 import pytest
 
+from app.viewer import track as viewer_track
 from app.viewer.kinematics import arrow_points, beam_wxyz, body_wxyz
 from app.viewer.landscape_layer import ConfigFrame
 from app.viewer.landscape_source import plan_path, run_stiffness
 from app.viewer.plots import with_cursor
 from app.viewer.runs import RunHub
 from app.viewer.track import Track
+from sim.result import SERIES_SCALARS, SERIES_VECTORS
 
 
 def rotate(q: tuple[float, float, float, float], v: np.ndarray) -> np.ndarray:
@@ -75,6 +77,12 @@ def test_track_from_series_with_nulls_and_time_lookup() -> None:
     assert np.isnan(first.contact_points[0]).all()
     assert second.contact_forces[0] == pytest.approx([-0.1, -0.2, 0.0])
     assert np.isnan(second.roll)  # a series the result lacks reads as NaN
+
+
+def test_track_keeps_a_subset_of_the_results_series_under_their_names() -> None:
+    # The viewer stores only what it draws; a renamed result series would read as NaN silently.
+    assert set(viewer_track.SCALARS) <= set(SERIES_SCALARS)
+    assert set(viewer_track.VECTORS) <= set(SERIES_VECTORS)
 
 
 def test_live_frames_grow_a_track_and_a_restart_replaces_it() -> None:
