@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import time
+from collections.abc import Callable
 from typing import Any
 
 from fastapi import HTTPException
@@ -53,3 +54,20 @@ def remember(session: Session, scope: str, key: str, digest: str, resource_id: s
             created_at=time.time(),
         )
     )
+
+
+def create_once(
+    session: Session, scope: str, *, key: str | None, digest: str, create: Callable[[], str]
+) -> tuple[str, bool]:
+    """``(resource_id, replayed)``: the id a previous request with ``key`` created, or else the
+    id ``create()`` returns, remembered under ``key`` when one was given.
+
+    Call it inside the request's transaction, so that the look-up, the creation and the key
+    commit together. Raises 422 (see :func:`replayed`) if ``key`` came with another body."""
+    previous = replayed(session, scope, key, digest) if key else None
+    if previous:
+        return previous, True
+    resource_id = create()
+    if key:
+        remember(session, scope, key, digest, resource_id)
+    return resource_id, False

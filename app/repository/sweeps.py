@@ -57,6 +57,12 @@ def get(session: Session, sweep_id: str) -> Sweep | None:
     return session.get(Sweep, sweep_id)
 
 
+def run_ids(session: Session, sweep_id: str) -> list[str]:
+    """The sweep's run ids in sweep order."""
+    query = select(Job.id).where(Job.sweep_id == sweep_id).order_by(Job.sweep_index)
+    return list(session.scalars(query))
+
+
 def counts(session: Session, sweep_id: str) -> dict[JobStatus, int]:
     rows = session.execute(
         select(Job.status, func.count()).where(Job.sweep_id == sweep_id).group_by(Job.status)

@@ -43,16 +43,17 @@ def submit_run(
     config = to_run_config(body).to_dict()
     digest = idempotency.request_digest(body.model_dump(mode="json", exclude_unset=True))
     with session.begin():
-        run_id = idempotency_key and idempotency.replayed(session, "runs", idempotency_key, digest)
-        if run_id:
-            response.headers["Idempotent-Replayed"] = "true"
-            job = runs_repo.get(session, run_id)
-            status = job.status if job else JobStatus.queued
-        else:
-            [run_id] = enqueue(session, [config], max_attempts=settings.max_attempts)
-            if idempotency_key:
-                idempotency.remember(session, "runs", idempotency_key, digest, run_id)
-            status = JobStatus.queued
+        run_id, replayed = idempotency.create_once(
+            session,
+            "runs",
+            key=idempotency_key,
+            digest=digest,
+            create=lambda: enqueue(session, [config], max_attempts=settings.max_attempts)[0],
+        )
+        job = runs_repo.get(session, run_id) if replayed else None
+        status = job.status if job else JobStatus.queued
+    if replayed:
+        response.headers["Idempotent-Replayed"] = "true"
     executor.notify()
     response.headers["Location"] = f"/api/runs/{run_id}"
     return RunAccepted(id=run_id, status=status, links=run_links(run_id))

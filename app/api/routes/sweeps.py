@@ -43,26 +43,25 @@ def submit_sweep(
     spec = body.model_dump(mode="json", exclude_unset=True)
     digest = idempotency.request_digest(spec)
     expanded = expand(body, max_runs=settings.max_sweep_runs)  # validate before taking the lock
-    with session.begin():
-        sweep_id = idempotency_key and idempotency.replayed(
-            session, "sweeps", idempotency_key, digest
+
+    def create() -> str:
+        sweep, _ = sweeps_repo.create(
+            session,
+            name=body.name,
+            kind=body.kind,
+            spec=spec,
+            expanded=expanded,
+            max_attempts=settings.max_attempts,
         )
-        if sweep_id:
-            response.headers["Idempotent-Replayed"] = "true"
-            sweep = sweeps_repo.get(session, sweep_id)
-            run_ids = [row["run_id"] for row in sweeps_repo.table(session, sweep)] if sweep else []
-        else:
-            sweep, run_ids = sweeps_repo.create(
-                session,
-                name=body.name,
-                kind=body.kind,
-                spec=spec,
-                expanded=expanded,
-                max_attempts=settings.max_attempts,
-            )
-            sweep_id = sweep.id
-            if idempotency_key:
-                idempotency.remember(session, "sweeps", idempotency_key, digest, sweep_id)
+        return sweep.id
+
+    with session.begin():
+        sweep_id, replayed = idempotency.create_once(
+            session, "sweeps", key=idempotency_key, digest=digest, create=create
+        )
+        run_ids = sweeps_repo.run_ids(session, sweep_id)  # a replay knows only the id
+    if replayed:
+        response.headers["Idempotent-Replayed"] = "true"
     executor.notify()
     response.headers["Location"] = f"/api/sweeps/{sweep_id}"
     return SweepAccepted(
