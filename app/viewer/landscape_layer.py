@@ -22,6 +22,7 @@ import numpy as np
 import viser
 
 from app.viewer.landscape_source import LandscapeCloud
+from app.viewer.polyline import add_polyline, set_polyline
 
 PLAN_COLOR = (20, 160, 60)
 EXECUTED_COLOR = (220, 40, 40)
@@ -72,21 +73,9 @@ class LandscapeLayer:
         self.root = scene.add_frame("/landscape", show_axes=False, position=frame.origin)
         self._add_axes()
         self.cloud: viser.PointCloudHandle | None = None
-        self.plan = scene.add_line_segments(
-            "/landscape/plan",
-            points=np.zeros((1, 2, 3), dtype=np.float32),
-            colors=PLAN_COLOR,
-            thickness=5.0,
-            thickness_units="screen",
-            visible=False,
-        )
-        self.executed = scene.add_line_segments(
-            "/landscape/executed",
-            points=np.zeros((1, 2, 3), dtype=np.float32),
-            colors=EXECUTED_COLOR,
-            thickness=2.5,
-            thickness_units="screen",
-            visible=False,
+        self.plan = add_polyline(scene, "/landscape/plan", color=PLAN_COLOR, thickness=5.0)
+        self.executed = add_polyline(
+            scene, "/landscape/executed", color=EXECUTED_COLOR, thickness=2.5
         )
         self.now = scene.add_icosphere(
             "/landscape/now", radius=0.008, color=(255, 60, 60), visible=False
@@ -169,7 +158,7 @@ class LandscapeLayer:
 
     def set_plan(self, path: np.ndarray | None) -> None:
         """The planned path, (M, 3) rows of (X, alpha, beta)."""
-        _set_polyline(self.plan, None if path is None else self.frame.to_scene(path))
+        set_polyline(self.plan, None if path is None else self.frame.to_scene(path))
 
     def set_executed(self, path: np.ndarray) -> None:
         """The executed path so far, (M, 3) rows of (X, alpha, beta), inside the frame's X range
@@ -177,7 +166,7 @@ class LandscapeLayer:
         path = np.asarray(path, dtype=float).reshape(-1, 3)
         x0, x1 = self.frame.x_range
         path = path[(path[:, 0] >= x0) & (path[:, 0] <= x1)]
-        _set_polyline(self.executed, self.frame.to_scene(path))
+        set_polyline(self.executed, self.frame.to_scene(path))
 
     def set_now(self, q: tuple[float, float, float]) -> None:
         """The current state's marker; hidden while X is outside the landscape."""
@@ -190,15 +179,3 @@ class LandscapeLayer:
             return
         self.now.position = tuple(float(v) for v in self.frame.to_scene(np.array(q))[0])
         self.now.visible = True
-
-
-def _set_polyline(handle: viser.LineSegmentsHandle, points: np.ndarray | None) -> None:
-    if points is None:
-        handle.visible = False
-        return
-    points = points[np.isfinite(points).all(axis=1)]
-    if len(points) < 2:
-        handle.visible = False
-        return
-    handle.points = np.stack([points[:-1], points[1:]], axis=1)
-    handle.visible = True

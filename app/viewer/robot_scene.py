@@ -20,6 +20,7 @@ import numpy as np
 import viser
 
 from app.viewer.kinematics import arrow_points, beam_wxyz, body_wxyz
+from app.viewer.polyline import add_polyline, set_polyline
 from app.viewer.track import Sample
 from planner.params import BeamParams, BodyParams
 
@@ -93,14 +94,7 @@ class RobotScene:
             )
             for i in (1, 2)
         ]
-        self.trail = scene.add_line_segments(
-            "/robot/trail",
-            points=np.zeros((1, 2, 3), dtype=np.float32),
-            colors=TRAIL_COLOR,
-            thickness=2.0,
-            thickness_units="screen",
-            visible=False,
-        )
+        self.trail = add_polyline(scene, "/robot/trail", color=TRAIL_COLOR, thickness=2.0)
 
     def set_gap(self, gap_m: float) -> None:
         """Move the hinges for a run's beam gap d (inner edges 2 (d/2) apart)."""
@@ -130,10 +124,4 @@ class RobotScene:
 
     def set_trail(self, path: np.ndarray) -> None:
         """Draw the body centre's path, (M, 3) points; hidden below two points."""
-        path = np.asarray(path, dtype=np.float32)
-        path = path[np.isfinite(path).all(axis=1)]
-        if len(path) < 2:
-            self.trail.visible = False
-            return
-        self.trail.points = np.stack([path[:-1], path[1:]], axis=1)
-        self.trail.visible = True
+        set_polyline(self.trail, path)
