@@ -36,6 +36,15 @@ def submit(service, **config) -> str:  # type: ignore[no-untyped-def]
     return reply.json()["id"]
 
 
+def finished_run(service, **config) -> str:  # type: ignore[no-untyped-def]
+    """Submit a run and wait until it has succeeded; returns its id."""
+    run_id = submit(service, **config)
+    wait_for(
+        lambda: service.run_status(run_id)["status"] == "succeeded", RUN_DONE_S, what="the run"
+    )
+    return run_id
+
+
 def open_3d_view(context: BrowserContext, page: Page, url: str, run_id: str) -> Page:
     """Click the run's "3D view" link on the page; returns the viewer tab."""
     page.goto(url + "/")
@@ -118,10 +127,7 @@ def contact_instant(result: dict) -> tuple[int, int]:  # type: ignore[type-arg]
 def test_3d_view_shows_body_beams_arrows_and_playback_moves_the_body(
     context: BrowserContext, page: Page, service, screenshot
 ) -> None:
-    run_id = submit(service, strategy="push", time_limit_s=12)
-    wait_for(
-        lambda: service.run_status(run_id)["status"] == "succeeded", RUN_DONE_S, what="the run"
-    )
+    run_id = finished_run(service, strategy="push", time_limit_s=12)
     # A newer run, so that showing ``run_id`` proves the tab read ?run= (and did not fall back
     # to the latest run).
     newer = submit(service, strategy="push_limited", time_limit_s=5)
@@ -175,10 +181,7 @@ def test_3d_view_shows_body_beams_arrows_and_playback_moves_the_body(
 def test_each_tab_has_its_own_playback(
     context: BrowserContext, page: Page, service, screenshot
 ) -> None:
-    run_id = submit(service, strategy="push", time_limit_s=12)
-    wait_for(
-        lambda: service.run_status(run_id)["status"] == "succeeded", RUN_DONE_S, what="the run"
-    )
+    run_id = finished_run(service, strategy="push", time_limit_s=12)
     one = open_3d_view(context, page, service.url, run_id)
     wait_scene(one)
     two = context.new_page()
