@@ -36,8 +36,8 @@ def _paper_rows(paper: dict[str, Any], table: str, key: str) -> dict[Any, dict[s
 def _estimation_md(records, key: str, unit: str, paper_rows) -> list[str]:
     lines = [
         f"| {key} | trials | k1 ours (e1) | k1 paper (e1) | k2 ours (e2) | k2 paper (e2) | "
-        "mean error ± sd | traversed |",
-        "|---|---|---|---|---|---|---|---|",
+        "mean error ± sd | sensing used | traversed |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for row in estimation_table(records, key):
         p = paper_rows.get(row[key]) or paper_rows.get(int(row[key])) or {}
@@ -47,6 +47,7 @@ def _estimation_md(records, key: str, unit: str, paper_rows) -> list[str]:
             f"| {_fmt(row['k2'])} ({_fmt(row['e2_pct'], 1)}%) "
             f"| {_fmt(p.get('k2'))} ({_fmt(p.get('e2_pct'), 1)}%) "
             f"| {_fmt(row['mean_err_pct'], 1)} ± {_fmt(row['mean_err_sd_pct'], 1)}% "
+            f"| {_fmt(row['sensing_used_ms'], 0)} ms "
             f"| {row['traversed']}/{row['trials']} |"
         )
     return lines

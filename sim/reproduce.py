@@ -161,6 +161,8 @@ def estimation_table(records: list[dict[str, Any]], key: str) -> list[dict[str, 
                 "mean_err_sd_pct": 100 * float(np.nanstd(mean_err)) if len(mean_err) else math.nan,
                 "sum_err_pct": 100 * (_nanmean(errs[:, 0]) + _nanmean(errs[:, 1])),
                 "traversed": sum(r["outcome"] == "traversed" for r in group),
+                "sensing_used_ms": 1e3
+                * _nanmean([(r.get("estimate") or {}).get("sensing_time_used_s") for r in group]),
             }
         )
     return rows

@@ -3,9 +3,10 @@
 Phases, measured from the first contact t_c:
 1. until t_c: feedforward pushing (v_X held, roll and pitch passive);
 2. sensing: the total contact force at 40 Hz for T_s, i.e. floor(T_s rate) + 1 samples from t_c
-   on. If a beam has not been pushed in that window (lateral oscillation can keep one side off,
-   or let it only touch), sensing goes on, sample by sample, until it has been or control starts;
-   the time actually used is reported. Then eq 5 gives k-hat (``planner.estimation``);
+   on. If a beam has not been pushed in that window (in contact and deflected > 0.5 deg; lateral
+   oscillation can keep one side off, or let it only touch), sensing goes on, sample by sample,
+   until it has been or control starts; the time actually used is reported. With Y assumed 0
+   (``position_error="y_zero"``) the contact rule accepts a 5 mm gap for every beam. Then eq 5 gives k-hat (``planner.estimation``);
 3. until t_s = t_c + Delta_t (the sensorimotor delay): still pushing, as the paper's robot does;
 4. at t_s: the PE landscape with k-hat, A* from the current state (``planner.search``) and the
    reference q_d(t) at constant forward speed;
@@ -27,6 +28,7 @@ After the path's end, the reference holds level and v_X until the run ends.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -34,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from planner.contact import contact_model
+from planner.contact import DEFAULT_RULE, ContactRule, contact_model
 from planner.estimation import Estimate, estimate
 from planner.params import BeamParams, BodyParams, Geometry
 from sim.config import RunConfig
@@ -98,17 +100,12 @@ class ForceFeedback:
         if n == 0 or (n < self.samples_needed and not final):
             return
         window = log.window(log.t[0], log.t[-1] + 1e-6)
-        model = contact_model(
-            window["pose"],
-            window["theta"],
-            window["omega"],
-            body=self.body,
-            beams=self.beams,
-            position_error=self.config.sensing.position_error,  # type: ignore[arg-type]
-        )
-        # A beam informs k only once it is in contact *and* deflected (its column of A is then
-        # non-zero): touching an upright beam says nothing about its spring.
-        seen = np.any(np.abs(model.A) > 0.0, axis=(0, 1))
+        model = self._model(window["pose"], window["theta"], window["omega"])
+        # A beam informs k only once it is in contact *and* visibly deflected: touching an
+        # upright beam says nothing about its spring, and a few hundredths of a degree make k
+        # hinge on noise (seen: k-hat at the 5 N m/rad bound).
+        pushed = model.contact & (model.theta > self.rule.deflection_evidence)
+        seen = pushed.any(axis=0)
         if not seen.all() and not final:
             return  # keep sensing until both beams have been pushed (or control starts)
         rng = np.random.default_rng(self.config.seed)
@@ -117,6 +114,27 @@ class ForceFeedback:
         )
         self.estimate_t = obs.t
         self.sensing_used_s = float(log.t[-1] - log.t[0])
+
+    @property
+    def rule(self) -> ContactRule:
+        """The contact rule of the physics model. With Y assumed 0 the model cannot place the
+        body laterally better than the oscillation, so it accepts the deflected-beam gap for every
+        beam (harmless for a beam that is not pushed: its column of A is -theta n / lever ~ 0)."""
+        if self.config.sensing.position_error == "y_zero":
+            loose = DEFAULT_RULE.deflected_tolerance
+            return dataclasses.replace(DEFAULT_RULE, tolerance=loose)
+        return DEFAULT_RULE
+
+    def _model(self, pose: np.ndarray, theta: np.ndarray, omega: np.ndarray):
+        return contact_model(
+            pose,
+            theta,
+            omega,
+            body=self.body,
+            beams=self.beams,
+            position_error=self.config.sensing.position_error,  # type: ignore[arg-type]
+            rule=self.rule,
+        )
 
     def _stiffness_hat(self) -> tuple[float, float]:
         """k-hat per beam; a beam never touched while sensing takes the other beam's value."""
@@ -167,14 +185,7 @@ class ForceFeedback:
         plus gravity on the CoM h_c below the centre."""
         q = obs.q
         k = self._stiffness_hat()
-        model = contact_model(
-            q[None, :],
-            obs.theta[None, :],
-            obs.omega[None, :],
-            body=self.body,
-            beams=self.beams,
-            position_error=self.config.sensing.position_error,  # type: ignore[arg-type]
-        )
+        model = self._model(q[None, :], obs.theta[None, :], obs.omega[None, :])
         force = model.force(k)[0]
         torque = model.torque(k)[0]
         alpha, beta = float(q[3]), float(q[4])
