@@ -38,6 +38,16 @@ def wait_for(
     raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
 
 
+def terminate(proc: subprocess.Popen[bytes], timeout_s: float) -> None:
+    """SIGTERM ``proc``, then SIGKILL it if it is still running after ``timeout_s``."""
+    proc.send_signal(signal.SIGTERM)
+    try:
+        proc.wait(timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(5)
+
+
 class LiveService:
     """The service in a subprocess, configured only by its ``BEAMSENSE_*`` environment.
 
@@ -99,14 +109,8 @@ class LiveService:
 
     def stop(self, timeout_s: float = 30.0) -> None:
         """SIGTERM (the service hands running jobs back), then SIGKILL after ``timeout_s``."""
-        if self.proc is None or self.proc.poll() is not None:
-            return
-        self.proc.send_signal(signal.SIGTERM)
-        try:
-            self.proc.wait(timeout_s)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait(5)
+        if self.proc is not None and self.proc.poll() is None:
+            terminate(self.proc, timeout_s)
 
     def log(self) -> str:
         """The tail of the service's stdout and stderr."""

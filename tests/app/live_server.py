@@ -6,9 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from tests.live_service import REPO, LiveService, free_port, wait_for
+from tests.live_service import REPO, LiveService, free_port, terminate, wait_for
 
-__all__ = ["REPO", "ServerProcess", "free_port", "wait_for"]
+__all__ = ["REPO", "ServerProcess", "free_port", "terminate", "wait_for"]
 
 
 class ServerProcess(LiveService):

@@ -12,7 +12,6 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import signal
 import sqlite3
 import subprocess
 import sys
@@ -20,7 +19,7 @@ import time
 from pathlib import Path
 
 import pytest
-from live_server import REPO, ServerProcess, free_port, wait_for
+from live_server import REPO, ServerProcess, free_port, terminate, wait_for
 
 DASK = Path(sys.executable).with_name("dask")
 pytestmark = pytest.mark.skipif(not DASK.exists(), reason=f"no dask CLI at {DASK}")
@@ -53,12 +52,7 @@ class Proc:
         except psutil.NoSuchProcess:
             family = []
         if self.alive():
-            self.proc.send_signal(signal.SIGTERM)
-            try:
-                self.proc.wait(timeout_s)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(5)
+            terminate(self.proc, timeout_s)
         _, left = psutil.wait_procs(family, timeout=5)
         for p in left:  # only processes this test started (the nanny's worker process)
             with contextlib.suppress(psutil.NoSuchProcess):
