@@ -67,6 +67,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="add the vertical sum-of-30-sines oscillation",
     )
     run.add_argument(
+        "--fixed-window",
+        dest="sensing.adaptive",
+        action="store_const",
+        const=False,
+        help="estimate from exactly floor(T_s rate) + 1 samples (the paper's protocol)",
+    )
+    run.add_argument(
         "--no-limits",
         dest="control.limits",
         action="store_const",

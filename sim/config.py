@@ -38,6 +38,9 @@ class SensingConfig:
     sensing_time_s: float = 0.1  # T_s
     rate_hz: float = 40.0  # force sampling rate
     position_error: str = "none"  # "none" | "y_zero"
+    # force_feedback: past T_s, keep sensing until each beam has been pushed (deflected > 0.5
+    # deg); false keeps the paper's fixed window of floor(T_s rate) + 1 samples
+    adaptive: bool = True
 
 
 @dataclass(frozen=True)

@@ -3,8 +3,9 @@
 
 Where the paper is silent the choice is ours and stated here:
 - estimation studies (table1, table2, fig6, table3) use k1 = k2 = 0.5 N m/rad, the
-  force-feedback strategy (it is the one that senses and estimates), and both oscillations
-  (lateral triangle wave and the vertical sum of sines);
+  force-feedback strategy (it is the one that senses and estimates), both oscillations
+  (lateral triangle wave and the vertical sum of sines) and the paper's fixed sensing window
+  (``sensing.adaptive = False``);
 - table1 varies frequency at A = 1 mm, table2 varies amplitude at f = 2 Hz;
 - trial j uses seed j (the seed drives the vertical sines);
 - fig8 uses stiff beams (k = 0.2), no oscillation, as section 2.9 says.
@@ -55,7 +56,9 @@ def _estimation(
         oscillation=OscillationConfig(
             lateral_amplitude_mm=amplitude_mm, frequency_hz=frequency_hz, vertical=True
         ),
-        sensing=SensingConfig(sensing_time_s=sensing_time_s, position_error=position_error),
+        sensing=SensingConfig(
+            sensing_time_s=sensing_time_s, position_error=position_error, adaptive=False
+        ),
         seed=trial,
         time_limit_s=12.0,
     )

@@ -3,9 +3,10 @@
 Phases, measured from the first contact t_c:
 1. until t_c: feedforward pushing (v_X held, roll and pitch passive);
 2. sensing: the total contact force at 40 Hz for T_s, i.e. floor(T_s rate) + 1 samples from t_c
-   on. If a beam has not been pushed in that window (in contact and deflected > 0.5 deg; lateral
-   oscillation can keep one side off, or let it only touch), sensing goes on, sample by sample,
-   until it has been or control starts; the time actually used is reported. With Y assumed 0
+   on. With ``sensing.adaptive`` (default), if a beam has not been pushed in that window (in
+   contact and deflected > 0.5 deg; lateral oscillation can keep one side off, or let it only
+   touch), sensing goes on, sample by sample, until it has been or control starts; the time
+   actually used is reported. The paper's fixed window is ``adaptive=False``. With Y assumed 0
    (``position_error="y_zero"``) the contact rule accepts a 5 mm gap for every beam. Then eq 5 gives k-hat (``planner.estimation``);
 3. until t_s = t_c + Delta_t (the sensorimotor delay): still pushing, as the paper's robot does;
 4. at t_s: the PE landscape with k-hat, A* from the current state (``planner.search``) and the
@@ -106,7 +107,7 @@ class ForceFeedback:
         # hinge on noise (seen: k-hat at the 5 N m/rad bound).
         pushed = model.contact & (model.theta > self.rule.deflection_evidence)
         seen = pushed.any(axis=0)
-        if not seen.all() and not final:
+        if self.config.sensing.adaptive and not seen.all() and not final:
             return  # keep sensing until both beams have been pushed (or control starts)
         rng = np.random.default_rng(self.config.seed)
         self.estimate = estimate(
