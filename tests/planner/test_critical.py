@@ -8,18 +8,10 @@ import pytest
 
 import planner.critical as critical_module
 from planner.critical import PAPER_PRINTED_K0, critical_stiffness, mode_costs
-from planner.geometry import GridSpec, build_geometry_grid
 from planner.landscape import build_landscape
-from planner.params import GRAVITY, Geometry, critical_stiffness_closed_form
+from planner.params import GRAVITY, critical_stiffness_closed_form
 from planner.search import plan_path
-
-GEO = Geometry()
-COARSE = GridSpec.from_degrees(x_step=0.01, angle_step_deg=10.0)
-
-
-@pytest.fixture(scope="module")
-def coarse():
-    return build_geometry_grid(geometry=GEO, grid=COARSE)
+from tests.planner.grids import GEO
 
 
 @pytest.fixture(scope="module")

@@ -30,14 +30,7 @@ from planner.landscape import (
     level_minimum_energy,
 )
 from planner.params import GRAVITY, BeamParams, Geometry
-
-GEO = Geometry()
-COARSE = GridSpec.from_degrees(x_step=0.01, angle_step_deg=10.0)
-
-
-@pytest.fixture(scope="module")
-def coarse():
-    return build_geometry_grid(geometry=GEO, grid=COARSE)
+from tests.planner.grids import COARSE, GEO
 
 
 def brute_force_contact(geometry, x, alpha, beta, n=400_000, seed=0):

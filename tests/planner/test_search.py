@@ -13,9 +13,8 @@ from hypothesis import strategies as st
 from scipy.sparse.csgraph import dijkstra
 
 from planner.cache import cached_geometry_grid
-from planner.geometry import GridSpec, build_geometry_grid, update_engagement
+from planner.geometry import GridSpec, update_engagement
 from planner.landscape import build_landscape
-from planner.params import Geometry
 from planner.reference import FORWARD_SPEED, plan_reference
 from planner.search import (
     ROLL_MODE_THRESHOLD,
@@ -26,14 +25,7 @@ from planner.search import (
     plan_path,
     start_node,
 )
-
-GEO = Geometry()
-COARSE = GridSpec.from_degrees(x_step=0.01, angle_step_deg=10.0)
-
-
-@pytest.fixture(scope="module")
-def coarse():
-    return build_geometry_grid(geometry=GEO, grid=COARSE)
+from tests.planner.grids import COARSE, GEO
 
 
 @pytest.fixture(scope="session")
