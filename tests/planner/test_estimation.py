@@ -51,13 +51,6 @@ def sensed(model: ContactModel, k: tuple[float, float], *, noise: float, seed: i
     return model.force(np.array(k)) + rng.normal(0.0, noise, (model.samples, 3))
 
 
-def gradient(model: ContactModel, F: np.ndarray, k: np.ndarray) -> np.ndarray:
-    """Gradient of eq 5's objective at k (where no residual vanishes), (2,)."""
-    res = F - model.b - model.A @ k
-    unit = res / np.linalg.norm(res, axis=1, keepdims=True)
-    return -np.einsum("nji,nj->i", model.A, unit)
-
-
 def test_synthetic_samples_are_realistic() -> None:
     model = approach()
     assert model.contact.all()
@@ -119,16 +112,12 @@ def test_direct_is_the_global_minimum(
     result = estimate(model.A, model.b, F)
     best = result.residual
     assert best <= objective(model.A, model.b, F, np.array(probe)) * (1 + 1e-12)
-    # KKT on the box: the gradient vanishes in free coordinates and points outward at bounds.
-    g = gradient(model, F, result.k)
-    scale = np.abs(model.A).sum()
-    for i in range(2):
-        if 0 < result.k[i] < 5:
-            assert abs(g[i]) <= 1e-9 * scale
-        elif result.k[i] == 0:
-            assert g[i] >= -1e-9 * scale
-        else:
-            assert g[i] <= 1e-9 * scale
+    # A local minimum in every feasible direction, hence (convexity) the global one. Directional
+    # checks hold at kinks too, where a residual vanishes and the gradient says nothing (seen:
+    # a residual of 6e-6 N left a gradient of 3e-7 at a true minimum).
+    for angle in np.linspace(0, 2 * np.pi, 16, endpoint=False):
+        k = np.clip(result.k + 1e-7 * np.array([np.cos(angle), np.sin(angle)]), 0.0, 5.0)
+        assert objective(model.A, model.b, F, k) >= best - 1e-12 * max(best, 1e-9)
 
 
 @pytest.mark.parametrize("seed", [0, 1])

@@ -1,0 +1,12 @@
+"""Suite-wide settings: property tests are derandomized under CI, so a CI run is reproducible
+(locally they keep exploring new examples)."""
+
+from __future__ import annotations
+
+import os
+
+from hypothesis import settings
+
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
