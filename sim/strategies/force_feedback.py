@@ -71,6 +71,7 @@ class ForceFeedback:
     control_start_t: float | None = None
     critical_stiffness: float | None = None
     _ticks: int = 0
+    _tried_at: int = 0  # samples in the log at the last estimation attempt
     _f_ext: tuple[float, float, float] = (0.0, 0.0, 0.0)
     _errors: list[tuple[float, float, float, float]] = field(default_factory=list)
 
@@ -98,8 +99,9 @@ class ForceFeedback:
     def _try_estimate(self, obs: Observation, *, final: bool) -> None:
         log = obs.sensor
         n = len(log.t)
-        if n == 0 or (n < self.samples_needed and not final):
-            return
+        if n == 0 or (not final and (n < self.samples_needed or n == self._tried_at)):
+            return  # nothing new to learn from since the last try
+        self._tried_at = n
         window = log.window(log.t[0], log.t[-1] + 1e-6)
         model = self._model(window["pose"], window["theta"], window["omega"])
         # A beam informs k only once it is in contact *and* visibly deflected: touching an
