@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 
 from sim.config import BeamsConfig, RunConfig
+from sim.sensing import sensing_samples
 from sim.world import build_world
 
 
@@ -62,8 +63,9 @@ def _place(d: mujoco.MjData, pose: np.ndarray, height: float) -> None:
     d.qvel[:5] = 0.0
 
 
-class _Listener:
-    """Pushes like ``push`` and keeps the latest observation (and so the force log)."""
+class Listener:
+    """A strategy that pushes like ``push`` and keeps the latest observation (and so the force
+    log), for reading what the robot senses."""
 
     name = "push"
 
@@ -83,15 +85,14 @@ class _Listener:
 def sensed_window(config: RunConfig) -> dict[str, np.ndarray]:
     """The samples the force-feedback strategy would sense with ``config``: push until the first
     contact, then floor(T_s rate) + 1 samples at ``sensing.rate_hz``. Arrays as
-    :meth:`sim.sensing.ForceLog.window` returns them."""
+    :meth:`sim.sensing.ForceLog.head` returns them."""
     from sim.run import simulate
 
-    listener = _Listener()
+    listener = Listener()
     s = config.sensing
     limit = min(config.time_limit_s, 4.0 + s.sensing_time_s)
     simulate(config.replace(strategy="push", time_limit_s=limit), strategy=listener)
     log = listener.last.sensor
     if not log.t:
         raise ValueError("the body never touched the beams within the time limit")
-    n = int(math.floor(s.sensing_time_s * s.rate_hz + 1e-9)) + 1
-    return log.window(log.t[0], log.t[min(n, len(log.t)) - 1] + 1e-6)
+    return log.head(sensing_samples(s))

@@ -3,10 +3,13 @@ and the total contact force on the body sampled at ``rate_hz`` from the first co
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
+
+from sim.config import SensingConfig
 
 
 class Observation(NamedTuple):
@@ -59,16 +62,25 @@ class ForceLog:
         """Samples with t0 <= t < t1 as arrays: t (N,), force (N, 3), pose (N, 5), theta (N, 2),
         omega (N, 2)."""
         t = np.asarray(self.t)
-        sel = (t >= t0 - 1e-9) & (t < t1 - 1e-9)
-        idx = np.flatnonzero(sel)
+        return self._arrays(np.flatnonzero((t >= t0 - 1e-9) & (t < t1 - 1e-9)))
 
+    def head(self, n: int | None = None) -> dict[str, np.ndarray]:
+        """The first ``n`` samples (all with None), as :meth:`window` gives them."""
+        return self._arrays(np.arange(len(self.t) if n is None else min(n, len(self.t))))
+
+    def _arrays(self, idx: np.ndarray) -> dict[str, np.ndarray]:
         def stack(rows: list[np.ndarray], width: int) -> np.ndarray:
             return np.array([rows[i] for i in idx]).reshape(len(idx), width)
 
         return {
-            "t": t[idx],
+            "t": np.asarray(self.t)[idx] if len(idx) else np.zeros(0),
             "force": stack(self.force, 3),
             "pose": stack(self.pose, 5),
             "theta": stack(self.theta, 2),
             "omega": stack(self.omega, 2),
         }
+
+
+def sensing_samples(sensing: SensingConfig) -> int:
+    """Samples in a sensing time T_s at ``rate_hz``, both ends included: floor(T_s rate) + 1."""
+    return int(math.floor(sensing.sensing_time_s * sensing.rate_hz + 1e-9)) + 1

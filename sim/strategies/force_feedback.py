@@ -41,7 +41,7 @@ from planner.contact import DEFAULT_RULE, ContactRule, contact_model
 from planner.estimation import Estimate, estimate
 from planner.params import BeamParams, BodyParams, Geometry
 from sim.config import RunConfig
-from sim.sensing import Observation
+from sim.sensing import Observation, sensing_samples
 from sim.strategies.base import (
     FORWARD_SPEED,
     PUSH,
@@ -77,8 +77,7 @@ class ForceFeedback:
 
     @property
     def samples_needed(self) -> int:
-        s = self.config.sensing
-        return int(math.floor(s.sensing_time_s * s.rate_hz + 1e-9)) + 1
+        return sensing_samples(self.config.sensing)
 
     # -- control -------------------------------------------------------------------------------
     def control(self, obs: Observation) -> Command:
@@ -102,7 +101,7 @@ class ForceFeedback:
         if n == 0 or (not final and (n < self.samples_needed or n == self._tried_at)):
             return  # nothing new to learn from since the last try
         self._tried_at = n
-        window = log.window(log.t[0], log.t[-1] + 1e-6)
+        window = log.head()
         model = self._model(window["pose"], window["theta"], window["omega"])
         # A beam informs k only once it is in contact *and* visibly deflected: touching an
         # upright beam says nothing about its spring, and a few hundredths of a degree make k

@@ -10,8 +10,8 @@ import pytest
 from planner.contact import contact_model
 from planner.estimation import estimate
 from sim.config import BeamsConfig, ControlConfig, RunConfig
+from sim.probe import sensed_window
 from sim.run import simulate
-from sim.strategies.base import PUSH
 from tests.sim.conftest import FLIMSY, STIFF, beams
 
 
@@ -23,28 +23,10 @@ def ff_runs():
     }
 
 
-class _Sensing:
-    name = "push"
-
-    def __init__(self):
-        self.last = None
-
-    def control(self, obs):
-        self.last = obs
-        return PUSH
-
-    def report(self):
-        return {}
-
-
 @pytest.fixture(scope="module")
 def sensed_k05():
     """Forces sensed by pushing k = 0.5 beams, no oscillation, T_s = 100 ms (5 samples)."""
-    strategy = _Sensing()
-    config = RunConfig(strategy="push", beams=BeamsConfig(k1=0.5, k2=0.5), time_limit_s=2.5)
-    simulate(config, strategy=strategy)
-    log = strategy.last.sensor
-    w = log.window(log.t[0], log.t[0] + 0.1 + 1e-6)
+    w = sensed_window(RunConfig(strategy="push", beams=BeamsConfig(k1=0.5, k2=0.5)))
     model = contact_model(w["pose"], w["theta"], w["omega"])
     return model, w["force"]
 

@@ -5,29 +5,12 @@ import pytest
 
 from sim.config import BeamsConfig, OscillationConfig, RunConfig
 from sim.oscillation import Oscillation
+from sim.probe import Listener
 from sim.run import simulate
-from sim.sensing import Observation
-from sim.strategies.base import PUSH, Command
-
-
-class _Recorder:
-    """Push, and keep the last observation so the test can read the sensor log."""
-
-    name = "push"
-
-    def __init__(self):
-        self.last: Observation | None = None
-
-    def control(self, obs: Observation) -> Command:
-        self.last = obs
-        return PUSH
-
-    def report(self):
-        return {}
 
 
 def test_force_is_sampled_at_40_hz_from_first_contact():
-    strategy = _Recorder()
+    strategy = Listener()
     result = simulate(
         RunConfig(strategy="push", beams=BeamsConfig(k1=0.2, k2=0.2), time_limit_s=3.0),
         strategy=strategy,
