@@ -53,6 +53,16 @@ def _estimation_md(records, key: str, unit: str, paper_rows) -> list[str]:
     return lines
 
 
+def _save(fig, path: Path, *, dpi: int = 120) -> str:
+    """Lay out, write and close a figure; its file name, for the report's list of plots."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path.name
+
+
 def _plots(out: Path, results: dict[str, Any]) -> list[str]:
     import matplotlib
 
@@ -79,10 +89,7 @@ def _plots(out: Path, results: dict[str, Any]) -> list[str]:
         ax.set_ylabel("mean relative error (e1 + e2)/2 (%)")
         ax.set_title("Figure 6: estimation with position-sensing error")
         ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(out / "fig6.png", dpi=120)
-        plt.close(fig)
-        made.append("fig6.png")
+        made.append(_save(fig, out / "fig6.png", dpi=120))
     if "fig8" in results:
         recs = sorted(results["fig8"], key=lambda r: r["labels"]["delay_ms"])
         d = [r["labels"]["delay_ms"] for r in recs]
@@ -100,10 +107,7 @@ def _plots(out: Path, results: dict[str, Any]) -> list[str]:
         ax.set_ylabel("energy cost (mJ)")
         ax.set_title("Figure 8: energy by actuator vs delay (stiff beams)")
         ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(out / "fig8.png", dpi=120)
-        plt.close(fig)
-        made.append("fig8.png")
+        made.append(_save(fig, out / "fig8.png", dpi=120))
     if "table3" in results:
         rows = estimation_table(results["table3"], "sensing_time_ms")
         fig, ax = plt.subplots(figsize=(5, 3.5))
@@ -112,10 +116,7 @@ def _plots(out: Path, results: dict[str, Any]) -> list[str]:
         ax.set_xlabel("sensing time T_s (ms)")
         ax.set_ylabel("e1 + e2 (%)")
         ax.set_title("Table 3: estimation error vs sensing time")
-        fig.tight_layout()
-        fig.savefig(out / "table3.png", dpi=120)
-        plt.close(fig)
-        made.append("table3.png")
+        made.append(_save(fig, out / "table3.png", dpi=120))
     if "table4" in results:
         rows = table4_rows(results["table4"])
         fig, ax = plt.subplots(figsize=(6, 3.5))
@@ -145,10 +146,7 @@ def _plots(out: Path, results: dict[str, Any]) -> list[str]:
         ax.set_ylabel("energy cost (mJ)")
         ax.set_yscale("symlog", linthresh=10)
         ax.set_title("Table 4: energy per strategy (solid stiff, hatched flimsy)")
-        fig.tight_layout()
-        fig.savefig(out / "table4_energy.png", dpi=120)
-        plt.close(fig)
-        made.append("table4_energy.png")
+        made.append(_save(fig, out / "table4_energy.png", dpi=120))
         fig, axes = plt.subplots(3, 2, figsize=(10, 7), sharex=True)
         for col, beams in enumerate(("stiff", "flimsy")):
             for r in results["table4"]:
@@ -167,10 +165,7 @@ def _plots(out: Path, results: dict[str, Any]) -> list[str]:
         axes[1, 0].set_ylabel("pitch (deg, <0 nose up)")
         axes[2, 0].set_ylabel("roll (deg)")
         axes[0, 0].legend(fontsize=7)
-        fig.tight_layout()
-        fig.savefig(out / "table4_series.png", dpi=110)
-        plt.close(fig)
-        made.append("table4_series.png")
+        made.append(_save(fig, out / "table4_series.png", dpi=110))
     return made
 
 
