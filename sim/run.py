@@ -109,7 +109,7 @@ def simulate(
         versions=versions(),
         outcome=outcome,
         reason=reason,
-        energy=Energy(*(1e3 * e for e in loop.energy)),
+        energy=Energy(*(1e3 * e for e in loop.energy), by_phase_mj=loop.energy_by_phase()),
         series=loop.recorder.arrays(),
         wall_s=time.perf_counter() - wall_start,
         sim_time_s=float(loop.data.time),
@@ -137,6 +137,7 @@ class _Loop:
         self.data = world.new_data()
         self.energy = [0.0, 0.0, 0.0]  # J: x, roll, pitch
         self.first_contact_t: float | None = None
+        self.energy_marks: dict[str, float] = {}  # phase -> total energy (J) when it began
         self.sensor = ForceLog(config.sensing.rate_hz)
         self.record_every = round(500.0 / config.record_hz)
         ticks = math.ceil(config.time_limit_s / CONTROL_DT)
@@ -183,9 +184,8 @@ class _Loop:
         if cmd.x_velocity is None:
             self.x_servo.x_ref = float(self.qpos[0])  # bumpless when the servo takes over again
         else:
-            limit = None if self.force_limit is None else self.force_limit - abs(fx)
-            fx += self.x_servo.force(
-                float(self.qpos[0]), float(self.qvel[0]), cmd.x_velocity, limit
+            fx = self.x_servo.force(
+                float(self.qpos[0]), float(self.qvel[0]), cmd.x_velocity, self.force_limit, fx
             )
         if self.force_limit is not None:
             fx = min(max(fx, -self.force_limit), self.force_limit)
@@ -278,6 +278,19 @@ class _Loop:
             )
         return None
 
+    def energy_by_phase(self) -> dict[str, float]:
+        """Total eq 8 energy (mJ) per protocol phase; see :class:`sim.result.Energy`."""
+        total = sum(self.energy)
+        contact = self.energy_marks.get("contact", total)
+        control = self.energy_marks.get("control")
+        phases = {"approach": contact}
+        if control is None:
+            phases["traversal"] = total - contact
+        else:
+            phases["sensing_and_delay"] = control - contact
+            phases["traversal"] = total - control
+        return {k: 1e3 * v for k, v in phases.items()}
+
     def run(self) -> tuple[str, str]:
         d, m, hooks = self.data, self.model, self.hooks
         realtime = self.config.pace == "realtime"
@@ -292,6 +305,12 @@ class _Loop:
             if in_contact and self.first_contact_t is None:
                 self.first_contact_t = t
                 self.sensor.start(t)
+                self.energy_marks["contact"] = sum(self.energy)
+            if (
+                "control" not in self.energy_marks
+                and getattr(self.strategy, "control_start_t", None) is not None
+            ):
+                self.energy_marks["control"] = sum(self.energy)
             recording = tick % self.record_every == 0
             sensing = self.sensor.due(t)
             if recording or sensing:

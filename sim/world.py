@@ -190,20 +190,30 @@ def build_world(config: RunConfig, body: BodyParams | None = None) -> World:
 
 @dataclass
 class XServo:
-    """X propulsion as a velocity servo with a position term: F = kp (x_ref - x) + kv (v_ref - v),
-    x_ref advancing at v_ref. While the force is clamped, x_ref is held back (anti-windup) so a
-    body stuck in front of stiff beams does not build up a huge position error."""
+    """X propulsion as a velocity servo with a position term plus a feed-forward force:
+    F = ff + kp (x_ref - x) + kv (v_ref - v), x_ref advancing at v_ref, the total clamped to
+    +-limit. The clamp applies to the sum, so a feed-forward that balances a modelled load never
+    takes away the servo's authority to brake. While the force is clamped, x_ref is held back
+    (anti-windup) so a body stuck in front of stiff beams does not build up a huge position
+    error."""
 
     x_ref: float
     kp: float = X_KP
     kv: float = X_KV
 
-    def force(self, x: float, v: float, v_ref: float, limit: float | None) -> float:
+    def force(
+        self, x: float, v: float, v_ref: float, limit: float | None, feedforward: float = 0.0
+    ) -> float:
         self.x_ref += v_ref * CONTROL_DT
-        f = self.kp * (self.x_ref - x) + self.kv * (v_ref - v)
+        f = feedforward + self.kp * (self.x_ref - x) + self.kv * (v_ref - v)
         if limit is not None and abs(f) > limit:
             f = math.copysign(limit, f)
-            self.x_ref = x + (f - self.kv * (v_ref - v)) / self.kp
+            # The position error that would just saturate; the error only ever shrinks toward
+            # it. (Moving x_ref *ahead* while braking, to cancel the velocity term, would turn a
+            # hard stop into a creep forward.)
+            e_sat = (f - feedforward - self.kv * (v_ref - v)) / self.kp
+            e = min(max(self.x_ref - x, min(0.0, e_sat)), max(0.0, e_sat))
+            self.x_ref = x + e
         return f
 
 
