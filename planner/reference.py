@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.ndimage import uniform_filter1d
 
 from planner.search import Plan
 
@@ -60,13 +61,18 @@ def plan_reference(
     speed: float = FORWARD_SPEED,
     length_per_radian: float = DEFAULT_LENGTH_PER_RADIAN,
     min_turn_in_place: float = 0.0,
+    max_turn_rate: float | None = None,
 ) -> Reference:
     """Time ``plan``'s path by arc length at ``speed`` from (t_start, x_start) (module docstring).
 
     ``min_turn_in_place`` (rad): a run of consecutive orientation steps turning less than this in
     all is not timed apart but folded into the neighbouring X step (the reference turns while it
     moves on), so a path that interleaves single angle steps with X steps does not stop and start
-    the body at every one of them; longer runs (a roll in place) keep their own time."""
+    the body at every one of them; longer runs (a roll in place) keep their own time.
+
+    ``max_turn_rate`` (rad/s): bound the reference's roll and pitch rates (see
+    :func:`rate_limited`); folded runs would otherwise turn up to ``min_turn_in_place`` within one
+    X step."""
     for name, v in (("speed", speed), ("length_per_radian", length_per_radian)):
         if not (math.isfinite(v) and v > 0):
             raise ValueError(f"{name} must be finite and > 0, got {v!r}")
@@ -82,9 +88,56 @@ def plan_reference(
     step = np.abs(np.diff(x)) + length_per_radian * turn
     keep = np.concatenate([[True], step > 0])  # drop zero-length steps (t must increase)
     arc = np.concatenate([[0.0], np.cumsum(step)])[keep]
-    return Reference(
+    ref = Reference(
         t=t_start + arc / speed, x=x[keep], alpha=alpha[keep], beta=beta[keep], speed=speed
     )
+    return ref if max_turn_rate is None else rate_limited(ref, max_turn_rate)
+
+
+def rate_limited(
+    ref: Reference, max_rate: float, *, blend_s: float = 0.2, dt: float = 0.005
+) -> Reference:
+    """``ref`` with each angle's rate bounded by ``max_rate`` (rad/s), never turning *less* than
+    ``ref`` does: the angle's magnitude is replaced by its upper envelope of slope ``max_rate``,
+    m(t) = max over t' of (|angle(t')| - max_rate |t - t'|). A rise then starts early and a fall
+    (rolling back after the beams) ends late, so the body is always at least as rolled or pitched
+    as planned (the roll mode's clearance is kept) and the peak, hence the gravity cost the
+    planner counted, is unchanged. Falls cost the planner nothing whatever their shape; a fast one
+    makes the controller drive the body down against its own gravity compensation, i.e. positive
+    work. An angle whose path changes sign is left as it is (its envelope would jump at the sign
+    change). The envelope is then averaged over a window of ``blend_s``, which rounds each corner
+    into a parabola: the acceleration is bounded by max_rate / blend_s, so a controller can feed
+    it forward, at the price of lagging the envelope by at most max_rate blend_s / 8 at a corner
+    (0.75 deg at 30 deg/s and 0.2 s). The result is sampled every ``dt``; it lasts longer than
+    ``ref`` where a fall ends late, with X going on at ``ref.speed``."""
+    if not (math.isfinite(max_rate) and max_rate > 0):
+        raise ValueError(f"max_rate must be finite and > 0, got {max_rate!r}")
+    if not (math.isfinite(blend_s) and blend_s >= 0):
+        raise ValueError(f"blend_s must be finite and >= 0, got {blend_s!r}")
+    peak = max(float(np.max(np.abs(ref.alpha))), float(np.max(np.abs(ref.beta))))
+    t_end = ref.t[-1] + peak / max_rate + blend_s
+    n = max(2, int(math.ceil((t_end - ref.t[0]) / dt)) + 1)
+    t = np.linspace(ref.t[0], t_end, n)
+    q = ref(t)
+    step = max_rate * (t[1] - t[0])
+    width = int(round(blend_s / (t[1] - t[0])))
+    angles = [_blend(_envelope(q[:, i], step), width) for i in (1, 2)]
+    return Reference(t=t, x=q[:, 0], alpha=angles[0], beta=angles[1], speed=ref.speed)
+
+
+def _envelope(angle: np.ndarray, step: float) -> np.ndarray:
+    """Upper envelope of |angle| with slope ``step`` per sample, signed like ``angle``; unchanged
+    if ``angle`` takes both signs. Two passes of a 1-D distance transform, O(n)."""
+    if np.any(angle > 0) and np.any(angle < 0):
+        return angle
+    sign = -1.0 if np.any(angle < 0) else 1.0
+    m = np.abs(angle)
+    fwd, bwd = m.copy(), m.copy()
+    for i in range(1, len(m)):
+        fwd[i] = max(fwd[i], fwd[i - 1] - step)
+    for i in range(len(m) - 2, -1, -1):
+        bwd[i] = max(bwd[i], bwd[i + 1] - step)
+    return sign * np.maximum(fwd, bwd)
 
 
 def _in_place_run_total(dx: np.ndarray, turn: np.ndarray) -> np.ndarray:
@@ -102,3 +155,10 @@ def _in_place_run_total(dx: np.ndarray, turn: np.ndarray) -> np.ndarray:
         out[i:j] = turn[i:j].sum()
         i = j
     return out
+
+
+def _blend(angle: np.ndarray, width: int) -> np.ndarray:
+    """Moving average over ``width`` samples (edges held), for a bounded second derivative."""
+    if width < 2:
+        return angle
+    return uniform_filter1d(angle, size=width, mode="nearest")
