@@ -28,24 +28,27 @@ class Avoid:
     kp: float
     name: str = "avoid"
 
-    def roll_reference(self, x: float) -> tuple[float, float]:
-        """(alpha_d, d alpha_d / dX) as a function of the body's X: a smoothstep up from the start
-        to x_start - LEAD, hold to x_end, a smoothstep down over ROLL_BACK."""
+    def roll_reference(self, x: float) -> tuple[float, float, float]:
+        """(alpha_d, d alpha_d / dX, d^2 alpha_d / dX^2) as functions of the body's X: a
+        smoothstep up from the start to x_start - LEAD, hold to x_end, a smoothstep down over
+        ROLL_BACK."""
         p = self.plan
         up0, up1 = START_X, p.x_start - LEAD
         down0, down1 = p.x_end, p.x_end + ROLL_BACK
         if x <= up0 or x >= down1:
-            return 0.0, 0.0
+            return 0.0, 0.0, 0.0
         if x < up1:
-            s, ds = _smoothstep((x - up0) / (up1 - up0))
-            return p.roll * s, p.roll * ds / (up1 - up0)
+            span = up1 - up0
+            s, ds, dds = _smoothstep((x - up0) / span)
+            return p.roll * s, p.roll * ds / span, p.roll * dds / span**2
         if x <= down0:
-            return p.roll, 0.0
-        s, ds = _smoothstep((x - down0) / (down1 - down0))
-        return p.roll * (1 - s), -p.roll * ds / (down1 - down0)
+            return p.roll, 0.0, 0.0
+        span = down1 - down0
+        s, ds, dds = _smoothstep((x - down0) / span)
+        return p.roll * (1 - s), -p.roll * ds / span, -p.roll * dds / span**2
 
     def control(self, obs: Observation) -> Command:
-        alpha_d, slope = self.roll_reference(float(obs.q[0]))
+        alpha_d, slope, curvature = self.roll_reference(float(obs.q[0]))
         load = gravity_torques(self.body, float(obs.q[3]), float(obs.q[4]))
         roll, pitch = attitude_torques(
             obs,
@@ -53,6 +56,7 @@ class Avoid:
             kp=self.kp,
             target=(alpha_d, 0.0),
             rate=(slope * FORWARD_SPEED, 0.0),
+            accel=(curvature * FORWARD_SPEED**2, 0.0),
             load=load,
         )
         return Command(roll_torque=roll, pitch_torque=pitch)
@@ -69,7 +73,7 @@ class Avoid:
         }
 
 
-def _smoothstep(u: float) -> tuple[float, float]:
-    """3u^2 - 2u^3 on [0, 1] and its derivative."""
+def _smoothstep(u: float) -> tuple[float, float, float]:
+    """3u^2 - 2u^3 on [0, 1] and its first two derivatives."""
     u = min(max(u, 0.0), 1.0)
-    return u * u * (3 - 2 * u), 6 * u * (1 - u)
+    return u * u * (3 - 2 * u), 6 * u * (1 - u), 6 - 12 * u

@@ -52,6 +52,14 @@ def gravity_torques(body: BodyParams, alpha: float, beta: float) -> tuple[float,
     )
 
 
+def joint_inertia(body: BodyParams) -> tuple[float, float]:
+    """Moments of inertia about the roll and pitch joints, which pass through the geometric
+    centre h_c above the CoM (parallel axes; the Y/Z servos hold the centre)."""
+    ix, iy, _ = body.inertia
+    shift = body.mass * body.com_offset**2
+    return ix + shift, iy + shift
+
+
 def attitude_torques(
     obs: Observation,
     *,
@@ -59,13 +67,28 @@ def attitude_torques(
     kp: float,
     target: tuple[float, float],
     rate: tuple[float, float] = (0.0, 0.0),
+    accel: tuple[float, float] = (0.0, 0.0),
     load: tuple[float, float] = (0.0, 0.0),
 ) -> tuple[float, float]:
-    """Eq 7 on roll and pitch: u = -load - K_p (q - q_d) - K_d (qdot - qdot_d), with K_d the
-    critical damping 2 sqrt(K_p I) of each axis. ``load`` is the modelled external torque
-    (gravity, and contact where a strategy models it) that u balances."""
-    ix, iy, _ = body.inertia
+    """Eq 7 on roll and pitch: u = -load + I qddot_d + K_p (q_d - q) + K_d (qdot_d - qdot), with
+    K_d the critical damping 2 sqrt(K_p I) of each axis and I the moment about the joint.
+    ``load`` is the modelled external torque (gravity, and contact where a strategy models it)
+    that u balances; ``accel`` the reference's angular acceleration, fed forward through I
+    (an addition to eq 7: without it a critically damped K_p = 0.1 lags a reference that starts
+    or stops turning and then overshoots it by ~Delta omega / (e omega_n), about 2 deg for a
+    30 deg/s turn, which costs ~2 mJ of roll against gravity)."""
+    i_roll, i_pitch = joint_inertia(body)
     q, qd = obs.q, obs.qd
-    roll = -load[0] + kp * (target[0] - q[3]) + 2 * math.sqrt(kp * ix) * (rate[0] - qd[3])
-    pitch = -load[1] + kp * (target[1] - q[4]) + 2 * math.sqrt(kp * iy) * (rate[1] - qd[4])
+    roll = (
+        -load[0]
+        + i_roll * accel[0]
+        + kp * (target[0] - q[3])
+        + 2 * math.sqrt(kp * i_roll) * (rate[0] - qd[3])
+    )
+    pitch = (
+        -load[1]
+        + i_pitch * accel[1]
+        + kp * (target[1] - q[4])
+        + 2 * math.sqrt(kp * i_pitch) * (rate[1] - qd[4])
+    )
     return float(roll), float(pitch)

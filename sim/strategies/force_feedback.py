@@ -174,6 +174,7 @@ class ForceFeedback:
             x_start=float(q[0]),
             length_per_radian=FORWARD_SPEED / self.turn_rate,
             min_turn_in_place=MIN_TURN_IN_PLACE,
+            max_turn_rate=self.turn_rate,
         )
         self.control_start_t = obs.t
         try:  # reporting only (the plan above already chose the mode); cached per geometry
@@ -204,10 +205,12 @@ class ForceFeedback:
         if self._ticks % MODEL_EVERY == 0:
             self._f_ext = self._external_load(obs)
         self._ticks += 1
-        h = 1e-3
-        x_d, a_d, b_d = self.reference(obs.t)
-        x_h, a_h, b_h = self.reference(obs.t + h)
-        ad_d, bd_d = (a_h - a_d) / h, (b_h - b_d) / h
+        h = 0.01  # the reference is piecewise linear on 5 ms samples: difference over two
+        (x_d, a_d, b_d), (x_h, a_h, b_h), (_, a_l, b_l) = self.reference(
+            np.array([obs.t, obs.t + h, obs.t - h])
+        )
+        ad_d, bd_d = (a_h - a_l) / (2 * h), (b_h - b_l) / (2 * h)
+        add_d, bdd_d = (a_h - 2 * a_d + a_l) / h**2, (b_h - 2 * b_d + b_l) / h**2
         moving = FORWARD_SPEED if x_h > x_d + 1e-12 else 0.0
         q = obs.q
         fx, froll, fpitch = self._f_ext
@@ -217,6 +220,7 @@ class ForceFeedback:
             kp=self.config.control.kp,
             target=(a_d, b_d),
             rate=(ad_d, bd_d),
+            accel=(add_d, bdd_d),
             load=(froll, fpitch),
         )
         if self._ticks % 5 == 1:
