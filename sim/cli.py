@@ -121,6 +121,8 @@ def _print_summary(result) -> None:
         f"outcome       {result.outcome}: {result.reason}",
         f"energy        {e.total_mj:.1f} mJ  (X {e.x_mj:.1f}, roll {e.roll_mj:.1f}, "
         f"pitch {e.pitch_mj:.1f})",
+        "  by phase    "
+        + ", ".join(f"{k.replace('_', ' ')} {v:.1f}" for k, v in (e.by_phase_mj or {}).items()),
         f"peak force    {s['peak_contact_force_n']:.3f} N "
         f"(resistive, against X: {s['peak_resistive_force_n']:.3f} N)",
         f"pitch range   {s['pitch_min_deg']:.1f} .. {s['pitch_max_deg']:.1f} deg",

@@ -46,9 +46,14 @@ SERIES_VECTORS = (
 
 @dataclass(frozen=True)
 class Energy:
+    """Eq 8 per actuator, mJ. ``by_phase_mj``: the total split at the protocol's marks, in order:
+    ``approach`` (start to first contact), ``sensing_and_delay`` (first contact to control start,
+    strategies with a control start only), ``traversal`` (the rest; a run without contact is all approach)."""
+
     x_mj: float
     roll_mj: float
     pitch_mj: float
+    by_phase_mj: dict[str, float] | None = None
 
     @property
     def total_mj(self) -> float:
@@ -58,6 +63,7 @@ class Energy:
         return {
             "total_mj": self.total_mj,
             "by_actuator_mj": {"x": self.x_mj, "roll": self.roll_mj, "pitch": self.pitch_mj},
+            "by_phase_mj": self.by_phase_mj,
         }
 
 
