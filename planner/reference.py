@@ -104,10 +104,10 @@ def rate_limited(
     as planned (the roll mode's clearance is kept) and the peak, hence the gravity cost the
     planner counted, is unchanged. Falls cost the planner nothing whatever their shape; a fast one
     makes the controller drive the body down against its own gravity compensation, i.e. positive
-    work. An angle whose path changes sign is left as it is (its envelope would jump at the sign
-    change). The envelope is then averaged over a window of ``blend_s``, which rounds each corner
+    work. An angle whose path changes sign keeps its shape (its envelope would jump at the sign
+    change) and is only blended. The envelope is then averaged over a window of ``blend_s``, which rounds each corner
     into a parabola: the acceleration is bounded by max_rate / blend_s, so a controller can feed
-    it forward, at the price of lagging the envelope by at most max_rate blend_s / 8 at a corner
+    it forward, at the price of lagging the envelope by about max_rate blend_s / 8 at a corner
     (0.75 deg at 30 deg/s and 0.2 s). The result is sampled every ``dt``; it lasts longer than
     ``ref`` where a fall ends late, with X going on at ``ref.speed``."""
     if not (math.isfinite(max_rate) and max_rate > 0):
@@ -120,7 +120,7 @@ def rate_limited(
     t = np.linspace(ref.t[0], t_end, n)
     q = ref(t)
     step = max_rate * (t[1] - t[0])
-    width = int(round(blend_s / (t[1] - t[0])))
+    width = 2 * int(round(blend_s / (2 * (t[1] - t[0])))) + 1  # odd: a centred window
     angles = [_blend(_envelope(q[:, i], step), width) for i in (1, 2)]
     return Reference(t=t, x=q[:, 0], alpha=angles[0], beta=angles[1], speed=ref.speed)
 

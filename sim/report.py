@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from sim.reproduce import estimation_table, table4_rows
+from sim.reproduce import estimation_table, roll_floor_mj, table4_rows
 
 STRATEGY_COLORS = {
     "push": "#d62728",
@@ -92,21 +92,40 @@ def _plots(out: Path, results: dict[str, Any]) -> list[str]:
         made.append(_save(fig, out / "fig6.png", dpi=120))
     if "fig8" in results:
         recs = sorted(results["fig8"], key=lambda r: r["labels"]["delay_ms"])
-        d = [r["labels"]["delay_ms"] for r in recs]
-        by = {
+        d = [str(r["labels"]["delay_ms"]) for r in recs]
+        by_actuator = {
             k: [((r.get("energy") or {}).get("by_actuator_mj") or {}).get(k, np.nan) for r in recs]
             for k in ("x", "roll", "pitch")
         }
-        fig, ax = plt.subplots(figsize=(5, 3.5))
-        bottom = np.zeros(len(d))
-        for k, color in (("x", "#8c564b"), ("roll", "#e377c2"), ("pitch", "#17becf")):
-            vals = np.nan_to_num(np.array(by[k], dtype=float))
-            ax.bar([str(x) for x in d], vals, bottom=bottom, color=color, label=f"{k} actuator")
-            bottom += vals
-        ax.set_xlabel("sensorimotor delay (ms)")
-        ax.set_ylabel("energy cost (mJ)")
-        ax.set_title("Figure 8: energy by actuator vs delay (stiff beams)")
-        ax.legend(fontsize=8)
+        by_phase = {
+            k: [((r.get("energy") or {}).get("by_phase_mj") or {}).get(k, np.nan) for r in recs]
+            for k in ("approach", "sensing_and_delay", "traversal")
+        }
+        fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), sharey=True)
+        for ax, parts, colors in (
+            (axes[0], by_actuator, ("#8c564b", "#e377c2", "#17becf")),
+            (axes[1], by_phase, ("#bbbbbb", "#ff7f0e", "#2ca02c")),
+        ):
+            bottom = np.zeros(len(d))
+            for (k, vals), color in zip(parts.items(), colors, strict=True):
+                v = np.nan_to_num(np.array(vals, dtype=float))
+                ax.bar(d, v, bottom=bottom, color=color, label=k.replace("_", " "))
+                bottom += v
+            ax.set_xlabel("sensorimotor delay (ms)")
+        avoid = [
+            r["energy"]["total_mj"]
+            for r in results.get("table4", [])
+            if r["labels"] == {"strategy": "avoid", "beams": "stiff"} and r.get("energy")
+        ]
+        if avoid:
+            axes[1].axhline(avoid[0], color=STRATEGY_COLORS["avoid"], lw=1.5, label="avoid")
+        floor = roll_floor_mj()
+        axes[1].axhline(floor["total_mj"], color="k", ls=":", lw=1, label="roll floor")
+        axes[0].set_ylabel("energy cost (mJ)")
+        axes[0].set_title("Figure 8: by actuator (stiff beams)")
+        axes[1].set_title("by phase; 100 and 200 ms beyond the paper")
+        for ax in axes:
+            ax.legend(fontsize=7, loc="upper left")
         made.append(_save(fig, out / "fig8.png", dpi=120))
     if "table3" in results:
         rows = estimation_table(results["table3"], "sensing_time_ms")
@@ -169,6 +188,55 @@ def _plots(out: Path, results: dict[str, Any]) -> list[str]:
     return made
 
 
+def _stiff_budget_md(records: list[dict[str, Any]], paper: dict[str, Any]) -> list[str]:
+    """Where the energy goes on stiff beams, force feedback against avoidance, with the floor
+    that no roll through the gap can undercut."""
+    get = {
+        r["labels"]["strategy"]: r.get("energy")
+        for r in records
+        if r["labels"]["beams"] == "stiff" and r.get("energy")
+    }
+    ff, av = get.get("force_feedback"), get.get("avoid")
+    if not ff or not av or not ff.get("by_phase_mj"):
+        return []
+    floor = roll_floor_mj()
+    ph = ff["by_phase_mj"]
+    md = ["### Stiff beams: where force feedback's energy goes", ""]
+    md += [
+        "| | force feedback | avoid |",
+        "|---|---|---|",
+        f"| approach (to first contact) | {_fmt(ph.get('approach'), 1)} mJ | "
+        f"{_fmt(av['total_mj'], 1)} mJ (no contact) |",
+        f"| sensing and delay (pushing) | {_fmt(ph.get('sensing_and_delay'), 1)} mJ | — |",
+        f"| control (plan tracking) | {_fmt(ph.get('traversal'), 1)} mJ | — |",
+        f"| roll actuator | {_fmt(ff['by_actuator_mj']['roll'], 1)} mJ | "
+        f"{_fmt(av['by_actuator_mj']['roll'], 1)} mJ |",
+        f"| **total** | **{_fmt(ff['total_mj'], 1)} mJ** | **{_fmt(av['total_mj'], 1)} mJ** |",
+        "",
+        f"The floor for rolling through the gap is {_fmt(floor['total_mj'], 1)} mJ: the CoM "
+        f"lift to the clearance roll {_fmt(floor['clearance_roll_deg'], 2)} deg, M g h_c "
+        f"(1 - cos alpha), {_fmt(floor['lift_mj'], 1)} mJ, plus starting the body, "
+        f"{_fmt(floor['start_mj'], 2)} mJ. Avoidance tracks its roll closely and sits near "
+        "that floor. Force feedback leans on the beams (their springs, wound up while it "
+        "pushed, help it roll: its roll actuator spends less), but the X work of the sensing "
+        "and delay phase is never fully returned, and it stops to roll in place and starts "
+        "again.",
+        "",
+    ]
+    t4 = _paper_rows(paper, "table4", "strategy")
+    p_av = t4.get("avoid", {}).get("stiff")
+    p_ff = t4.get("force_feedback", {}).get("stiff")
+    if p_av and p_ff:
+        md[-1:] = [
+            f"Against this floor: the paper's avoidance ({p_av} mJ) spends "
+            f"{p_av / floor['total_mj']:.2f} times it and its force feedback ({p_ff} mJ) "
+            f"{p_ff / floor['total_mj']:.2f} times; ours spend {av['total_mj'] / floor['total_mj']:.2f} "
+            f"(avoid) and {ff['total_mj'] / floor['total_mj']:.2f} (force feedback) times it.",
+            "",
+        ]
+    return md
+
+
 def write_report(out: Path, *, results, k0, claims, wall_s, workers, paper) -> Path:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -216,6 +284,7 @@ def write_report(out: Path, *, results, k0, claims, wall_s, workers, paper) -> P
             "![Table 4 time series](table4_series.png)",
             "",
         ]
+        md += _stiff_budget_md(results["table4"], paper)
         push = {
             r["labels"]["beams"]: r for r in results["table4"] if r["labels"]["strategy"] == "push"
         }
@@ -275,19 +344,26 @@ def write_report(out: Path, *, results, k0, claims, wall_s, workers, paper) -> P
         md += [
             "## Figure 8: energy vs sensorimotor delay (stiff beams)",
             "",
-            "| delay | total | X | roll | pitch | outcome | mode |",
-            "|---|---|---|---|---|---|---|",
+            "| delay | total | X | roll | pitch | approach | sensing and delay | control "
+            "| outcome | mode |",
+            "|---|---|---|---|---|---|---|---|---|---|",
         ]
         for r in sorted(results["fig8"], key=lambda r: r["labels"]["delay_ms"]):
             e = r.get("energy") or {"total_mj": math.nan, "by_actuator_mj": {}}
             by = e["by_actuator_mj"]
+            ph = e.get("by_phase_mj") or {}
             md.append(
                 f"| {r['labels']['delay_ms']} ms | {_fmt(e['total_mj'], 1)} mJ | {_fmt(by.get('x'), 1)} | "
-                f"{_fmt(by.get('roll'), 1)} | {_fmt(by.get('pitch'), 1)} | {r['outcome']} | {r.get('mode')} |"
+                f"{_fmt(by.get('roll'), 1)} | {_fmt(by.get('pitch'), 1)} | "
+                f"{_fmt(ph.get('approach'), 1)} | {_fmt(ph.get('sensing_and_delay'), 1)} | "
+                f"{_fmt(ph.get('traversal'), 1)} | {r['outcome']} | {r.get('mode')} |"
             )
         md += [
             "",
-            "The paper plots this (Figure 8) without printing numbers: energy rises with delay.",
+            "The paper plots this (Figure 8) without printing numbers: energy rises with delay. "
+            "The 100 and 200 ms rows (T_s and 2 T_s, the shortest delays the protocol allows) go "
+            "beyond the paper. Until control starts the robot keeps pushing; the X work of that "
+            "phase winds up the beams' springs, and the roll recovers it only in part.",
             "",
             "![Figure 8](fig8.png)",
             "",

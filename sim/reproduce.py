@@ -205,6 +205,36 @@ def critical_stiffness() -> dict[str, Any]:
     }
 
 
+def roll_floor_mj() -> dict[str, float]:
+    """The least energy any strategy can spend rolling through the gap with the beams upright:
+    the CoM lift to the clearance roll, M g h_c (1 - cos alpha_c), plus starting the body at
+    v_X, (1/2) M v_X^2. Actuators do not recycle energy, so the positive work up to the moment
+    the body passes the gap is at least the mechanical energy it then has."""
+    from planner.avoidance import avoidance_plan
+    from planner.params import GRAVITY, BodyParams
+    from sim.strategies.base import FORWARD_SPEED
+
+    body = BodyParams()
+    clearance = avoidance_plan().clearance_roll
+    lift = body.mass * GRAVITY * body.com_offset * (1 - math.cos(clearance))
+    start = 0.5 * body.mass * FORWARD_SPEED**2
+    return {
+        "clearance_roll_deg": math.degrees(clearance),
+        "lift_mj": 1e3 * lift,
+        "start_mj": 1e3 * start,
+        "total_mj": 1e3 * (lift + start),
+    }
+
+
+def _find(records: list[dict[str, Any]], **labels: Any) -> dict[str, Any] | None:
+    """The record whose labels are exactly ``labels``, or None."""
+    return next((r for r in records if r["labels"] == labels), None)
+
+
+def _phases(record: dict[str, Any] | None) -> dict[str, float]:
+    return ((record or {}).get("energy") or {}).get("by_phase_mj") or {}
+
+
 def verdicts(results: dict[str, Any], k0: dict[str, Any] | None) -> list[dict[str, Any]]:
     """Each qualitative claim of the paper's section 3, decided from our numbers."""
     claims: list[dict[str, Any]] = []
@@ -245,11 +275,25 @@ def verdicts(results: dict[str, Any], k0: dict[str, Any] | None) -> list[dict[st
             and ff.get("stiff") is not None
             and all(o is not None and ff["stiff"] < o for o in others)
         )
+        ff_rec = _find(results["table4"], strategy="force_feedback", beams="stiff")
+        av_rec = _find(results["table4"], strategy="avoid", beams="stiff")
+        ph = _phases(ff_rec)
+        floor = roll_floor_mj()
         claim(
             "Force feedback is the cheapest way through stiff beams",
             cheapest,
-            f"force_feedback {_mj(ff.get('stiff'))} (mode {ff.get('stiff_mode')}) vs push "
-            f"{_mj(t4['push'].get('stiff'))}, avoid {_mj(av.get('stiff'))}",
+            f"force_feedback {_mj(ff.get('stiff'))} (mode {ff.get('stiff_mode')}; approach "
+            f"{_mj(ph.get('approach'))} + sensing and delay {_mj(ph.get('sensing_and_delay'))} + "
+            f"control {_mj(ph.get('traversal'))}) vs push {_mj(t4['push'].get('stiff'))}, avoid "
+            f"{_mj(av.get('stiff'))}; no roll through the gap costs less than "
+            f"{_mj(floor['total_mj'])}",
+        )
+        ff_roll = ((ff_rec or {}).get("energy") or {}).get("by_actuator_mj", {}).get("roll")
+        av_roll = ((av_rec or {}).get("energy") or {}).get("by_actuator_mj", {}).get("roll")
+        claim(
+            "The beams help the force-feedback robot roll: its roll costs less than avoidance's",
+            None if ff_roll is None or av_roll is None else bool(ff_roll < av_roll),
+            f"roll actuator on stiff beams: force_feedback {_mj(ff_roll)}, avoid {_mj(av_roll)}",
         )
         about = _close(ff.get("flimsy"), t4["push"].get("flimsy"), rel=0.25) and (
             ff.get("flimsy") is not None
@@ -302,6 +346,8 @@ def verdicts(results: dict[str, Any], k0: dict[str, Any] | None) -> list[dict[st
                 "e1 + e2: " + ", ".join(f"{t} ms {v:.1f}%" for t, v in sorted(s.items())),
             )
     if "fig8" in results:
+        from sim.studies import FIG8_PAPER_DELAYS_MS
+
         pts = sorted(
             (
                 r["labels"]["delay_ms"],
@@ -310,12 +356,13 @@ def verdicts(results: dict[str, Any], k0: dict[str, Any] | None) -> list[dict[st
             )
             for r in results["fig8"]
         )
-        energies = [p[1] for p in pts]
+        paper_pts = [p for p in pts if p[0] in FIG8_PAPER_DELAYS_MS]
+        energies = [p[1] for p in paper_pts]
         claim(
             "Energy cost rises with sensorimotor delay (and every run traverses)",
             all(b > a for a, b in zip(energies, energies[1:], strict=False))
-            and all(p[2] == "traversed" for p in pts),
-            ", ".join(f"{d} ms {e:.1f} mJ ({o})" for d, e, o in pts),
+            and all(p[2] == "traversed" for p in paper_pts),
+            ", ".join(f"{d} ms {e:.1f} mJ ({o})" for d, e, o in paper_pts),
         )
     if k0 is not None:
         num = k0.get("numeric")

@@ -8,7 +8,9 @@ Where the paper is silent the choice is ours and stated here:
   (``sensing.adaptive = False``);
 - table1 varies frequency at A = 1 mm, table2 varies amplitude at f = 2 Hz;
 - trial j uses seed j (the seed drives the vertical sines);
-- fig8 uses stiff beams (k = 0.2), no oscillation, as section 2.9 says.
+- fig8 uses stiff beams (k = 0.2), no oscillation, as section 2.9 says; besides the paper's 320,
+  480 and 640 ms it runs the shortest delays the protocol allows, T_s and 2 T_s (100 and 200 ms),
+  to show what sensing itself costs (``FIG8_PAPER_DELAYS_MS`` marks the paper's).
 """
 
 from __future__ import annotations
@@ -26,6 +28,8 @@ from sim.config import (
 TRIALS = 5
 ESTIMATION_K = 0.5
 FLIMSY_K, STIFF_K = 0.01, 0.2
+FIG8_PAPER_DELAYS_MS = (320, 480, 640)
+FIG8_DELAYS_MS = (100, 200, *FIG8_PAPER_DELAYS_MS)
 
 
 @dataclass(frozen=True)
@@ -120,14 +124,14 @@ def _table4(trials: int) -> tuple[StudyRun, ...]:
 def _fig8(trials: int) -> tuple[StudyRun, ...]:
     return tuple(
         StudyRun(
-            {"delay_ms": round(delay * 1000)},
+            {"delay_ms": ms},
             RunConfig(
                 strategy="force_feedback",
                 beams=BeamsConfig(k1=STIFF_K, k2=STIFF_K),
-                control=ControlConfig(sensorimotor_delay_s=delay),
+                control=ControlConfig(sensorimotor_delay_s=ms / 1000),
             ),
         )
-        for delay in (0.32, 0.48, 0.64)
+        for ms in FIG8_DELAYS_MS
     )
 
 

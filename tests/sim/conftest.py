@@ -20,3 +20,12 @@ def baseline_runs():
         for name, k in (("flimsy", FLIMSY), ("stiff", STIFF)):
             runs[strategy, name] = simulate(RunConfig(strategy=strategy, beams=beams(k)))
     return runs
+
+
+@pytest.fixture(scope="session")
+def avoid_runs():
+    """Obstacle avoidance on flimsy and stiff beams, simulated once per session."""
+    return {
+        name: simulate(RunConfig(strategy="avoid", beams=beams(k)))
+        for name, k in (("flimsy", FLIMSY), ("stiff", STIFF))
+    }

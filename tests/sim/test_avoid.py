@@ -8,17 +8,7 @@ import numpy as np
 import pytest
 
 from planner.avoidance import avoidance_plan
-from sim.config import RunConfig
-from sim.run import simulate
-from tests.sim.conftest import FLIMSY, STIFF, beams
-
-
-@pytest.fixture(scope="module")
-def avoid_runs():
-    return {
-        name: simulate(RunConfig(strategy="avoid", beams=beams(k)))
-        for name, k in (("flimsy", FLIMSY), ("stiff", STIFF))
-    }
+from sim.reproduce import roll_floor_mj
 
 
 def test_avoid_traverses_both_without_contact_at_the_same_cost(avoid_runs):
@@ -43,3 +33,13 @@ def test_avoid_rolls_past_the_clearance_angle_while_passing_and_back(avoid_runs)
     lift_mj = 1e3 * 1.0 * 9.81 * 0.01 * (1 - math.cos(plan.clearance_roll))
     assert run.energy.roll_mj > lift_mj
     assert np.max(np.abs(s["torque_roll_nm"])) <= 0.1 + 1e-9
+
+
+def test_avoid_spends_little_more_than_the_floor_of_rolling_through(avoid_runs):
+    """Its roll (with the reference's acceleration fed forward) tracks without overshoot, so the
+    whole run costs within 15% of the CoM lift to the clearance roll plus starting the body."""
+    run = avoid_runs["stiff"]
+    floor = roll_floor_mj()["total_mj"]
+    assert floor < run.energy.total_mj < 1.15 * floor
+    plan = avoidance_plan()
+    assert np.max(np.abs(run.series["roll_rad"])) < abs(plan.roll) + math.radians(0.5)

@@ -11,6 +11,7 @@ from planner.contact import contact_model
 from planner.estimation import estimate
 from sim.config import BeamsConfig, ControlConfig, RunConfig
 from sim.probe import sensed_window
+from sim.reproduce import roll_floor_mj
 from sim.run import simulate
 from tests.sim.conftest import FLIMSY, STIFF, beams
 
@@ -78,6 +79,38 @@ def test_force_feedback_beats_pushing_on_stiff_and_matches_it_on_flimsy(ff_runs,
     push_flimsy = baseline_runs["push", "flimsy"].energy.total_mj
     assert ff_runs["stiff"].energy.total_mj < 0.5 * push_stiff
     assert abs(ff_runs["flimsy"].energy.total_mj - push_flimsy) < 0.25 * push_flimsy
+
+
+def test_force_feedback_costs_less_than_avoidance_on_flimsy_beams(ff_runs, avoid_runs):
+    assert ff_runs["flimsy"].energy.total_mj < avoid_runs["flimsy"].energy.total_mj
+
+
+def test_on_stiff_beams_the_beams_help_the_roll(ff_runs, avoid_runs):
+    """The paper's reason for force feedback beating avoidance (section 3.3): the robot leans on
+    the beams and their springs help it roll. Here its roll costs less than avoidance's and,
+    apart from the pushing before control starts, the whole traversal does too. With that
+    pushing it does not (see the report's stiff-beam budget): no roll through the gap costs less
+    than the CoM lift to the clearance roll, and our avoidance sits near that floor."""
+    ff, avoid = ff_runs["stiff"], avoid_runs["stiff"]
+    assert ff.energy.roll_mj < 0.8 * avoid.energy.roll_mj
+    phases = ff.energy.by_phase_mj
+    assert ff.energy.total_mj - phases["sensing_and_delay"] < avoid.energy.total_mj
+    floor = roll_floor_mj()["total_mj"]
+    assert ff.energy.total_mj > floor and avoid.energy.total_mj > floor
+
+
+def test_energy_by_phase_adds_up_at_the_protocol_marks(ff_runs, avoid_runs):
+    ff = ff_runs["stiff"]
+    phases = ff.energy.by_phase_mj
+    assert list(phases) == ["approach", "sensing_and_delay", "traversal"]
+    assert sum(phases.values()) == pytest.approx(ff.energy.total_mj, rel=1e-12)
+    # the recorded cumulative energy at first contact and at control start agrees (100 Hz series)
+    s = ff.series
+    at = np.interp([ff.first_contact_s, ff.extras["control_start_s"]], s["t_s"], s["energy_mj"])
+    assert at[0] == pytest.approx(phases["approach"], abs=0.05)
+    assert at[1] - at[0] == pytest.approx(phases["sensing_and_delay"], abs=0.1)
+    # without contact the whole run is approach
+    assert avoid_runs["stiff"].energy.by_phase_mj["traversal"] == 0.0
 
 
 def test_energy_rises_with_sensorimotor_delay():

@@ -180,3 +180,43 @@ def test_same_config_and_seed_give_the_same_result():
     assert a.energy == b.energy
     c = simulate(config.replace(seed=1))
     assert not np.array_equal(a.series["z_m"], c.series["z_m"])
+
+
+def _point_mass(servo: XServo, *, v0: float, v_ref: float, load, ff: float, seconds: float):
+    """A 1 kg mass on X under the servo (limit 1 N) and an external force ``load(x)``, explicit
+    at the 2 ms control tick, from x = 0; returns (x, v) per tick."""
+    x, v, out = 0.0, v0, []
+    for _ in range(int(seconds / 0.002)):
+        f = servo.force(x, v, v_ref, 1.0, ff)
+        v += (f + load(x)) * 0.002
+        x += v * 0.002
+        out.append((x, v))
+    return np.array(out)
+
+
+def test_x_servo_brakes_hard_even_with_a_feed_forward():
+    """Told to hold (v_ref = 0) while a feed-forward balances the beams' push-back (0.7 N), the
+    body moving at v_X stops within a millimetre: the +-1 N clamp applies to the sum, and x_ref
+    is never moved ahead to cancel the braking (it crept 5-7 mm into stiff beams when it was)."""
+    servo = XServo(x_ref=0.0)
+    xv = _point_mass(servo, v0=0.05, v_ref=0.0, load=lambda x: -0.7, ff=0.7, seconds=0.5)
+    assert xv[:, 0].max() < 1.0e-3
+    assert abs(xv[-1, 1]) < 1e-3
+
+
+def test_x_servo_does_not_wind_up_when_stuck():
+    """Against a wall stiffer than the 1 N limit can push (2000 N/m at x = 0.2 mm), the position
+    error stays bounded, so when the wall goes the body resumes v_X without lunging after a
+    reference that ran ahead."""
+    servo = XServo(x_ref=0.0)
+
+    def wall(x):
+        return -2000.0 * max(x - 2e-4, 0.0)
+
+    stuck = _point_mass(servo, v0=0.0, v_ref=0.05, load=wall, ff=0.0, seconds=2.0)
+    assert stuck[-1, 0] < 3e-3  # held at the wall (1 N presses it 0.5 mm in)
+    assert servo.x_ref - stuck[-1, 0] < 1e-3  # not 2 s x 0.05 m/s = 0.1 m ahead
+    servo.x_ref -= stuck[-1, 0]  # carry on from the stuck state, re-origined at x = 0
+    free = _point_mass(servo, v0=stuck[-1, 1], v_ref=0.05, load=lambda x: 0.0, ff=0.0, seconds=1)
+    assert free[:, 1].max() < 0.05 * 1.05
+    assert free[-1, 1] == pytest.approx(0.05, abs=1e-4)

@@ -43,6 +43,14 @@ def test_report_has_tables_plots_and_wall_time(report):
     out, data, md = report
     assert set(data["results"]) == {"table4", "table3", "fig8"}
     assert len(data["results"]["table4"]) == 8 and len(data["results"]["table3"]) == 4
+    assert sorted(r["labels"]["delay_ms"] for r in data["results"]["fig8"]) == [
+        100,
+        200,
+        320,
+        480,
+        640,
+    ]
+    assert "### Stiff beams: where force feedback's energy goes" in md
     for png in ("table4_energy.png", "table4_series.png", "fig8.png", "table3.png"):
         assert (out / png).stat().st_size > 5000
         assert f"({png})" in md
@@ -78,10 +86,19 @@ def test_verdicts_follow_the_numbers_in_report_json(report):
     assert claims["Force feedback is the cheapest way through stiff beams"] == (
         "holds" if ff < min(others) else "does not hold"
     )
-    delays = sorted(data["results"]["fig8"], key=lambda r: r["labels"]["delay_ms"])
+    delays = sorted(
+        (r for r in data["results"]["fig8"] if r["labels"]["delay_ms"] in (320, 480, 640)),
+        key=lambda r: r["labels"]["delay_ms"],
+    )
     e = [r["energy"]["total_mj"] for r in delays]
     rises = e[0] < e[1] < e[2] and all(r["outcome"] == "traversed" for r in delays)
     key = "Energy cost rises with sensorimotor delay (and every run traverses)"
     assert claims[key] == ("holds" if rises else "does not hold")
+    rolls = [
+        _t4(data, s, "stiff")["energy"]["by_actuator_mj"]["roll"]
+        for s in ("force_feedback", "avoid")
+    ]
+    key = "The beams help the force-feedback robot roll: its roll costs less than avoidance's"
+    assert claims[key] == ("holds" if rolls[0] < rolls[1] else "does not hold")
     for c in data["claims"]:
         assert c["claim"] in md and c["evidence"]
