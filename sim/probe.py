@@ -87,11 +87,15 @@ def sensed_window(config: RunConfig) -> dict[str, np.ndarray]:
     contact, then floor(T_s rate) + 1 samples at ``sensing.rate_hz``. Arrays as
     :meth:`sim.sensing.ForceLog.head` returns them."""
     from sim.run import simulate
+    from sim.world import force_limited
 
     listener = Listener()
     s = config.sensing
     limit = min(config.time_limit_s, 4.0 + s.sensing_time_s)
-    simulate(config.replace(strategy="push", time_limit_s=limit), strategy=listener)
+    # Push as the strategy does before it senses, under the same force limit (the approach from
+    # rest, and so the phase of the oscillation at first contact, depends on it).
+    push = "push_limited" if force_limited(config) else "push"
+    simulate(config.replace(strategy=push, time_limit_s=limit), strategy=listener)
     log = listener.last.sensor
     if not log.t:
         raise ValueError("the body never touched the beams within the time limit")

@@ -100,7 +100,7 @@ def build_mjcf(config: RunConfig, body: BodyParams | None = None) -> str:
     """MJCF text of the world for ``config`` (all angles in radians)."""
     body = body or BodyParams()
     beams = beam_params(config)
-    limited = _limited(config)
+    limited = force_limited(config)
     K, B = contact_solref(
         config.contact.stiffness_n_per_m, config.contact.damping_ratio, body, beams
     )
@@ -157,7 +157,7 @@ def build_mjcf(config: RunConfig, body: BodyParams | None = None) -> str:
 """
 
 
-def _limited(config: RunConfig) -> bool:
+def force_limited(config: RunConfig) -> bool:
     """Whether the force/torque limits apply: push is unlimited by definition, push_limited always
     limited, avoid and force_feedback as ``control.limits`` says."""
     if config.strategy == "push":
@@ -176,7 +176,7 @@ def build_world(config: RunConfig, body: BodyParams | None = None) -> World:
         model=model,
         body=body,
         beams=beam_params(config),
-        limited=_limited(config),
+        limited=force_limited(config),
         body_geom=name(model, G, "body"),
         beam_geoms=(name(model, G, "beam1"), name(model, G, "beam2")),
         beam_bodies=(name(model, B, "beam1"), name(model, B, "beam2")),
