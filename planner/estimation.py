@@ -22,7 +22,9 @@ affine maps. Two methods share one interface, :func:`estimate`:
   Armijo line search. Since 0 <= sqrt(r^2 + eps^2) - r <= eps, the result is within
   N eps_final of the global minimum of e. When the minimum is a kink (some samples fitted
   exactly, e.g. partly noise-free data), each stage tries to snap to it and certify it by the
-  subgradient condition, which saves the slow final stages.
+  subgradient condition, which saves the slow final stages. A kink may be a point or, with
+  samples that touch one beam only (rank-1 A_i, whose sensed force shares the model's normal,
+  as in MuJoCo's data), a line, along which the other terms are minimised in 1-D.
 
 Degenerate cases: a beam whose column of A is zero in every sample (never in contact) leaves its
 k unobservable; it is reported as NaN with ``observable`` False and the other k is estimated
@@ -246,13 +248,36 @@ def _solve_direct(A: np.ndarray, r: np.ndarray, lo: float, hi: float) -> tuple[n
         norms = _norms(A, r, k)
         if eps <= 1e-8 * float(norms.min()) or eps <= 1e-13 * scale:
             return k, steps
-        kink = _certified_kink(A, r, norms <= 100 * eps, lower, upper, noise)
+        kink = _kink_near(A, r, norms, 100 * eps, lower, upper, noise)
         if kink is not None:
             return kink, steps
         eps *= 1e-4
 
 
 _MAX_NEWTON = 50
+
+
+def _kink_near(
+    A: np.ndarray,
+    r: np.ndarray,
+    norms: np.ndarray,
+    radius: float,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    noise: float,
+) -> np.ndarray | None:
+    """Try the kinks the current point is near: the samples with |res_i| <= ``radius``, and each
+    set of the j best-fitted of them (a sample fitted exactly by accident of the smoothing is
+    then left out)."""
+    order = np.argsort(norms)
+    count = int(np.sum(norms <= radius))
+    for j in range(count, 0, -1):
+        near = np.zeros(len(norms), bool)
+        near[order[:j]] = True
+        kink = _certified_kink(A, r, near, lower, upper, noise)
+        if kink is not None:
+            return kink
+    return None
 
 
 def _certified_kink(
@@ -265,28 +290,102 @@ def _certified_kink(
 ) -> np.ndarray | None:
     """The minimiser, if it is a kink of e where the ``near`` samples are fitted exactly.
 
-    Snap to the least-squares fit of the near samples; if it fits them to rounding and lies inside
-    the box, it is optimal when 0 is in the subdifferential: sum_S A_i^T u_i = g (the gradient of
-    the other terms) for some |u_i| <= 1. The least-norm u is tried (a sufficient test). None if
-    the test fails, so the continuation carries on.
+    The samples fitted exactly fix k (their rows have rank n) or, with rank 1 of n = 2, a line
+    of k: a sample touching one beam has a rank-1 A_i, and since its modelled and sensed forces
+    share the contact normal, |res_i| is |u| |s - v.k|, a V-shaped kink along a line. Snap to
+    the least-squares fit of the near samples (on a line, minimise the other terms along it, a
+    1-D convex problem); if it fits them to rounding and lies inside the box, it is optimal when
+    0 is in the subdifferential: sum_S A_i^T u_i = g (the gradient of the other terms) for some
+    |u_i| <= 1. The least-norm u is tried (a sufficient test). None if the test fails, so the
+    continuation carries on.
     """
     n = A.shape[2]
     if not near.any() or near.all():
         return None
     sub = A[near].reshape(-1, n)
-    if np.linalg.matrix_rank(sub) < n:
+    rank = int(np.linalg.matrix_rank(sub))
+    if rank == 0:
         return None
     k = np.linalg.lstsq(sub, r[near].reshape(-1), rcond=None)[0]
-    if np.any(k <= lower) or np.any(k >= upper):
-        return None
     if float(_norms(A[near], r[near], k).max()) > noise:
         return None
+    if rank < n:
+        direction = np.linalg.svd(sub)[2][-1]  # the null direction of the near rows
+        k = _line_minimum(A[~near], r[~near], k, direction, lower, upper)
+        if k is None:
+            return None
+    if np.any(k <= lower) or np.any(k >= upper):
+        return None
     res = r[~near] - A[~near] @ k
-    g = -np.einsum("mji,mj->i", A[~near], res / np.linalg.norm(res, axis=1, keepdims=True))
-    u = sub @ np.linalg.solve(sub.T @ sub, g)  # least-norm solution of sub^T u = g, (3 |S|,)
+    res_norm = np.linalg.norm(res, axis=1, keepdims=True)
+    if np.any(res_norm <= noise):
+        return None  # another sample is (nearly) at its kink too: not smooth there
+    g = -np.einsum("mji,mj->i", A[~near], res / res_norm)
+    u = np.linalg.pinv(sub.T) @ g  # least-norm solution of sub^T u = g, (3 |S|,)
+    if float(np.linalg.norm(sub.T @ u - g)) > 1e-9 * max(float(np.linalg.norm(g)), 1e-300):
+        return None
     if float(np.linalg.norm(u.reshape(-1, 3), axis=1).max()) < 1 - 1e-9:
         return k
     return None
+
+
+def _line_minimum(
+    A: np.ndarray,
+    r: np.ndarray,
+    k0: np.ndarray,
+    direction: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> np.ndarray | None:
+    """argmin over t of sum_j |r_j - A_j (k0 + t direction)| with k0 + t direction in the box,
+    by safeguarded Newton on the derivative (bisection when a step leaves the bracket). None if
+    the line misses the box or a term is at its own kink (not smooth)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_lo_hi = np.stack([(lower - k0) / direction, (upper - k0) / direction])
+    finite = np.isfinite(t_lo_hi).all(axis=0)
+    if not finite.any():
+        return None
+    bounds = np.sort(t_lo_hi[:, finite], axis=0)
+    lo, hi = float(bounds[0].max()), float(bounds[1].min())
+    if not lo < hi:
+        return None
+    a = A @ direction  # (m, 3): how each residual moves along the line
+    base = r - A @ k0
+
+    def derivatives(t: float) -> tuple[float, float] | None:
+        res = base - t * a
+        norm = np.linalg.norm(res, axis=1)
+        if np.any(norm <= 1e-300):
+            return None
+        proj = np.einsum("mj,mj->m", a, res)
+        d1 = -float(np.sum(proj / norm))
+        d2 = float(np.sum(np.einsum("mj,mj->m", a, a) / norm - proj**2 / norm**3))
+        return d1, d2
+
+    ends = derivatives(lo), derivatives(hi)
+    if ends[0] is None or ends[1] is None:
+        return None
+    if ends[0][0] >= 0:
+        return k0 + lo * direction  # increasing along the whole segment: the low end
+    if ends[1][0] <= 0:
+        return k0 + hi * direction
+    t = 0.5 * (lo + hi)
+    for _ in range(100):
+        d = derivatives(t)
+        if d is None:
+            return None
+        d1, d2 = d
+        if d1 > 0:
+            hi = t
+        else:
+            lo = t
+        step = t - d1 / d2 if d2 > 0 else 0.5 * (lo + hi)
+        t_new = step if lo < step < hi else 0.5 * (lo + hi)
+        if abs(t_new - t) <= 1e-15 * (1 + abs(t)):
+            t = t_new
+            break
+        t = t_new
+    return k0 + t * direction
 
 
 def _armijo(

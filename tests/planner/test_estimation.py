@@ -150,6 +150,26 @@ def test_kink_certificate_accepts_only_a_minimum() -> None:
     np.testing.assert_allclose(k, [0.5, 0.8], atol=1e-12)
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_kink_line_from_one_beam_samples_is_found_exactly(seed: int) -> None:
+    """Samples that touch one beam have a rank-1 A_i, and the sensed force shares the model's
+    normal, so each is a V-shaped kink along a line k1 = const (seen in MuJoCo's y_zero data).
+    With most samples exact on beam 1 the minimum lies on that line; the direct method snaps to
+    it and minimises along it instead of shrinking its smoothing stage by stage."""
+    model = approach(seed, samples=8)
+    A = model.A.copy()
+    A[:5, :, 1] = 0.0  # five samples touch beam 1 only
+    truth = np.array([0.5, 0.8])
+    F = np.einsum("mij,j->mi", A, truth) + model.b
+    F[5:] += np.random.default_rng(seed).normal(0.0, 0.05, (3, 3))
+    direct = estimate(A, model.b, F)
+    nelder_mead = estimate(A, model.b, F, method="nelder_mead", rng=np.random.default_rng(0))
+    assert direct.k1 == pytest.approx(0.5, abs=1e-12)
+    assert direct.residual <= nelder_mead.residual * (1 + 1e-12)
+    assert nelder_mead.residual == pytest.approx(direct.residual, rel=1e-9)
+    assert direct.evaluations <= 30
+
+
 def test_active_bound_both_methods() -> None:
     model = approach(2)
     F = sensed(model, (6.5, 0.3), noise=0.01, seed=5)  # k1 beyond the box of interest
