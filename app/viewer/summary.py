@@ -38,6 +38,14 @@ def result_markdown(run_id: str, result: dict[str, Any]) -> str:
         + _classification(result.get("classification")),
         f"**Energy:** {_fmt(energy.get('total_mj'), '.4g', 'mJ')} (x {_fmt(parts.get('x'), '.3g')}, "
         f"roll {_fmt(parts.get('roll'), '.3g')}, pitch {_fmt(parts.get('pitch'), '.3g')})",
+        "**By phase (mJ):** "
+        + (
+            ", ".join(
+                f"{name.replace('_', ' ')} {_fmt(v, '.3g')}"
+                for name, v in (energy.get("by_phase_mj") or {}).items()
+            )
+            or "-"
+        ),
         f"**Sim time:** {_fmt(summary.get('sim_time_s'), '.3g', 's')} · "
         f"**peak force:** {_fmt(summary.get('peak_contact_force_n'), '.3g', 'N')}",
         "",

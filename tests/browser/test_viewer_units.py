@@ -13,8 +13,11 @@ from app.viewer.landscape_layer import ConfigFrame
 from app.viewer.landscape_source import plan_path, run_stiffness
 from app.viewer.plots import with_cursor
 from app.viewer.runs import RunHub
+from app.viewer.summary import result_markdown
 from app.viewer.track import Track
+from sim.config import BeamsConfig, RunConfig
 from sim.result import SERIES_SCALARS, SERIES_VECTORS
+from sim.run import simulate
 
 
 def rotate(q: tuple[float, float, float, float], v: np.ndarray) -> np.ndarray:
@@ -139,3 +142,14 @@ def test_stiffness_prefers_the_estimate_and_plan_paths_parse() -> None:
     )
     assert cols is not None and cols[:, 2].tolist() == [1.0, 0.0]
     assert plan_path({"plan": None}) is None
+
+
+def test_summary_shows_the_energy_by_actuator_and_by_phase() -> None:
+    result = simulate(
+        RunConfig(strategy="push", beams=BeamsConfig(k1=0.01, k2=0.01), time_limit_s=2.0)
+    ).to_json()
+    md = result_markdown("r1", result)
+    phases = result["energy"]["by_phase_mj"]
+    assert f"approach {phases['approach']:.3g}" in md
+    assert f"traversal {phases['traversal']:.3g}" in md
+    assert "**Energy:**" in md and "**Outcome:** stuck" in md
