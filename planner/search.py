@@ -6,7 +6,10 @@ directed edges, to (X +- dX, alpha, beta), (X, alpha +- dalpha, beta), (X, alpha
 the flags of the head follow from the tail's flags and the head state
 (``engaged' = cut or (engaged and in_reach)``, ``planner.geometry``). An edge costs the rise in
 eq 6, max(0, E(head) - E(tail)) (zero for a fall: no energy recovered). The target is X = 0.1 m,
-alpha = beta = 0 with any flags.
+alpha = beta = 0 with any flags. Beyond the paper, a search given the reference's ``pace`` also
+charges the beams' damping while the body pushes them forward and the restarts a back-off needs
+(:func:`build_problem`); the force-feedback strategy plans that way by default
+(``control.plan_damping``).
 
 Node numbering: ``node = flags * n_cells + cell`` with ``cell = (ix * nA + ia) * nB + ib``.
 
@@ -79,6 +82,12 @@ class SearchProblem:
     coarse: np.ndarray
     bounds: np.ndarray
     heuristic_s: float
+    # Beam damping at the reference's pace (None: the paper's cost, the rise in E alone):
+    # theta (2, n_cells) rad of an engaged beam per cell; damping_weight (3,) J/rad^2 per grid
+    # step along X, alpha, beta, c / (duration of one step).
+    theta: np.ndarray | None = None
+    damping_weight: np.ndarray | None = None
+    backoff_cost: float = 0.0  # J per step back in X (with a pace: M v^2, two restarts)
 
     @property
     def n_cells(self) -> int:
@@ -145,8 +154,39 @@ class SearchProblem:
                 head = hf.astype(np.int64) * self.n_cells + head_cell
                 tails.append(src)
                 heads.append(head)
-                costs.append(np.maximum(self.energy[head] - e_tail[src], 0.0))
+                cost = np.maximum(self.energy[head] - e_tail[src], 0.0)
+                if self.damping_weight is not None:
+                    axis = 0 if stride == na * nb else (1 if stride == nb else 2)
+                    cost += self.damping_weight[axis] * self._pushed_sq(nodes[src], head)
+                    if axis == 0 and step < 0:
+                        cost += self.backoff_cost
+                costs.append(cost)
         return np.concatenate(tails), np.concatenate(heads), np.concatenate(costs)
+
+    def _pushed_sq(self, tails: np.ndarray, heads: np.ndarray) -> np.ndarray:
+        """sum over beams of max(0, theta(head) - theta(tail))^2: how far the body pushes the
+        beams forward on each edge (a beam that is not engaged stands upright, theta = 0)."""
+        assert self.theta is not None
+        out = np.zeros(len(tails))
+        for i in range(2):
+            th = [
+                np.where((n // self.n_cells) & (1 << i), self.theta[i, n % self.n_cells], 0.0)
+                for n in (tails, heads)
+            ]
+            out += np.square(np.maximum(th[1] - th[0], 0.0))
+        return out
+
+    def edge_cost(self, tails: np.ndarray, heads: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(cost, damping part) J of the edges tails -> heads (neighbouring nodes)."""
+        rise = np.maximum(self.energy[heads] - self.energy[tails], 0.0)
+        if self.damping_weight is None:
+            return rise, np.zeros(len(tails))
+        _, na, nb = self.shape
+        step = heads % self.n_cells - tails % self.n_cells
+        axis = np.where(np.abs(step) == na * nb, 0, np.where(np.abs(step) == nb, 1, 2))
+        damping = self.damping_weight[axis] * self._pushed_sq(tails, heads)
+        backoff = np.where(step == -na * nb, self.backoff_cost, 0.0)
+        return rise + damping + backoff, damping
 
 
 def build_problem(
@@ -155,8 +195,17 @@ def build_problem(
     mode: Mode | None = None,
     roll_threshold: float = ROLL_MODE_THRESHOLD,
     target_x: float = TARGET_X,
+    pace: tuple[float, float] | None = None,
 ) -> SearchProblem:
-    """The search graph and heuristic for ``landscape`` (module docstring); target (target_x, 0, 0)."""
+    """The search graph and heuristic for ``landscape`` (module docstring); target (target_x, 0, 0).
+
+    ``pace`` = (speed m/s, turn rate rad/s) of the reference that will track the path: each edge
+    then also costs the beams' damping the body works against while it pushes them forward,
+    c (Delta theta)^2 / Delta t per beam with Delta t the step's duration at that pace (the
+    damper's power c omega^2 over the step), and a step back in X costs M v^2, the two restarts
+    (back, then forward again) any back-off needs: on the quasi-static landscape a back-off is
+    free, and A* took 60 mm detours that tied with rolling in place. None: the paper's cost, the
+    rise in E alone. The heuristic stays admissible (it bounds the rises; the rest only adds)."""
     if mode not in (None, "pitch", "roll"):
         raise ValueError(f"mode must be None, 'pitch' or 'roll', got {mode!r}")
     if not 0 < roll_threshold <= math.pi / 2:
@@ -193,6 +242,20 @@ def build_problem(
         entry = roll_entry_bounds(landscape, allowed=allowed, region=beyond, bounds=relaxed)
         bounds = np.concatenate([np.repeat(np.maximum(relaxed, entry)[None], N_FLAGS, 0), bounds])
     heuristic_s = time.perf_counter() - t0
+    theta = damping_weight = None
+    if pace is not None:
+        speed, turn_rate = (float(v) for v in pace)
+        if not (math.isfinite(speed) and speed > 0 and math.isfinite(turn_rate) and turn_rate > 0):
+            raise ValueError(f"pace must be (speed > 0, turn rate > 0), got {pace!r}")
+        c = landscape.geometry.beams.damping
+        durations = np.array(
+            [grid.x_step / speed, grid.alpha_step / turn_rate, grid.beta_step / turn_rate]
+        )
+        damping_weight = c / durations
+        theta = geo.theta_push.reshape(2, n_cells)
+        backoff_cost = landscape.geometry.body.mass * speed**2
+    else:
+        backoff_cost = 0.0
     return SearchProblem(
         landscape=landscape,
         mode=mode,
@@ -209,6 +272,9 @@ def build_problem(
         coarse=coarse_index(shape),
         bounds=bounds,
         heuristic_s=heuristic_s,
+        theta=theta,
+        damping_weight=damping_weight,
+        backoff_cost=backoff_cost,
     )
 
 
@@ -237,6 +303,8 @@ class Plan:
     expanded: int
     solve_s: float
     heuristic_s: float
+    edge_cost: np.ndarray | None = None  # (n - 1,) J; None: the rises of ``energy``
+    dissipation: float = 0.0  # J of ``cost`` that is beam damping (a search with a pace)
 
     @property
     def cost_mj(self) -> float:
@@ -244,13 +312,17 @@ class Plan:
 
     @property
     def edge_costs(self) -> np.ndarray:
-        """(n - 1,) J: max(0, E(next) - E(cur)) along the path; their sum is ``cost``."""
+        """(n - 1,) J along the path: max(0, E(next) - E(cur)), plus the beams' damping when
+        the search had a pace; their sum is ``cost``."""
+        if self.edge_cost is not None:
+            return self.edge_cost
         return np.maximum(np.diff(self.energy), 0.0)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able: the result JSON's ``plan`` (DESIGN section 6), angles in degrees."""
         return {
             "predicted_cost_mj": self.cost_mj,
+            "predicted_dissipation_mj": 1e3 * self.dissipation,
             "mode": self.mode,
             "constraint": self.constraint,
             "peak_roll_deg": math.degrees(self.peak_roll),
@@ -462,6 +534,7 @@ def _make_plan(
     states = np.stack([grid.x[idx[:, 0]], grid.alpha[idx[:, 1]], grid.beta[idx[:, 2]]], axis=-1)
     engaged = np.stack([(flags & 1) != 0, (flags & 2) != 0], axis=-1)
     peak = float(np.max(np.abs(states[:, 1])))
+    edge, damping = problem.edge_cost(path[:-1], path[1:])
     return Plan(
         states=states,
         engaged=engaged,
@@ -476,6 +549,8 @@ def _make_plan(
         expanded=expanded,
         solve_s=solve_s,
         heuristic_s=problem.heuristic_s,
+        edge_cost=edge,
+        dissipation=float(damping.sum()),
     )
 
 
@@ -511,9 +586,12 @@ def plan_path(
     mode: Mode | None = None,
     roll_threshold: float = ROLL_MODE_THRESHOLD,
     target_x: float = TARGET_X,
+    pace: tuple[float, float] | None = None,
 ) -> Plan:
     """:func:`build_problem` then :func:`astar`: plan on a landscape from one start state."""
-    problem = build_problem(landscape, mode=mode, roll_threshold=roll_threshold, target_x=target_x)
+    problem = build_problem(
+        landscape, mode=mode, roll_threshold=roll_threshold, target_x=target_x, pace=pace
+    )
     return astar(problem, x=x, alpha=alpha, beta=beta, engaged=engaged)
 
 

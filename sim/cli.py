@@ -74,6 +74,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="estimate from exactly floor(T_s rate) + 1 samples (the paper's protocol)",
     )
     run.add_argument(
+        "--quasi-static-plan",
+        dest="control.plan_damping",
+        action="store_const",
+        const=False,
+        help="plan on the rise in potential energy alone (the paper's cost), without the beams' "
+        "damping",
+    )
+    run.add_argument(
         "--no-limits",
         dest="control.limits",
         action="store_const",
@@ -108,6 +116,8 @@ def _all_paths() -> set[str]:
         | {
             "oscillation.vertical",
             "control.limits",
+            "control.plan_damping",
+            "sensing.adaptive",
         }
     )
 

@@ -50,6 +50,9 @@ class ControlConfig:
     limits: bool = True  # |F_X| <= 1 N, |tau_roll|, |tau_pitch| <= 0.1 N m for limited strategies
     # force_feedback: rate of the reference's in-place turns (X_d holds while it turns)
     turn_rate_deg_s: float = 30.0
+    # force_feedback: plan with the beams' damping at the reference's pace as well as the rise in
+    # E; false plans on the paper's cost, the rise in E alone
+    plan_damping: bool = True
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,11 @@ Phases, measured from the first contact t_c:
    (``position_error="y_zero"``) the contact rule accepts a 5 mm gap for every beam. Then eq 5 gives k-hat (``planner.estimation``);
 3. until t_s = t_c + Delta_t (the sensorimotor delay): still pushing, as the paper's robot does;
 4. at t_s: the PE landscape with k-hat, A* from the current state (``planner.search``) and the
-   reference q_d(t) at constant forward speed;
+   reference q_d(t) at constant forward speed. With ``control.plan_damping`` (default) the edge
+   costs add, to the rise in E, the beams' damping at the reference's pace and M v^2 per step
+   back in X: on the quasi-static cost, near the critical stiffness, rolling in place, pushing
+   the beams half over while rolling and a 60 mm back-off all tie (their peak is the same roll),
+   and A* took the latter two, costing ~31 mJ at k = 0.02 against ~21 for rolling in place;
 5. tracking with eq 7, u = F_ext(q) - K_p (q - q_d), q = (X, alpha, beta): F_ext is the actuator
    effort that balances the *modelled* external load (beams' contact force from the physics model
    with k-hat, eqs 3-4, and gravity on the bottom-heavy body); the feedback is a PD on roll and
@@ -167,7 +171,10 @@ class ForceFeedback:
         q = obs.q
         engaged = tuple(bool(th > ENGAGED_THETA) for th in obs.theta)
         x = float(np.clip(q[0], grid.grid.x[0], grid.grid.x[-1]))
-        self.plan = plan_path(landscape, x=x, alpha=float(q[3]), beta=float(q[4]), engaged=engaged)
+        pace = (FORWARD_SPEED, self.turn_rate) if self.config.control.plan_damping else None
+        self.plan = plan_path(
+            landscape, x=x, alpha=float(q[3]), beta=float(q[4]), engaged=engaged, pace=pace
+        )
         self.reference = plan_reference(
             self.plan,
             t_start=obs.t,

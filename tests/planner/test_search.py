@@ -27,6 +27,8 @@ from planner.search import (
 )
 from tests.planner.grids import COARSE, GEO
 
+PACE = (0.05, math.radians(30.0))  # the force-feedback reference: v_X, turn rate
+
 
 @pytest.fixture(scope="session")
 def full(tmp_path_factory):
@@ -52,9 +54,10 @@ def grid_states(grid: GridSpec, rng: np.random.Generator, n: int):
     k2=st.floats(0.005, 1.0),
     mode=st.sampled_from([None, "pitch", "roll"]),
     seed=st.integers(0, 2**16),
+    pace=st.sampled_from([None, PACE]),
 )
-def test_astar_cost_equals_dijkstra_coarse(coarse, k1, k2, mode, seed):
-    problem = build_problem(build_landscape(coarse, k1=k1, k2=k2), mode=mode)
+def test_astar_cost_equals_dijkstra_coarse(coarse, k1, k2, mode, seed, pace):
+    problem = build_problem(build_landscape(coarse, k1=k1, k2=k2), mode=mode, pace=pace)
     graph = build_csgraph(problem)
     rng = np.random.default_rng(seed)
     for x, alpha, beta, engaged in grid_states(COARSE, rng, 3):
@@ -84,11 +87,18 @@ def test_astar_cost_equals_dijkstra_full_grid(full):
 
 
 @pytest.mark.parametrize(
-    ("k1", "k2", "mode"),
-    [(0.01, 0.01, None), (0.3, 0.05, None), (0.2, 0.2, "roll"), (0.02, 0.02, "pitch")],
+    ("k1", "k2", "mode", "pace"),
+    [
+        (0.01, 0.01, None, None),
+        (0.3, 0.05, None, None),
+        (0.2, 0.2, "roll", None),
+        (0.02, 0.02, "pitch", None),
+        (0.01, 0.01, None, PACE),
+        (0.2, 0.2, "roll", PACE),
+    ],
 )
-def test_heuristic_never_overestimates_and_is_consistent(coarse, k1, k2, mode):
-    problem = build_problem(build_landscape(coarse, k1=k1, k2=k2), mode=mode)
+def test_heuristic_never_overestimates_and_is_consistent(coarse, k1, k2, mode, pace):
+    problem = build_problem(build_landscape(coarse, k1=k1, k2=k2), mode=mode, pace=pace)
     graph = build_csgraph(problem)
     to_target = dijkstra(
         graph.T.tocsr(), directed=True, indices=problem.target_nodes(), min_only=True
@@ -103,7 +113,10 @@ def test_heuristic_never_overestimates_and_is_consistent(coarse, k1, k2, mode):
     assert finite.sum() > 1000
     assert np.all(h[finite] <= to_target[finite] + 1e-12)
     climbing = finite & (to_target > 1e-6)
-    assert h[climbing].sum() > 0.02 * to_target[climbing].sum()  # not the trivial h = 0
+    if pace is None:  # with a pace, back-offs (M v^2 a step) dominate the costs h does not bound
+        assert h[climbing].sum() > 0.02 * to_target[climbing].sum()  # not the trivial h = 0
+    else:
+        assert h[climbing].sum() > 0
     pos, heads, costs = problem.successors(nodes[feasible])
     hu, hv = h[feasible][pos], h[heads]
     ok = np.isfinite(hu)
@@ -197,3 +210,21 @@ def test_reference_trajectory(coarse):
     assert ref(np.array([1.0, 2.0])).shape == (2, 3)
     with pytest.raises(ValueError, match="speed"):
         plan_reference(plan, t_start=0.0, x_start=-0.12, speed=0.0)
+
+
+def test_a_pace_adds_the_beams_damping_and_prices_backing_off(coarse):
+    """With the reference's pace each edge also costs the damping of the beams it pushes forward,
+    and each step back in X the body's two restarts, M v^2: the plan then costs at least the
+    quasi-static one, and its cost splits into rises, damping and back-offs."""
+    landscape = build_landscape(coarse, k1=0.01, k2=0.01)
+    quasi = plan_path(landscape, x=-0.12, alpha=0.0, beta=0.0)
+    paced = plan_path(landscape, x=-0.12, alpha=0.0, beta=0.0, pace=PACE)
+    assert quasi.dissipation == 0.0 and paced.dissipation > 0.0
+    assert paced.cost >= quasi.cost - 1e-12
+    rises = np.maximum(np.diff(paced.energy), 0.0).sum()
+    back = np.sum(np.diff(paced.states[:, 0]) < -1e-12) * 1.0 * PACE[0] ** 2
+    assert paced.cost == pytest.approx(rises + paced.dissipation + back, abs=1e-12)
+    assert paced.edge_costs.sum() == pytest.approx(paced.cost, abs=1e-12)
+    assert paced.to_dict()["predicted_dissipation_mj"] == pytest.approx(1e3 * paced.dissipation)
+    with pytest.raises(ValueError, match="pace"):
+        plan_path(landscape, x=-0.12, alpha=0.0, beta=0.0, pace=(0.0, 1.0))

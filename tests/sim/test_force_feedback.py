@@ -113,6 +113,30 @@ def test_energy_by_phase_adds_up_at_the_protocol_marks(ff_runs, avoid_runs):
     assert avoid_runs["stiff"].energy.by_phase_mj["traversal"] == 0.0
 
 
+def test_near_the_critical_stiffness_force_feedback_still_takes_the_cheap_way():
+    """At k = 0.02, just above the landscape's crossing, the quasi-static cost ties rolling in
+    place with pushing the beams half over while rolling (and with backing off): same peak. The
+    damping-aware plan rolls in place and costs about what it costs on stiff beams, far below
+    pushing; the quasi-static plan pays for its tie-break."""
+    runs = {
+        damping: simulate(
+            RunConfig(
+                strategy="force_feedback",
+                beams=beams(0.02),
+                control=ControlConfig(plan_damping=damping),
+            )
+        )
+        for damping in (True, False)
+    }
+    paced, quasi = runs[True], runs[False]
+    assert paced.outcome == "traversed" and paced.mode == "roll"
+    assert min(paced.plan["path"]["x_m"]) >= paced.plan["path"]["x_m"][0] - 1e-9  # no back-off
+    push = simulate(RunConfig(strategy="push_limited", beams=beams(0.02)))
+    assert paced.energy.total_mj < 0.85 * push.energy.total_mj
+    assert paced.energy.total_mj < 0.85 * quasi.energy.total_mj
+    assert quasi.plan["predicted_dissipation_mj"] == 0.0
+
+
 def test_energy_rises_with_sensorimotor_delay():
     energies = []
     for delay in (0.32, 0.48, 0.64):
