@@ -5,7 +5,7 @@ import uPlot from "./vendor/uplot/uPlot.esm.js";
 import { ApiError, api, el, showMessage } from "./api.js";
 
 // Suggestions only: the service checks the name and lists the valid ones if it is unknown.
-const STUDY_SUGGESTIONS = ["table1", "table2", "table3", "table4", "fig6", "fig8"];
+const STUDY_SUGGESTIONS = ["table1", "table2", "table3", "table4", "fig6", "fig8", "ksweep"];
 const NUMERIC_HINT = ["energy_mj", "sim_time_s", "peak_contact_force_n", "final_x_m", "k1_hat", "k2_hat", "wall_s"];
 
 function parseValue(text) {

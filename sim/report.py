@@ -63,7 +63,7 @@ def _save(fig, path: Path, *, dpi: int = 120) -> str:
     return path.name
 
 
-def _plots(out: Path, results: dict[str, Any]) -> list[str]:
+def _plots(out: Path, results: dict[str, Any], k0: dict[str, Any] | None = None) -> list[str]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -127,6 +127,42 @@ def _plots(out: Path, results: dict[str, Any]) -> list[str]:
         for ax in axes:
             ax.legend(fontsize=7, loc="upper left")
         made.append(_save(fig, out / "fig8.png", dpi=120))
+    if "ksweep" in results:
+        fig, ax = plt.subplots(figsize=(6.5, 4))
+        styles = {
+            "push": (STRATEGY_COLORS["push"], "-"),
+            "avoid": (STRATEGY_COLORS["avoid"], "-"),
+            "force_feedback": (STRATEGY_COLORS["force_feedback"], "-"),
+            "force_feedback, quasi-static plan": (STRATEGY_COLORS["force_feedback"], ":"),
+        }
+        for label, (color, ls) in styles.items():
+            recs = sorted(
+                (r for r in results["ksweep"] if r["labels"]["strategy"] == label),
+                key=lambda r: r["labels"]["k"],
+            )
+            if not recs:
+                continue
+            k = [r["labels"]["k"] for r in recs]
+            e = [
+                r["energy"]["total_mj"]
+                if r.get("energy") and r["outcome"] == "traversed"
+                else np.nan
+                for r in recs
+            ]
+            ax.plot(k, e, ls, color=color, label=label)
+            for kk, ee, r in zip(k, e, recs, strict=True):
+                mode = r.get("mode")
+                if label.startswith("force_feedback") and mode in ("pitch", "roll"):
+                    ax.plot(kk, ee, "^" if mode == "pitch" else "o", color=color, ms=4)
+        if k0 and k0.get("numeric"):
+            ax.axvline(k0["numeric"], color="k", ls="--", lw=0.8, label="k0, landscape crossing")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("beam stiffness k1 = k2 (N m/rad)")
+        ax.set_ylabel("energy cost (mJ)")
+        ax.set_title("Energy vs stiffness (force feedback: ^ pitch, o roll)")
+        ax.legend(fontsize=7)
+        made.append(_save(fig, out / "ksweep.png", dpi=120))
     if "table3" in results:
         rows = estimation_table(results["table3"], "sensing_time_ms")
         fig, ax = plt.subplots(figsize=(5, 3.5))
@@ -237,10 +273,43 @@ def _stiff_budget_md(records: list[dict[str, Any]], paper: dict[str, Any]) -> li
     return md
 
 
+def _ksweep_md(records: list[dict[str, Any]]) -> list[str]:
+    """Energy per strategy and stiffness, force feedback's mode beside its energy."""
+    labels = list(dict.fromkeys(r["labels"]["strategy"] for r in records))
+    ks = sorted({r["labels"]["k"] for r in records})
+    cell = {(r["labels"]["strategy"], r["labels"]["k"]): r for r in records}
+    md = [
+        "## Beyond the paper: energy vs beam stiffness",
+        "",
+        "No oscillation, Delta_t = 320 ms. Force feedback plans with the beams' damping at the "
+        "reference's pace and a price on backing off (default), or on the paper's quasi-static "
+        "cost; its mode is given beside its energy.",
+        "",
+        "| k (N m/rad) | " + " | ".join(labels) + " |",
+        "|---" * (len(labels) + 1) + "|",
+    ]
+    for k in ks:
+        row = []
+        for label in labels:
+            r = cell.get((label, k))
+            if r is None or not r.get("energy"):
+                row.append("—")
+                continue
+            text = f"{_fmt(r['energy']['total_mj'], 1)} mJ"
+            if r["outcome"] != "traversed":
+                text += f" ({r['outcome']})"
+            if label.startswith("force_feedback") and r.get("mode"):
+                text += f", {r['mode']}"
+            row.append(text)
+        md.append(f"| {k:g} | " + " | ".join(row) + " |")
+    md += ["", "![Energy vs stiffness](ksweep.png)", ""]
+    return md
+
+
 def write_report(out: Path, *, results, k0, claims, wall_s, workers, paper) -> Path:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    plots = _plots(out, results)
+    plots = _plots(out, results, k0)
     md = ["# beamsense: reproduction of the paper's studies", ""]
     held = sum(c["verdict"] == "holds" for c in claims)
     md += [
@@ -368,6 +437,8 @@ def write_report(out: Path, *, results, k0, claims, wall_s, workers, paper) -> P
             "![Figure 8](fig8.png)",
             "",
         ]
+    if "ksweep" in results:
+        md += _ksweep_md(results["ksweep"])
     if k0 is not None:
         md += [
             "## Critical stiffness k0",

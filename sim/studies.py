@@ -10,7 +10,10 @@ Where the paper is silent the choice is ours and stated here:
 - trial j uses seed j (the seed drives the vertical sines);
 - fig8 uses stiff beams (k = 0.2), no oscillation, as section 2.9 says; besides the paper's 320,
   480 and 640 ms it runs the shortest delays the protocol allows, T_s and 2 T_s (100 and 200 ms),
-  to show what sensing itself costs (``FIG8_PAPER_DELAYS_MS`` marks the paper's).
+  to show what sensing itself costs (``FIG8_PAPER_DELAYS_MS`` marks the paper's);
+- ksweep (beyond the paper) runs push, avoid and force feedback (with the damping-aware plan and
+  with the paper's quasi-static one) over beam stiffness from 0.005 to 1 N m/rad, no oscillation:
+  where each strategy wins, and where force feedback switches mode.
 """
 
 from __future__ import annotations
@@ -30,6 +33,13 @@ ESTIMATION_K = 0.5
 FLIMSY_K, STIFF_K = 0.01, 0.2
 FIG8_PAPER_DELAYS_MS = (320, 480, 640)
 FIG8_DELAYS_MS = (100, 200, *FIG8_PAPER_DELAYS_MS)
+KSWEEP_K = (0.005, 0.01, 0.015, 0.02, 0.03, 0.05, 0.1, 0.2, 0.5, 1.0)
+KSWEEP_STRATEGIES = (  # (label, strategy, plan_damping)
+    ("push", "push", True),
+    ("avoid", "avoid", True),
+    ("force_feedback", "force_feedback", True),
+    ("force_feedback, quasi-static plan", "force_feedback", False),
+)
 
 
 @dataclass(frozen=True)
@@ -135,6 +145,21 @@ def _fig8(trials: int) -> tuple[StudyRun, ...]:
     )
 
 
+def _ksweep(trials: int) -> tuple[StudyRun, ...]:
+    return tuple(
+        StudyRun(
+            {"strategy": label, "k": k},
+            RunConfig(
+                strategy=strategy,
+                beams=BeamsConfig(k1=k, k2=k),
+                control=ControlConfig(plan_damping=damping),
+            ),
+        )
+        for label, strategy, damping in KSWEEP_STRATEGIES
+        for k in KSWEEP_K
+    )
+
+
 _BUILDERS = {
     "table1": ("Estimation error vs oscillation frequency", "Table 1", _table1),
     "table2": ("Estimation error vs oscillation amplitude", "Table 2", _table2),
@@ -142,6 +167,7 @@ _BUILDERS = {
     "table3": ("Estimation error vs sensing time", "Table 3", _table3),
     "table4": ("Energy cost of the four strategies", "Table 4", _table4),
     "fig8": ("Energy cost vs sensorimotor delay", "Figure 8", _fig8),
+    "ksweep": ("Energy cost vs beam stiffness, every strategy", "beyond the paper", _ksweep),
 }
 # k0 (critical stiffness) is a computation on the landscape, not a set of runs: see sim.reproduce.
 COMPUTED_STUDIES = ("k0",)

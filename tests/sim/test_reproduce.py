@@ -22,6 +22,7 @@ def report(tmp_path_factory):
             "table4",
             "table3",
             "fig8",
+            "ksweep",
             "k0",
             "--out",
             str(out),
@@ -41,7 +42,7 @@ def report(tmp_path_factory):
 
 def test_report_has_tables_plots_and_wall_time(report):
     out, data, md = report
-    assert set(data["results"]) == {"table4", "table3", "fig8"}
+    assert set(data["results"]) == {"table4", "table3", "fig8", "ksweep"}
     assert len(data["results"]["table4"]) == 8 and len(data["results"]["table3"]) == 4
     assert sorted(r["labels"]["delay_ms"] for r in data["results"]["fig8"]) == [
         100,
@@ -51,7 +52,7 @@ def test_report_has_tables_plots_and_wall_time(report):
         640,
     ]
     assert "### Stiff beams: where force feedback's energy goes" in md
-    for png in ("table4_energy.png", "table4_series.png", "fig8.png", "table3.png"):
+    for png in ("table4_energy.png", "table4_series.png", "fig8.png", "table3.png", "ksweep.png"):
         assert (out / png).stat().st_size > 5000
         assert f"({png})" in md
     assert "## Table 4: energy cost per strategy" in md and "Wall time:" in md
@@ -102,3 +103,16 @@ def test_verdicts_follow_the_numbers_in_report_json(report):
     assert claims[key] == ("holds" if rolls[0] < rolls[1] else "does not hold")
     for c in data["claims"]:
         assert c["claim"] in md and c["evidence"]
+
+
+def test_stiffness_sweep_covers_every_strategy_and_shows_the_mode(report):
+    _, data, md = report
+    recs = data["results"]["ksweep"]
+    labels = {r["labels"]["strategy"] for r in recs}
+    assert labels == {"push", "avoid", "force_feedback", "force_feedback, quasi-static plan"}
+    assert len(recs) == 40 and all(r["outcome"] == "traversed" for r in recs)
+    ff = {r["labels"]["k"]: r for r in recs if r["labels"]["strategy"] == "force_feedback"}
+    assert ff[0.005]["mode"] == "pitch" and ff[1.0]["mode"] == "roll"
+    assert "## Beyond the paper: energy vs beam stiffness" in md
+    row = next(line for line in md.splitlines() if line.startswith("| 0.2 |"))
+    assert f"{ff[0.2]['energy']['total_mj']:.1f} mJ, roll" in row
