@@ -49,13 +49,17 @@ def main() -> None:
         f"{'k1':>6} {'k2':>6} {'start X':>8} {'mode':>5} {'cost mJ':>9} {'A* s':>7} {'h s':>6}"
         f" {'A* nodes':>9} {'Dijk s':>7} {'Dijk nodes':>10} {'time x':>7} {'nodes x':>8} {'equal':>5}"
     )
-    for k1, k2, x0 in (
-        (0.01, 0.01, -0.12),
-        (0.2, 0.2, -0.12),
-        (0.01, 0.2, -0.1),
-        (0.5, 0.5, -0.09),
+    pace = (0.05, math.radians(30.0))  # force feedback's reference: v_X, turn rate
+    for k1, k2, x0, paced in (
+        (0.01, 0.01, -0.12, False),
+        (0.2, 0.2, -0.12, False),
+        (0.01, 0.2, -0.1, False),
+        (0.5, 0.5, -0.09, False),
+        (0.01, 0.01, -0.12, True),
+        (0.02, 0.02, -0.044, True),
+        (0.2, 0.2, -0.044, True),
     ):
-        problem = build_problem(build_landscape(geo, k1=k1, k2=k2))
+        problem = build_problem(build_landscape(geo, k1=k1, k2=k2), pace=pace if paced else None)
         plan = astar(problem, x=x0, alpha=0.0, beta=0.0)
         graph = build_csgraph(problem)
         start = start_node(problem, x=x0, alpha=0.0, beta=0.0)
@@ -67,7 +71,11 @@ def main() -> None:
             f" {dijk_s / a_s:7.1f} {settled / plan.expanded:8.1f}"
             f" {'yes' if abs(plan.cost - cost) <= 1e-9 else 'NO':>5}"
         )
-    print("(A* s: search; h s: its heuristic, per landscape; time x = Dijkstra / (A* + h))")
+    print(
+        "(A* s: search; h s: its heuristic, per landscape; time x = Dijkstra / (A* + h);"
+        " the last three rows plan with the beams' damping and back-off price at force"
+        " feedback's pace, from rest at X = -0.12 or from a typical control-start X = -0.044)"
+    )
 
     print()
     result, crit_s = timed(critical_stiffness, geo)
