@@ -285,11 +285,14 @@ def _ksweep_md(records: list[dict[str, Any]]) -> list[str]:
         "reference's pace and a price on backing off (default), or on the paper's quasi-static "
         "cost; its mode is given beside its energy.",
         "",
-        "| k (N m/rad) | " + " | ".join(labels) + " |",
-        "|---" * (len(labels) + 1) + "|",
+        "| k (N m/rad) | " + " | ".join(labels) + " | force_feedback: planned / spent from "
+        "control start |",
+        "|---" * (len(labels) + 2) + "|",
     ]
     for k in ks:
         row = []
+        ff = cell.get(("force_feedback", k)) or {}
+        spent = ((ff.get("energy") or {}).get("by_phase_mj") or {}).get("traversal")
         for label in labels:
             r = cell.get((label, k))
             if r is None or not r.get("energy"):
@@ -301,6 +304,7 @@ def _ksweep_md(records: list[dict[str, Any]]) -> list[str]:
             if label.startswith("force_feedback") and r.get("mode"):
                 text += f", {r['mode']}"
             row.append(text)
+        row.append(f"{_fmt(ff.get('plan_cost_mj'), 1)} / {_fmt(spent, 1)} mJ")
         md.append(f"| {k:g} | " + " | ".join(row) + " |")
     md += ["", "![Energy vs stiffness](ksweep.png)", ""]
     return md

@@ -408,5 +408,6 @@ def main(args) -> int:
         paper=paper_values(),
     )
     held = sum(c["verdict"] == "holds" for c in claims)
-    print(f"{held}/{len(claims)} claims hold; report: {out} ({wall:.1f} s wall)", file=sys.stderr)
+    verdict = f"{held}/{len(claims)} claims hold" if claims else "no paper claims in these studies"
+    print(f"{verdict}; report: {out} ({wall:.1f} s wall)", file=sys.stderr)
     return 0
