@@ -77,9 +77,11 @@ def cached_critical_stiffness(
     grid: GridSpec = DEFAULT_GRID,
     *,
     cache_dir: str | os.PathLike[str] | None = None,
+    pace: tuple[float, float] | None = None,
 ) -> dict:
     """:func:`planner.critical.numeric_critical_stiffness` (about 10 s) stored as JSON beside the
-    geometry grid, keyed by the *whole* geometry (masses included: eq 6 weighs them) and the grid.
+    geometry grid, keyed by the *whole* geometry (masses included: eq 6 weighs them) and the grid,
+    and with a ``pace`` (the damping-aware cost) by the pace and the beams' damping too.
     Returns the :meth:`CriticalStiffness.to_dict` record."""
     import dataclasses
     import hashlib
@@ -89,8 +91,12 @@ def cached_critical_stiffness(
 
     folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     params = dataclasses.asdict(geometry)
-    for per_run in ("k1", "k2", "damping"):  # a run's stiffness is what k0 is compared with
+    for per_run in ("k1", "k2"):  # a run's stiffness is what k0 is compared with
         params["beams"].pop(per_run)
+    if pace is None:
+        params["beams"].pop("damping")  # the quasi-static cost does not see it
+    else:
+        params["pace"] = [float(v) for v in pace]
     blob = json.dumps(params, sort_keys=True) + grid.key()
     key = hashlib.sha256(blob.encode()).hexdigest()[:16]
     path = folder / f"critical-{key}-v{FORMAT_VERSION}.json"
@@ -99,7 +105,9 @@ def cached_critical_stiffness(
             return json.loads(path.read_text())
         except (OSError, ValueError):
             pass  # unreadable: recompute and overwrite
-    record = numeric_critical_stiffness(geometry, grid=grid, cache_dir=cache_dir).to_dict()
+    record = numeric_critical_stiffness(
+        geometry, grid=grid, cache_dir=cache_dir, pace=pace
+    ).to_dict()
     folder.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".json")
     try:

@@ -17,6 +17,11 @@ Two values, side by side:
   the pitch cost grows faster, so the crossing is a bracketed root, found with Brent's method
   (bisection safeguarded by secant steps).
 
+Beyond the paper, with a ``pace`` the crossing is taken on the damping-aware cost the
+force-feedback planner uses (:func:`planner.search.build_problem`): 0.0113 N m/rad, since pushing
+the beams over also pays their damping and rolling through does not. Force feedback classifies
+against the crossing of the cost it plans on, so its label and its mode agree.
+
 The paper prints k0 = 0.146 N m/rad; :data:`PAPER_PRINTED_K0` holds it for comparison only and
 nothing here computes with it. With the parameters of DESIGN section 2 neither value comes near it:
 the closed form gives 0.0119 N m/rad (H = 0.075 m) and the landscape 0.0185 N m/rad (bench/
@@ -75,6 +80,7 @@ class CriticalStiffness:
     roll_threshold: float
     start: tuple[float, float, float]  # (X m, alpha rad, beta rad)
     paper_printed: float = PAPER_PRINTED_K0
+    pace: tuple[float, float] | None = None  # the searches' pace (planner.search.build_problem)
 
     @property
     def k(self) -> float:
@@ -93,6 +99,7 @@ class CriticalStiffness:
             "evaluations": self.evaluations,
             "solve_s": self.solve_s,
             "roll_threshold_deg": math.degrees(self.roll_threshold),
+            "pace": None if self.pace is None else list(self.pace),
             "start": {
                 "x_m": self.start[0],
                 "alpha_deg": math.degrees(self.start[1]),
@@ -108,14 +115,16 @@ def mode_costs(
     start: tuple[float, float, float] = (-0.12, 0.0, 0.0),
     roll_threshold: float = ROLL_MODE_THRESHOLD,
     target_x: float = TARGET_X,
+    pace: tuple[float, float] | None = None,
 ) -> ModeCosts:
-    """Least pitch-mode and roll-mode planned costs at k1 = k2 = k (module docstring)."""
+    """Least pitch-mode and roll-mode planned costs at k1 = k2 = k (module docstring); with a
+    ``pace`` on the damping-aware cost of :func:`planner.search.build_problem`."""
     landscape = build_landscape(geometry_grid, k1=k, k2=k)
     x, alpha, beta = start
     plans = {}
     for mode in ("pitch", "roll"):
         problem = build_problem(
-            landscape, mode=mode, roll_threshold=roll_threshold, target_x=target_x
+            landscape, mode=mode, roll_threshold=roll_threshold, target_x=target_x, pace=pace
         )
         plans[mode] = astar(problem, x=x, alpha=alpha, beta=beta)
     return ModeCosts(
@@ -136,9 +145,12 @@ def critical_stiffness(
     roll_threshold: float = ROLL_MODE_THRESHOLD,
     target_x: float = TARGET_X,
     height: float | None = None,
+    pace: tuple[float, float] | None = None,
 ) -> CriticalStiffness:
     """Both k0 values (module docstring). ``bracket`` (N m/rad) must straddle the crossing:
-    pitch cheaper at its low end, roll cheaper at its high end; raises otherwise."""
+    pitch cheaper at its low end, roll cheaper at its high end; raises otherwise. With a
+    ``pace`` the crossing is on the damping-aware cost (the force-feedback planner's default),
+    which pushing the beams over pays more of, so it comes lower."""
     lo, hi = bracket
     if not (0 < lo < hi and math.isfinite(hi)):
         raise ValueError(f"bracket must be 0 < lo < hi N m/rad, got {bracket!r}")
@@ -159,6 +171,7 @@ def critical_stiffness(
                 start=start,
                 roll_threshold=roll_threshold,
                 target_x=target_x,
+                pace=pace,
             )
         return seen[k].pitch_cost - seen[k].roll_cost
 
@@ -181,6 +194,7 @@ def critical_stiffness(
         solve_s=time.perf_counter() - t0,
         roll_threshold=float(roll_threshold),
         start=(float(start[0]), float(start[1]), float(start[2])),
+        pace=None if pace is None else (float(pace[0]), float(pace[1])),
     )
 
 

@@ -453,6 +453,9 @@ def write_report(out: Path, *, results, k0, claims, wall_s, workers, paper) -> P
             f"{paper.get('k0', {}).get('value')} N m/rad |",
             f"| landscape crossing (pitch cost = roll cost = {_fmt(k0.get('roll_cost_mj'), 2)} mJ) "
             f"| {_fmt(k0.get('numeric'), 4)} N m/rad | — |",
+            "| landscape crossing on force feedback's damping-aware cost (beyond the paper; "
+            f"{_fmt(k0.get('damping_aware_cost_mj'), 2)} mJ) "
+            f"| {_fmt(k0.get('numeric_damping_aware'), 4)} N m/rad | — |",
             "",
             "The closed form takes H as the level body's bottom, H_o - c, and the similar-triangle "
             "roll barrier; on the landscape the roll barrier is the CoM lift to the clearing roll "

@@ -191,16 +191,21 @@ def table4_rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
 def critical_stiffness() -> dict[str, Any]:
     """Closed-form and landscape-crossing k0 for the paper's geometry (cached on disk)."""
     from planner.cache import cached_critical_stiffness
+    from sim.config import ControlConfig
+    from sim.strategies.force_feedback import plan_pace
 
     t0 = time.perf_counter()
     record = cached_critical_stiffness()
+    paced = cached_critical_stiffness(pace=plan_pace(ControlConfig()))
     return {
         "closed_form": record["closed_form_n_m_per_rad"],
         "closed_form_height_m": record["closed_form_height_m"],
         "numeric": record["numeric_n_m_per_rad"],
         "pitch_cost_mj": record["pitch_cost_mj"],
         "roll_cost_mj": record["roll_cost_mj"],
-        "search_s": record["solve_s"],
+        "numeric_damping_aware": paced["numeric_n_m_per_rad"],
+        "damping_aware_cost_mj": paced["roll_cost_mj"],
+        "search_s": record["solve_s"] + paced["solve_s"],
         "wall_s": time.perf_counter() - t0,
     }
 

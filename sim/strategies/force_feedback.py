@@ -44,7 +44,7 @@ import numpy as np
 from planner.contact import DEFAULT_RULE, ContactRule, contact_model
 from planner.estimation import Estimate, estimate
 from planner.params import BeamParams, BodyParams, Geometry
-from sim.config import RunConfig
+from sim.config import ControlConfig, RunConfig
 from sim.sensing import Observation, sensing_samples
 from sim.strategies.base import (
     FORWARD_SPEED,
@@ -57,6 +57,14 @@ from sim.strategies.base import (
 ENGAGED_THETA = math.radians(1.0)  # a beam deflected more than this counts as engaged at t_s
 MIN_TURN_IN_PLACE = math.radians(10.0)  # shorter in-place turns are taken while moving on
 MODEL_EVERY = 5  # control ticks between evaluations of the contact model for F_ext (100 Hz)
+
+
+def plan_pace(control: ControlConfig) -> tuple[float, float] | None:
+    """The pace (v_X m/s, turn rate rad/s) the planner prices the beams' damping and back-offs
+    at, or None for the paper's quasi-static cost (``control.plan_damping`` false)."""
+    if not control.plan_damping:
+        return None
+    return (FORWARD_SPEED, math.radians(control.turn_rate_deg_s))
 
 
 @dataclass
@@ -171,7 +179,7 @@ class ForceFeedback:
         q = obs.q
         engaged = tuple(bool(th > ENGAGED_THETA) for th in obs.theta)
         x = float(np.clip(q[0], grid.grid.x[0], grid.grid.x[-1]))
-        pace = (FORWARD_SPEED, self.turn_rate) if self.config.control.plan_damping else None
+        pace = plan_pace(self.config.control)
         self.plan = plan_path(
             landscape, x=x, alpha=float(q[3]), beta=float(q[4]), engaged=engaged, pace=pace
         )
@@ -185,7 +193,8 @@ class ForceFeedback:
         )
         self.control_start_t = obs.t
         try:  # reporting only (the plan above already chose the mode); cached per geometry
-            self.critical_stiffness = cached_critical_stiffness(geometry)["numeric_n_m_per_rad"]
+            record = cached_critical_stiffness(geometry, pace=pace)  # the plan's own cost
+            self.critical_stiffness = record["numeric_n_m_per_rad"]
         except ValueError:
             self.critical_stiffness = None
         self.plan_wall_s = time.perf_counter() - t0

@@ -54,3 +54,15 @@ def test_bad_brackets_are_refused(coarse):
         critical_stiffness(coarse, bracket=(0.3, 0.5))
     with pytest.raises(ValueError, match="bracket"):
         critical_stiffness(coarse, bracket=(0.5, 0.3))
+
+
+def test_damping_aware_crossing_is_lower_and_equalises_its_own_costs(coarse, result):
+    """Pushing the beams over pays their damping, rolling through does not: on the paced cost
+    the crossing comes lower, and there the paced mode costs are equal."""
+    pace = (0.05, math.radians(30.0))
+    paced = critical_stiffness(coarse, xtol=1e-5, pace=pace)
+    assert paced.numeric < result.numeric
+    assert paced.pitch_cost == pytest.approx(paced.roll_cost, abs=1e-5)
+    assert paced.to_dict()["pace"] == list(pace) and result.to_dict()["pace"] is None
+    at = mode_costs(coarse, k=paced.numeric, pace=pace)
+    assert at.pitch_cost == pytest.approx(at.roll_cost, abs=2e-5)

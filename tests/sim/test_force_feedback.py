@@ -135,6 +135,9 @@ def test_near_the_critical_stiffness_force_feedback_still_takes_the_cheap_way():
     assert paced.energy.total_mj < 0.85 * push.energy.total_mj
     assert paced.energy.total_mj < 0.85 * quasi.energy.total_mj
     assert quasi.plan["predicted_dissipation_mj"] == 0.0
+    # each classifies against the crossing of its own plan's cost, so label and mode agree
+    assert paced.classification["beam1"] == "stiff"
+    assert paced.classification["critical_stiffness"] < quasi.classification["critical_stiffness"]
 
 
 def test_energy_rises_with_sensorimotor_delay():
