@@ -60,7 +60,7 @@ def make_executor(settings: Settings, db: Database, frame_sink: FrameSink | None
     if settings.executor == "dask":
         from app.executors.dask_executor import DaskExecutor
 
-        return DaskExecutor(db, settings)
+        return DaskExecutor(db, settings, frame_sink=frame_sink)
     if settings.workers == 0:
         return NoExecutor()
     from app.executors.local import LocalExecutor

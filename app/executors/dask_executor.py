@@ -4,7 +4,9 @@ The database queue stays the source of truth. The dispatcher claims at most as m
 cluster has threads (so queue order and cancellation stay in the database), submits each to the
 scheduler, heartbeats the leases of the jobs in flight on their behalf (with the progress the tasks publish
 in a ``distributed.Variable``), relays cancellation via ``distributed.Event``, and completes each job with the same fencing as a local worker. If the API
-process dies, the leases expire and the jobs run again after a restart.
+process dies, the leases expire and the jobs run again after a restart. Realtime runs' live
+frames come back through a ``distributed.Queue`` per run, which the dispatcher drains into the
+frame sink (the viewer) every loop, about every 50 ms.
 """
 
 from __future__ import annotations
@@ -19,8 +21,13 @@ from dataclasses import dataclass
 from typing import Any
 
 from app.db import Database
-from app.executors.base import Reaper
-from app.executors.dask_task import cancel_event_name, progress_variable_name, run_on_dask
+from app.executors.base import FrameSink, Reaper
+from app.executors.dask_task import (
+    cancel_event_name,
+    frames_queue_name,
+    progress_variable_name,
+    run_on_dask,
+)
 from app.executors.execution import DEFAULT_RUNNER, cancelled_completion, completion_for_error
 from app.jobqueue import Claim, claim, complete, heartbeat, release, should_stop
 from app.settings import Settings
@@ -33,13 +40,22 @@ class _InFlight:
     claim: Claim
     future: Any
     cancel_sent: bool = False
+    frames: Any = None  # distributed.Queue of frame batches, for a realtime run with a sink
 
 
 class DaskExecutor:
-    def __init__(self, db: Database, settings: Settings, *, runner: str = DEFAULT_RUNNER):
+    def __init__(
+        self,
+        db: Database,
+        settings: Settings,
+        *,
+        runner: str = DEFAULT_RUNNER,
+        frame_sink: FrameSink | None = None,
+    ):
         self.db = db
         self.settings = settings
         self.runner = runner
+        self.frame_sink = frame_sink
         self.address = str(settings.dask_scheduler)
         self.name = f"dask@{socket.gethostname()}->{self.address}"
         self.client: Any = None
@@ -67,6 +83,7 @@ class DaskExecutor:
             self._thread.join(timeout=15)
         for item in list(self._inflight.values()):  # hand unfinished jobs back to the queue
             item.future.cancel()
+            self._close_frames(item)
             with self.db.transaction() as session:
                 release(session, item.claim)
         self._inflight.clear()
@@ -100,6 +117,7 @@ class DaskExecutor:
         while not self._stop.is_set():
             try:
                 self._fill()
+                self._drain_frames()
                 self._collect()
                 if time.monotonic() >= next_beat:
                     self._beat()
@@ -122,6 +140,12 @@ class DaskExecutor:
                 job = claim(session, worker=self.name, lease_s=self.settings.lease_s)
             if job is None:
                 return
+            frames = None
+            if self.frame_sink is not None and job.config.get("pace") == "realtime":
+                from distributed import Queue
+
+                # created before the task runs, so no batch is published into a missing queue
+                frames = Queue(frames_queue_name(job.token), client=self.client)
             future = self.client.submit(
                 run_on_dask,
                 job.config,
@@ -130,13 +154,15 @@ class DaskExecutor:
                 key=f"beamsense-{job.token}",
                 pure=False,
             )
-            self._inflight[job.token] = _InFlight(job, future)
+            self._inflight[job.token] = _InFlight(job, future, frames=frames)
 
     def _collect(self) -> None:
         for token, item in list(self._inflight.items()):
             if not item.future.done():
                 continue
             del self._inflight[token]
+            self._drain(item)  # the last frames, then the queue goes
+            self._close_frames(item)
             try:
                 outcome = item.future.result()
             except Exception as exc:  # the task itself was lost or raised inside Dask
@@ -145,6 +171,30 @@ class DaskExecutor:
                 if not complete(session, item.claim, outcome or cancelled_completion()):
                     log.warning("job %s finished after losing its lease; discarded", token)
             self._forget_event(token)
+
+    def _drain_frames(self) -> None:
+        for item in self._inflight.values():
+            self._drain(item)
+
+    def _drain(self, item: _InFlight) -> None:
+        if item.frames is None or self.frame_sink is None:
+            return
+        try:
+            batches = item.frames.get(batch=True)
+        except Exception:  # the scheduler is busy or gone: frames are best effort
+            return
+        for batch in batches:
+            for frame in batch:
+                try:
+                    self.frame_sink(item.claim.job_id, frame)
+                except Exception:
+                    log.exception("publishing a frame failed")
+
+    def _close_frames(self, item: _InFlight) -> None:
+        if item.frames is not None:
+            with contextlib.suppress(Exception):
+                item.frames.close()
+            item.frames = None
 
     def _progress(self, token: str) -> float | None:
         from distributed import Variable

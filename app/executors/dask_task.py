@@ -1,7 +1,9 @@
 """The function a Dask worker runs: simulate one config, return what the job records.
 
 It never touches the database (a cluster node may not reach it); cancellation arrives through a
-``distributed.Event`` that the dispatcher sets when the job's cancel flag is raised.
+``distributed.Event`` that the dispatcher sets when the job's cancel flag is raised. A run at
+``pace = realtime`` publishes its live frames, batched every 0.1 s, into a ``distributed.Queue``
+that the dispatcher drains into the viewer, as a local worker's frame queue is.
 """
 
 from __future__ import annotations
@@ -28,6 +30,37 @@ def progress_variable_name(token: str) -> str:
     return f"beamsense-progress-{token}"
 
 
+def frames_queue_name(token: str) -> str:
+    return f"beamsense-frames-{token}"
+
+
+FRAME_BATCH_S = 0.1  # s between frame batches: one scheduler round trip per batch, not per frame
+
+
+class _FramePublisher:
+    """hooks.frame for a Dask task: frames collected and put into the run's queue as one list
+    every ``interval_s`` (best effort: a failed put drops that batch, never the run)."""
+
+    def __init__(self, queue: Any, interval_s: float = FRAME_BATCH_S):
+        self.queue = queue
+        self.interval_s = interval_s
+        self.pending: list[dict[str, Any]] = []
+        self._next = time.monotonic() + interval_s
+
+    def __call__(self, frame: dict[str, Any]) -> None:
+        self.pending.append(frame)
+        if time.monotonic() >= self._next:
+            self.flush()
+
+    def flush(self) -> None:
+        self._next = time.monotonic() + self.interval_s
+        if not self.pending:
+            return
+        batch, self.pending = self.pending, []
+        with contextlib.suppress(Exception):
+            self.queue.put(batch)
+
+
 class _ProgressPublisher:
     """hooks.progress for a Dask task: the simulated time, published at most once a second."""
 
@@ -48,15 +81,19 @@ def run_on_dask(
     config: dict[str, Any], token: str, runner: str = DEFAULT_RUNNER
 ) -> Completion | None:
     """Returns the Completion, or None if the run was cancelled."""
-    from distributed import Event, Variable
+    from distributed import Event, Queue, Variable
 
     from sim.config import RunConfig
     from sim.hooks import RunCancelled, RunHooks
 
     event = Event(cancel_event_name(token))
+    frames = None
+    if config.get("pace") == "realtime":
+        frames = _FramePublisher(Queue(frames_queue_name(token)))
     hooks = RunHooks(
         progress=_ProgressPublisher(Variable(progress_variable_name(token))),
         cancelled=Throttled(event.is_set, interval_s=0.5),
+        frame=frames,
     )
     try:
         result = load_runner(runner)(RunConfig.from_dict(config), hooks=hooks)
@@ -64,4 +101,7 @@ def run_on_dask(
         return None
     except Exception as exc:  # recorded as the job's failure, like a local worker does
         return completion_for_error(exc)
+    finally:
+        if frames is not None:
+            frames.flush()
     return completion_for(result)

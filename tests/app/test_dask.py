@@ -60,3 +60,52 @@ def test_dask_executor_runs_and_cancels(cluster, tmp_path):
     assert result["config"]["seed"] == 0 and result["schema_version"] == 1
     assert cancelled["status"] == "cancelled"
     assert health["kind"] == "dask" and len(health["workers"]) == 1
+
+
+def test_dask_realtime_runs_stream_live_frames_to_the_viewer_sink(cluster, db):
+    """A realtime run on a Dask worker sends its frames back through the scheduler while it runs
+    (batched every 0.1 s), in order, and the dispatcher hands them to the frame sink as a local
+    worker's frames are; a fast run sends none."""
+    import threading
+    import time
+
+    from app.executors.dask_executor import DaskExecutor
+    from app.jobqueue import enqueue
+    from app.settings import Settings
+    from sim.config import RunConfig
+
+    received: list[tuple[str, dict, float]] = []
+    lock = threading.Lock()
+
+    def sink(run_id, frame):
+        with lock:
+            received.append((run_id, frame, time.monotonic()))
+
+    live = RunConfig(strategy="push", pace="realtime", time_limit_s=2.0).to_dict()
+    fast = RunConfig(strategy="push", time_limit_s=2.0).to_dict()
+    with db.transaction() as session:
+        live_id, fast_id = enqueue(session, [live, fast], max_attempts=1)
+    settings = Settings(executor="dask", dask_scheduler=cluster.scheduler_address, workers=1)
+    executor = DaskExecutor(db, settings, frame_sink=sink)
+    executor.start()
+    try:
+        wait_for(lambda: _status(db, live_id) == "succeeded", 60, what="live run done")
+        done_at = time.monotonic()
+        wait_for(lambda: _status(db, fast_id) == "succeeded", 30, what="fast run done")
+    finally:
+        executor.stop()
+    assert {run_id for run_id, _, _ in received} == {live_id}
+    times = [frame["t_s"] for _, frame, _ in received]
+    assert times == sorted(times) and times[-1] > 1.9  # the whole run, in order
+    arrivals = [at for *_, at in received]
+    assert arrivals[0] < done_at - 1.0  # live: the first frames came while the 2 s run went on
+    assert arrivals[-1] - arrivals[0] > 1.0  # spread over the run's real time
+    assert {"x_m", "roll_rad", "contact1_force_n"} <= set(received[0][1])
+
+
+def _status(db, job_id):
+    from app.models import Job
+
+    with db.read() as session:
+        status = session.get(Job, job_id).status
+    return getattr(status, "value", status)
