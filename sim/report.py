@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from sim.reproduce import estimation_table, roll_floor_mj, table4_rows
+from sim.reproduce import estimation_table, rel_errors, roll_floor_mj, table4_rows
 
 STRATEGY_COLORS = {
     "push": "#d62728",
@@ -273,6 +273,67 @@ def _stiff_budget_md(records: list[dict[str, Any]], paper: dict[str, Any]) -> li
     return md
 
 
+def _window_stats(records: list[dict[str, Any]]) -> dict[str, float]:
+    """Share of k estimates within 5%, share unobservable (a beam never pushed), mean error of
+    the observed ones, mean sensing time used, over ``records``."""
+    errs = np.array([rel_errors(r) for r in records], dtype=float).ravel()
+    used = [(r.get("estimate") or {}).get("sensing_time_used_s") for r in records]
+    return {
+        "n": float(errs.size),
+        "within_pct": 100 * float(np.mean(errs < 0.05)) if errs.size else math.nan,
+        "unobserved_pct": 100 * float(np.mean(np.isnan(errs))) if errs.size else math.nan,
+        "mean_err_pct": 100 * float(np.nanmean(errs)) if np.isfinite(errs).any() else math.nan,
+        "used_ms": 1e3 * float(np.nanmean(np.array(used, dtype=float))) if used else math.nan,
+    }
+
+
+def _adaptive_md(results: dict[str, Any]) -> list[str]:
+    """Tables 1-2's conditions: the paper's fixed window beside the adaptive one."""
+    fixed = results.get("table1", []) + results.get("table2", [])
+
+    def condition(r: dict[str, Any]) -> tuple[float, float]:
+        osc = r["config"]["oscillation"]
+        return (osc["frequency_hz"], osc["lateral_amplitude_mm"])
+
+    md = [
+        "## Beyond the paper: the adaptive sensing window",
+        "",
+        "The force-feedback strategy's default keeps sensing past T_s = 100 ms, sample by sample, "
+        "until each beam has been pushed (in contact and deflected > 0.5 deg); the paper's "
+        "studies (tables 1-2 above) use the fixed window. Per condition, over k1 and k2 of every "
+        "trial: estimates within 5%, estimates with the beam never pushed (k unobservable, "
+        "counted as misses above), mean error of the others, mean sensing time used.",
+        "",
+        "| condition | fixed: within 5% | fixed: unobservable | fixed: mean error | adaptive: "
+        "within 5% | adaptive: unobservable | adaptive: mean error | adaptive: sensing used |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    keys = sorted({condition(r) for r in results["adaptive"]})
+    for key in [*keys, None]:
+        a = [r for r in results["adaptive"] if key is None or condition(r) == key]
+        f = [r for r in fixed if (key is None and condition(r) in keys) or condition(r) == key]
+        sa = _window_stats(a)
+        sf = _window_stats(f) if f else None
+        name = "**all**" if key is None else f"{key[0]:g} Hz, {key[1]:g} mm"
+        fixed_cells = (
+            ["—"] * 3
+            if sf is None
+            else [
+                f"{_fmt(sf['within_pct'], 0)}%",
+                f"{_fmt(sf['unobserved_pct'], 0)}%",
+                f"{_fmt(sf['mean_err_pct'], 1)}%",
+            ]
+        )
+        md.append(
+            f"| {name} | "
+            + " | ".join(fixed_cells)
+            + f" | {_fmt(sa['within_pct'], 0)}% | {_fmt(sa['unobserved_pct'], 0)}% | "
+            f"{_fmt(sa['mean_err_pct'], 1)}% | {_fmt(sa['used_ms'], 0)} ms |"
+        )
+    md.append("")
+    return md
+
+
 def _ksweep_md(records: list[dict[str, Any]]) -> list[str]:
     """Energy per strategy and stiffness, force feedback's mode beside its energy."""
     labels = list(dict.fromkeys(r["labels"]["strategy"] for r in records))
@@ -441,6 +502,8 @@ def write_report(out: Path, *, results, k0, claims, wall_s, workers, paper) -> P
             "![Figure 8](fig8.png)",
             "",
         ]
+    if "adaptive" in results:
+        md += _adaptive_md(results)
     if "ksweep" in results:
         md += _ksweep_md(results["ksweep"])
     if k0 is not None:

@@ -11,6 +11,8 @@ Where the paper is silent the choice is ours and stated here:
 - fig8 uses stiff beams (k = 0.2), no oscillation, as section 2.9 says; besides the paper's 320,
   480 and 640 ms it runs the shortest delays the protocol allows, T_s and 2 T_s (100 and 200 ms),
   to show what sensing itself costs (``FIG8_PAPER_DELAYS_MS`` marks the paper's);
+- adaptive (beyond the paper) repeats tables 1-2's conditions with the strategy's default
+  adaptive window (sensing goes on past T_s until each beam has been pushed);
 - ksweep (beyond the paper) runs push, avoid and force feedback (with the damping-aware plan and
   with the paper's quasi-static one) over beam stiffness from 0.005 to 1 N m/rad, no oscillation:
   where each strategy wins, and where force feedback switches mode.
@@ -63,6 +65,7 @@ def _estimation(
     trial: int,
     sensing_time_s: float = 0.1,
     position_error: str = "none",
+    adaptive: bool = False,
 ) -> RunConfig:
     return RunConfig(
         strategy="force_feedback",
@@ -71,7 +74,7 @@ def _estimation(
             lateral_amplitude_mm=amplitude_mm, frequency_hz=frequency_hz, vertical=True
         ),
         sensing=SensingConfig(
-            sensing_time_s=sensing_time_s, position_error=position_error, adaptive=False
+            sensing_time_s=sensing_time_s, position_error=position_error, adaptive=adaptive
         ),
         seed=trial,
         time_limit_s=12.0,
@@ -145,6 +148,21 @@ def _fig8(trials: int) -> tuple[StudyRun, ...]:
     )
 
 
+ADAPTIVE_CONDITIONS = ((2.0, 1.0), (4.0, 1.0), (6.0, 1.0), (2.0, 2.0), (2.0, 3.0))  # (Hz, mm)
+
+
+def _adaptive(trials: int) -> tuple[StudyRun, ...]:
+    """Tables 1-2's conditions with the strategy's default, adaptive sensing window."""
+    return tuple(
+        StudyRun(
+            {"frequency_hz": f, "amplitude_mm": a, "trial": j},
+            _estimation(amplitude_mm=a, frequency_hz=f, trial=j, adaptive=True),
+        )
+        for f, a in ADAPTIVE_CONDITIONS
+        for j in range(trials)
+    )
+
+
 def _ksweep(trials: int) -> tuple[StudyRun, ...]:
     return tuple(
         StudyRun(
@@ -168,6 +186,11 @@ _BUILDERS = {
     "table4": ("Energy cost of the four strategies", "Table 4", _table4),
     "fig8": ("Energy cost vs sensorimotor delay", "Figure 8", _fig8),
     "ksweep": ("Energy cost vs beam stiffness, every strategy", "beyond the paper", _ksweep),
+    "adaptive": (
+        "Estimation with the adaptive sensing window (tables 1-2's conditions)",
+        "beyond the paper",
+        _adaptive,
+    ),
 }
 # k0 (critical stiffness) is a computation on the landscape, not a set of runs: see sim.reproduce.
 COMPUTED_STUDIES = ("k0",)

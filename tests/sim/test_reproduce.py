@@ -23,6 +23,8 @@ def report(tmp_path_factory):
             "table3",
             "fig8",
             "ksweep",
+            "table1",
+            "adaptive",
             "k0",
             "--out",
             str(out),
@@ -42,7 +44,7 @@ def report(tmp_path_factory):
 
 def test_report_has_tables_plots_and_wall_time(report):
     out, data, md = report
-    assert set(data["results"]) == {"table4", "table3", "fig8", "ksweep"}
+    assert set(data["results"]) == {"table4", "table3", "fig8", "ksweep", "table1", "adaptive"}
     assert len(data["results"]["table4"]) == 8 and len(data["results"]["table3"]) == 4
     assert sorted(r["labels"]["delay_ms"] for r in data["results"]["fig8"]) == [
         100,
@@ -116,3 +118,15 @@ def test_stiffness_sweep_covers_every_strategy_and_shows_the_mode(report):
     assert "## Beyond the paper: energy vs beam stiffness" in md
     row = next(line for line in md.splitlines() if line.startswith("| 0.2 |"))
     assert f"{ff[0.2]['energy']['total_mj']:.1f} mJ, roll" in row
+
+
+def test_adaptive_window_section_compares_with_the_fixed_one(report):
+    _, data, md = report
+    adaptive = data["results"]["adaptive"]
+    assert len(adaptive) == 5 and all(r["config"]["sensing"]["adaptive"] for r in adaptive)
+    assert not any(r["config"]["sensing"]["adaptive"] for r in data["results"]["table1"])
+    assert "## Beyond the paper: the adaptive sensing window" in md
+    rows = [line for line in md.splitlines() if line.startswith("| 2 Hz, 1 mm |")]
+    assert len(rows) == 1 and rows[0].count("%") == 6  # both windows filled for a shared condition
+    for r in adaptive:  # the adaptive window never leaves a beam unobserved here
+        assert all(e is not None for e in r["estimate"]["relative_error"])
