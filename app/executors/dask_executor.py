@@ -82,8 +82,7 @@ class DaskExecutor:
         if self._thread is not None:
             self._thread.join(timeout=15)
         for item in list(self._inflight.values()):  # hand unfinished jobs back to the queue
-            item.future.cancel()
-            self._close_frames(item)
+            self._abandon(item)
             with self.db.transaction() as session:
                 release(session, item.claim)
         self._inflight.clear()
@@ -140,17 +139,13 @@ class DaskExecutor:
                 job = claim(session, worker=self.name, lease_s=self.settings.lease_s)
             if job is None:
                 return
-            frames = None
-            if self.frame_sink is not None and job.config.get("pace") == "realtime":
-                from distributed import Queue
-
-                # created before the task runs, so no batch is published into a missing queue
-                frames = Queue(frames_queue_name(job.token), client=self.client)
+            frames = self._open_frames(job)
             future = self.client.submit(
                 run_on_dask,
                 job.config,
                 job.token,
                 self.runner,
+                frames is not None,
                 key=f"beamsense-{job.token}",
                 pure=False,
             )
@@ -171,6 +166,33 @@ class DaskExecutor:
                 if not complete(session, item.claim, outcome or cancelled_completion()):
                     log.warning("job %s finished after losing its lease; discarded", token)
             self._forget_event(token)
+
+    def _open_frames(self, job: Claim) -> Any:
+        """The run's frame queue, for a realtime run when there is a sink to feed; created
+        before the task runs, so no batch goes into a missing queue. None on any failure (the
+        run then goes ahead without live frames)."""
+        if self.frame_sink is None or job.config.get("pace") != "realtime":
+            return None
+        try:
+            from distributed import Queue
+
+            return Queue(frames_queue_name(job.token), client=self.client)
+        except Exception:
+            log.exception(
+                "no live frames for job %s: the frame queue could not be made", job.job_id
+            )
+            return None
+
+    def _abandon(self, item: _InFlight) -> None:
+        """Stop tracking a job we give up (stopping, or its lease lost): ask its task to stop
+        (``future.cancel`` does not stop a task already running in a worker thread) and drop the
+        frame queue."""
+        from distributed import Event
+
+        with contextlib.suppress(Exception):
+            Event(cancel_event_name(item.claim.token), client=self.client).set()
+        item.future.cancel()
+        self._close_frames(item)
 
     def _drain_frames(self) -> None:
         for item in self._inflight.values():
@@ -213,7 +235,7 @@ class DaskExecutor:
                 if not heartbeat(
                     session, item.claim, lease_s=self.settings.lease_s, progress_s=progress[token]
                 ):
-                    item.future.cancel()
+                    self._abandon(item)
                     continue
                 if not item.cancel_sent and should_stop(session, item.claim):
                     Event(cancel_event_name(item.claim.token), client=self.client).set()

@@ -78,9 +78,13 @@ class _ProgressPublisher:
 
 
 def run_on_dask(
-    config: dict[str, Any], token: str, runner: str = DEFAULT_RUNNER
+    config: dict[str, Any],
+    token: str,
+    runner: str = DEFAULT_RUNNER,
+    stream_frames: bool = False,
 ) -> Completion | None:
-    """Returns the Completion, or None if the run was cancelled."""
+    """Returns the Completion, or None if the run was cancelled. ``stream_frames``: the
+    dispatcher holds the run's frame queue open and drains it (it has a viewer to feed)."""
     from distributed import Event, Queue, Variable
 
     from sim.config import RunConfig
@@ -88,8 +92,9 @@ def run_on_dask(
 
     event = Event(cancel_event_name(token))
     frames = None
-    if config.get("pace") == "realtime":
-        frames = _FramePublisher(Queue(frames_queue_name(token)))
+    if stream_frames and config.get("pace") == "realtime":
+        with contextlib.suppress(Exception):  # no live frames is better than no run
+            frames = _FramePublisher(Queue(frames_queue_name(token)))
     hooks = RunHooks(
         progress=_ProgressPublisher(Variable(progress_variable_name(token))),
         cancelled=Throttled(event.is_set, interval_s=0.5),
@@ -104,4 +109,6 @@ def run_on_dask(
     finally:
         if frames is not None:
             frames.flush()
+            with contextlib.suppress(Exception):  # drop this side's reference to the queue
+                frames.queue.close()
     return completion_for(result)

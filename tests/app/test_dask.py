@@ -101,6 +101,54 @@ def test_dask_realtime_runs_stream_live_frames_to_the_viewer_sink(cluster, db):
     assert arrivals[0] < done_at - 1.0  # live: the first frames came while the 2 s run went on
     assert arrivals[-1] - arrivals[0] > 1.0  # spread over the run's real time
     assert {"x_m", "roll_rad", "contact1_force_n"} <= set(received[0][1])
+    assert _scheduler_queues(cluster) == {}  # both sides released the run's frame queue
+
+
+def test_dask_realtime_run_without_a_viewer_leaves_no_frames_on_the_scheduler(cluster, db):
+    from app.executors.dask_executor import DaskExecutor
+    from app.jobqueue import enqueue
+    from app.settings import Settings
+    from sim.config import RunConfig
+
+    live = RunConfig(strategy="push", pace="realtime", time_limit_s=1.0).to_dict()
+    with db.transaction() as session:
+        (job_id,) = enqueue(session, [live], max_attempts=1)
+    settings = Settings(executor="dask", dask_scheduler=cluster.scheduler_address, workers=1)
+    executor = DaskExecutor(db, settings, frame_sink=None)
+    executor.start()
+    try:
+        wait_for(lambda: _status(db, job_id) == "succeeded", 30, what="realtime run done")
+    finally:
+        executor.stop()
+    assert _scheduler_queues(cluster) == {}
+
+
+def test_stopping_mid_run_stops_the_task_and_frees_its_frame_queue(cluster, db):
+    """future.cancel() alone would leave a running task publishing into a queue nobody drains:
+    the dispatcher also raises the run's cancel event, and the task lets go of its queue."""
+    from app.executors.dask_executor import DaskExecutor
+    from app.jobqueue import enqueue
+    from app.settings import Settings
+    from sim.config import RunConfig
+
+    frames: list[dict] = []
+    live = RunConfig(strategy="push", pace="realtime", time_limit_s=20.0).to_dict()
+    with db.transaction() as session:
+        (job_id,) = enqueue(session, [live], max_attempts=3)
+    settings = Settings(executor="dask", dask_scheduler=cluster.scheduler_address, workers=1)
+    executor = DaskExecutor(db, settings, frame_sink=lambda run_id, frame: frames.append(frame))
+    executor.start()
+    try:
+        wait_for(lambda: len(frames) > 10, 30, what="live frames")
+    finally:
+        executor.stop()
+    assert _status(db, job_id) == "queued"  # handed back for another executor to run
+    wait_for(lambda: _scheduler_queues(cluster) == {}, 10, what="the frame queue released")
+    wait_for(lambda: not cluster.scheduler.tasks, 10, what="the task stopped")
+
+
+def _scheduler_queues(cluster) -> dict:
+    return dict(cluster.scheduler.extensions["queues"].queues)
 
 
 def _status(db, job_id):
