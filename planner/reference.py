@@ -17,7 +17,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import uniform_filter1d
+from scipy.ndimage import maximum_filter1d
 
 from planner.search import Plan
 
@@ -70,6 +70,9 @@ def plan_reference(
     moves on), so a path that interleaves single angle steps with X steps does not stop and start
     the body at every one of them; longer runs (a roll in place) keep their own time.
 
+    A small run that ends the path (the last levelling step at the target) is taken moving on
+    past the target instead.
+
     ``max_turn_rate`` (rad/s): bound the reference's roll and pitch rates (see
     :func:`rate_limited`); folded runs would otherwise turn up to ``min_turn_in_place`` within one
     X step."""
@@ -84,7 +87,17 @@ def plan_reference(
     beta = np.concatenate([[s[0, 2]], s[:, 2]])
     turn = np.abs(np.diff(alpha)) + np.abs(np.diff(beta))
     if min_turn_in_place > 0:
-        turn = np.where(_in_place_run_total(np.diff(x), turn) < min_turn_in_place, 0.0, turn)
+        total = _in_place_run_total(np.diff(x), turn)
+        # A small run that ends the path has no X step left to fold into: it is taken while
+        # the body goes on past the target (as after the path), over the X its turn's arc takes.
+        trailing = np.flatnonzero(np.diff(x) != 0)
+        last_move = int(trailing[-1]) + 1 if trailing.size else 0
+        tail = np.arange(len(turn)) >= last_move
+        if tail.any() and float(turn[tail].sum()) < min_turn_in_place:
+            x = x.copy()
+            x[last_move + 1 :] = x[last_move] + length_per_radian * np.cumsum(turn[tail])
+            total = np.where(tail, np.inf, total)
+        turn = np.where(total < min_turn_in_place, 0.0, turn)
     step = np.abs(np.diff(x)) + length_per_radian * turn
     keep = np.concatenate([[True], step > 0])  # drop zero-length steps (t must increase)
     arc = np.concatenate([[0.0], np.cumsum(step)])[keep]
@@ -97,19 +110,30 @@ def plan_reference(
 def rate_limited(
     ref: Reference, max_rate: float, *, blend_s: float = 0.2, dt: float = 0.005
 ) -> Reference:
-    """``ref`` with each angle's rate bounded by ``max_rate`` (rad/s), never turning *less* than
-    ``ref`` does: the angle's magnitude is replaced by its upper envelope of slope ``max_rate``,
-    m(t) = max over t' of (|angle(t')| - max_rate |t - t'|). A rise then starts early and a fall
-    (rolling back after the beams) ends late, so the body is always at least as rolled or pitched
-    as planned (the roll mode's clearance is kept) and the peak, hence the gravity cost the
-    planner counted, is unchanged. Falls cost the planner nothing whatever their shape; a fast one
-    makes the controller drive the body down against its own gravity compensation, i.e. positive
-    work. An angle whose path changes sign keeps its shape (its envelope would jump at the sign
-    change) and is only blended. The envelope is then averaged over a window of ``blend_s``, which rounds each corner
-    into a parabola: the acceleration is bounded by max_rate / blend_s, so a controller can feed
-    it forward, at the price of lagging the envelope by about max_rate blend_s / 8 at a corner
-    (0.75 deg at 30 deg/s and 0.2 s). The result is sampled every ``dt``; it lasts longer than
-    ``ref`` where a fall ends late, with X going on at ``ref.speed``."""
+    """``ref`` with each angle's rate bounded by ``max_rate`` (rad/s) and its corners rounded,
+    never turning *less* than ``ref`` does (but at the start, below).
+
+    Per angle, on samples every ``dt``: the magnitude |angle| is (roll only) dilated by a
+    running maximum over ``blend_s``, replaced by its upper envelope of slope ``max_rate``,
+    m(t) = max over t' of (|angle(t')| - max_rate |t - t'|), and averaged over ``blend_s``. A
+    moving average of a window maximum is at least the original, so the body is always at least
+    as rolled as planned (the roll mode's clearance is kept), at the price of leading a rise and
+    trailing a fall by up to blend_s / 2; pitch is not dilated (more pitch buys no clearance
+    and costs work against gravity) and is rounded below the plan by up to
+    max_rate blend_s / 8 at a corner. The peak, hence the gravity cost the planner counted, is
+    kept; a rise starts early, a fall (rolling back after the beams) ends late. The average rounds each corner into a parabola, bounding the acceleration by about
+    2 max_rate / blend_s, so a controller can feed it forward. Falls cost the planner nothing
+    whatever their shape; a fast one makes the controller drive the body down against its own
+    gravity compensation, i.e. positive work.
+
+    A rise cannot start before the reference does: from ``ref.t[0]`` the turn is capped by what
+    a start from rest can cover, accelerating at 2 max_rate / blend_s up to max_rate, so the
+    reference starts where the body is, at rest. A path that turns at once lags that by up to
+    max_rate blend_s / 4 (1.5 deg at 30 deg/s and 0.2 s), and the corner where such a turn ends
+    is rounded below the plan by up to max_rate blend_s / 8; the average is padded by point
+    reflection at the ends, so the start stays exact. An angle whose path changes sign
+    keeps its shape (its envelope would jump at the sign change) and is only averaged. The
+    result lasts longer than ``ref`` where a fall ends late, with X going on at ``ref.speed``."""
     if not (math.isfinite(max_rate) and max_rate > 0):
         raise ValueError(f"max_rate must be finite and > 0, got {max_rate!r}")
     if not (math.isfinite(blend_s) and blend_s >= 0):
@@ -117,27 +141,48 @@ def rate_limited(
     peak = max(float(np.max(np.abs(ref.alpha))), float(np.max(np.abs(ref.beta))))
     t_end = ref.t[-1] + peak / max_rate + blend_s
     n = max(2, int(math.ceil((t_end - ref.t[0]) / dt)) + 1)
-    t = np.linspace(ref.t[0], t_end, n)
+    t = np.linspace(ref.t[0], max(t_end, ref.t[0] + dt), n)
     q = ref(t)
     step = max_rate * (t[1] - t[0])
     width = 2 * int(round(blend_s / (2 * (t[1] - t[0])))) + 1  # odd: a centred window
-    angles = [_blend(_envelope(q[:, i], step), width) for i in (1, 2)]
+    elapsed = t - t[0]
+    if blend_s > 0:  # from rest: accelerate at 2 max_rate / blend_s, then turn at max_rate
+        accel = 2 * max_rate / blend_s
+        t_acc = max_rate / accel
+        ramp = np.where(
+            elapsed < t_acc, 0.5 * accel * elapsed**2, max_rate * (elapsed - 0.5 * t_acc)
+        )
+    else:
+        ramp = max_rate * elapsed
+    angles = [_shape(q[:, i], step, width, ramp, dilate=(i == 1)) for i in (1, 2)]
     return Reference(t=t, x=q[:, 0], alpha=angles[0], beta=angles[1], speed=ref.speed)
 
 
-def _envelope(angle: np.ndarray, step: float) -> np.ndarray:
-    """Upper envelope of |angle| with slope ``step`` per sample, signed like ``angle``; unchanged
-    if ``angle`` takes both signs. Two passes of a 1-D distance transform, O(n)."""
+def _shape(
+    angle: np.ndarray, step: float, width: int, ramp: np.ndarray, *, dilate: bool
+) -> np.ndarray:
+    """One angle of :func:`rate_limited`: (dilate,) envelope, cap the turn since the start by
+    ``ramp``, average (single-signed angles)."""
     if np.any(angle > 0) and np.any(angle < 0):
-        return angle
+        return _blend(angle, width)
     sign = -1.0 if np.any(angle < 0) else 1.0
     m = np.abs(angle)
+    if dilate and width >= 2:
+        m = maximum_filter1d(m, size=width, mode="nearest")
+    m0 = float(abs(angle[0]))
+    m = np.clip(_envelope(m, step), m0 - ramp, m0 + ramp)
+    return sign * _blend(m, width)
+
+
+def _envelope(m: np.ndarray, step: float) -> np.ndarray:
+    """Upper envelope of m >= 0 with slope ``step`` per sample: two passes of a 1-D distance
+    transform, O(n)."""
     fwd, bwd = m.copy(), m.copy()
     for i in range(1, len(m)):
         fwd[i] = max(fwd[i], fwd[i - 1] - step)
     for i in range(len(m) - 2, -1, -1):
         bwd[i] = max(bwd[i], bwd[i + 1] - step)
-    return sign * np.maximum(fwd, bwd)
+    return np.maximum(fwd, bwd)
 
 
 def _in_place_run_total(dx: np.ndarray, turn: np.ndarray) -> np.ndarray:
@@ -158,7 +203,17 @@ def _in_place_run_total(dx: np.ndarray, turn: np.ndarray) -> np.ndarray:
 
 
 def _blend(angle: np.ndarray, width: int) -> np.ndarray:
-    """Moving average over ``width`` samples (edges held), for a bounded second derivative."""
-    if width < 2:
+    """Centred moving average over ``width`` samples (odd), padded at both ends by point
+    reflection about the end values, which keeps the first and last samples exactly (and any
+    straight run through an end) while staying smooth up to the ends."""
+    n = len(angle)
+    half = width // 2
+    if half < 1 or n < 2:
         return angle
-    return uniform_filter1d(angle, size=width, mode="nearest")
+    half = min(half, n - 1)
+    left = 2 * angle[0] - angle[half:0:-1]
+    right = 2 * angle[-1] - angle[-2 : -half - 2 : -1]
+    padded = np.concatenate([left, angle, right])
+    csum = np.concatenate([[0.0], np.cumsum(padded)])
+    size = 2 * half + 1
+    return (csum[size:] - csum[:-size]) / size

@@ -155,7 +155,15 @@ def _plots(out: Path, results: dict[str, Any], k0: dict[str, Any] | None = None)
                 if label.startswith("force_feedback") and mode in ("pitch", "roll"):
                     ax.plot(kk, ee, "^" if mode == "pitch" else "o", color=color, ms=4)
         if k0 and k0.get("numeric"):
-            ax.axvline(k0["numeric"], color="k", ls="--", lw=0.8, label="k0, landscape crossing")
+            ax.axvline(k0["numeric"], color="k", ls=":", lw=0.8, label="k0, quasi-static crossing")
+        if k0 and k0.get("numeric_damping_aware"):
+            ax.axvline(
+                k0["numeric_damping_aware"],
+                color="k",
+                ls="--",
+                lw=0.8,
+                label="k0, damping-aware crossing (force feedback's)",
+            )
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("beam stiffness k1 = k2 (N m/rad)")
@@ -252,8 +260,8 @@ def _stiff_budget_md(records: list[dict[str, Any]], paper: dict[str, Any]) -> li
         f"The floor for rolling through the gap is {_fmt(floor['total_mj'], 1)} mJ: the CoM "
         f"lift to the clearance roll {_fmt(floor['clearance_roll_deg'], 2)} deg, M g h_c "
         f"(1 - cos alpha), {_fmt(floor['lift_mj'], 1)} mJ, plus starting the body, "
-        f"{_fmt(floor['start_mj'], 2)} mJ. Avoidance tracks its roll closely and sits near "
-        "that floor. Force feedback leans on the beams (their springs, wound up while it "
+        f"{_fmt(floor['start_mj'], 2)} mJ. Avoidance spends "
+        f"{av['total_mj'] / floor['total_mj']:.2f} times that floor. Force feedback leans on the beams (their springs, wound up while it "
         "pushed, help it roll: its roll actuator spends less), but the X work of the sensing "
         "and delay phase is never fully returned, and it stops to roll in place and starts "
         "again.",
@@ -289,11 +297,18 @@ def _window_stats(records: list[dict[str, Any]]) -> dict[str, float]:
 
 def _adaptive_md(results: dict[str, Any]) -> list[str]:
     """Tables 1-2's conditions: the paper's fixed window beside the adaptive one."""
-    fixed = results.get("table1", []) + results.get("table2", [])
 
     def condition(r: dict[str, Any]) -> tuple[float, float]:
         osc = r["config"]["oscillation"]
         return (osc["frequency_hz"], osc["lateral_amplitude_mm"])
+
+    # 2 Hz, 1 mm is in both table 1 and table 2, with the same seeds: count each run once
+    fixed = list(
+        {
+            (condition(r), r["config"]["seed"]): r
+            for r in results.get("table1", []) + results.get("table2", [])
+        }.values()
+    )
 
     md = [
         "## Beyond the paper: the adaptive sensing window",
@@ -431,6 +446,9 @@ def write_report(out: Path, *, results, k0, claims, wall_s, workers, paper) -> P
                 "|---|---|---|",
             ]
             for beams in ("flimsy", "stiff"):
+                if beams not in push or not push[beams].get("summary"):
+                    md.append(f"| {beams} | {push.get(beams, {}).get('outcome', 'not run')} | — |")
+                    continue
                 s = push[beams]["summary"]
                 md.append(
                     f"| {beams}: energy | {s['energy_mj']:.1f} mJ | {s31.get(f'push_{beams}_energy_mj', {}).get('value')} mJ |"

@@ -210,7 +210,8 @@ class XServo:
             f = math.copysign(limit, f)
             # The position error that would just saturate; the error only ever shrinks toward
             # it. (Moving x_ref *ahead* while braking, to cancel the velocity term, would turn a
-            # hard stop into a creep forward.)
+            # hard stop into a creep forward.) An overshoot while braking at the limit is thereby
+            # forgotten, not pulled back: the body holds where it stopped, within a millimetre.
             e_sat = (f - feedforward - self.kv * (v_ref - v)) / self.kp
             e = min(max(self.x_ref - x, min(0.0, e_sat)), max(0.0, e_sat))
             self.x_ref = x + e

@@ -32,25 +32,66 @@ def test_rate_limited_bounds_rate_and_acceleration_and_keeps_the_peak():
     rate = np.diff(ref.alpha) / dt
     assert np.max(np.abs(rate)) <= RATE * (1 + 1e-9)
     accel = np.diff(rate) / dt[1:]
-    assert np.max(np.abs(accel)) <= RATE / BLEND * 1.05
+    assert np.max(np.abs(accel)) <= 2 * RATE / BLEND * 1.05
     assert np.min(ref.alpha) == pytest.approx(np.min(raw.alpha), abs=1e-9)
-    # never less rolled than the plan, but for the blend's rounding of corners
+    # never less rolled than the plan once the first turn is over; during it (it starts at
+    # once at the full rate) the start from rest lags by up to RATE BLEND / 4, and the corner
+    # where it ends is rounded below by up to RATE BLEND / 8
     grid = np.linspace(raw.t[0], raw.t[-1], 2001)
-    assert np.all(np.abs(ref(grid)[:, 1]) >= np.abs(raw(grid)[:, 1]) - 1.1 * RATE * BLEND / 8)
-    # the fast fall now takes the turn rate's time, and X is the plan's X
+    lag = np.abs(raw(grid)[:, 1]) - np.abs(ref(grid)[:, 1])
+    first = grid < raw.t[1] + BLEND
+    assert np.all(lag[~first] <= 1e-4)
+    assert np.all(lag[first] <= 1.05 * RATE * BLEND * (1 / 4 + 1 / 8))
+    assert ref.alpha[0] == pytest.approx(0.0, abs=1e-12)
+    # the fast fall now takes the turn rate's time (after the blend's half windows), and X is the
+    # plan's X
     fall_end = ref.t[np.flatnonzero(np.abs(ref.alpha) > 1e-9)[-1]]
-    assert fall_end - (raw.t[2]) == pytest.approx(math.radians(34) / RATE + BLEND / 2, abs=0.02)
+    assert fall_end - (raw.t[2]) == pytest.approx(math.radians(34) / RATE + BLEND, abs=0.02)
     np.testing.assert_allclose(ref(grid)[:, 0], raw(grid)[:, 0], atol=0.05 * 0.005)  # 5 ms samples
     assert ref(ref.t[-1] + 1.0)[1] == pytest.approx(0.0, abs=1e-12)
 
 
-def test_rate_limited_leaves_a_slow_reference_alone_but_for_corners():
+def test_rate_limited_leaves_a_slow_reference_alone_but_for_rolls_lead():
+    """Below the rate bound the shape is kept: pitch to the blend's rounding, roll dilated so it
+    is never below the plan, leading a rise and trailing a fall by at most BLEND / 2."""
     t = np.linspace(0, 4, 9)
-    alpha = np.radians(10.0) * np.sin(np.pi * t / 4)  # peak rate 7 deg/s
-    raw = Reference(t=t, x=0.05 * t, alpha=alpha, beta=np.zeros_like(t), speed=0.05)
+    wave = np.radians(10.0) * np.sin(np.pi * t / 4)  # peak rate 7.9 deg/s
+    raw = Reference(t=t, x=0.05 * t, alpha=wave, beta=wave, speed=0.05)
     ref = rate_limited(raw, RATE, blend_s=BLEND)
     grid = np.linspace(0.5, 3.5, 61)
-    np.testing.assert_allclose(ref(grid)[:, 1], raw(grid)[:, 1], atol=math.radians(0.2))
+    got, want = ref(grid), raw(grid)
+    np.testing.assert_allclose(got[:, 2], want[:, 2], atol=math.radians(0.2))
+    lead = got[:, 1] - want[:, 1]
+    assert np.all(lead >= -1e-4)
+    assert np.all(lead <= math.radians(10.0) * math.pi / 4 * BLEND / 2 + 1e-3)
+
+
+def test_rate_limited_starts_where_the_body_is():
+    """A rise cannot be anticipated before control starts: however fast the plan turns at
+    once (a folded run of in-place steps, here 4 deg in 40 ms), the reference starts at the
+    plan's first angle and turns no faster than the rate from there."""
+    t = np.array([0.0, 0.04, 1.0])
+    raw = Reference(
+        t=t,
+        x=np.array([-0.07, -0.068, -0.02]),
+        alpha=np.zeros(3),
+        beta=np.radians([0.0, -4.0, -4.0]),
+        speed=0.05,
+    )
+    ref = rate_limited(raw, RATE, blend_s=BLEND)
+    assert ref.beta[0] == pytest.approx(0.0, abs=1e-12)
+    assert np.all(np.abs(ref.beta) <= RATE * (ref.t - ref.t[0]) + 1e-12)
+    assert np.min(ref.beta) == pytest.approx(math.radians(-4.0), abs=1e-9)
+
+
+def test_rate_limited_accepts_a_reference_that_is_already_at_the_target():
+    raw = Reference(
+        t=np.array([2.0]), x=np.array([0.1]), alpha=np.zeros(1), beta=np.zeros(1), speed=0.05
+    )
+    for blend in (0.0, BLEND):
+        ref = rate_limited(raw, RATE, blend_s=blend)
+        np.testing.assert_allclose(ref(2.0), [0.1, 0.0, 0.0])
+        assert ref(3.0)[0] == pytest.approx(0.15)
 
 
 def test_rate_limited_rejects_bad_bounds():
@@ -58,3 +99,32 @@ def test_rate_limited_rejects_bad_bounds():
         rate_limited(_staircase(), 0.0)
     with pytest.raises(ValueError, match="blend_s"):
         rate_limited(_staircase(), RATE, blend_s=-1.0)
+
+
+def test_a_small_turn_that_ends_the_path_is_kept():
+    """In-place runs under ``min_turn_in_place`` fold into the next X step; the last one has
+    none, and folding it away left the body pitched 2 deg for the rest of the run."""
+    from planner.reference import plan_reference
+    from planner.search import Plan
+
+    states = np.array([[0.096, 0.0, -0.035], [0.098, 0.0, -0.035], [0.1, 0.0, -0.035]])
+    states = np.vstack([states, [0.1, 0.0, 0.0]])
+    plan = Plan(
+        states=states,
+        engaged=np.zeros((4, 2), bool),
+        energy=np.zeros(4),
+        cost=0.0,
+        mode="pitch",
+        peak_roll=0.0,
+        roll_threshold=0.5,
+        constraint=None,
+        k1=0.01,
+        k2=0.01,
+        expanded=0,
+        solve_s=0.0,
+        heuristic_s=0.0,
+    )
+    ref = plan_reference(
+        plan, t_start=0.0, x_start=0.096, min_turn_in_place=math.radians(10), max_turn_rate=RATE
+    )
+    assert ref(ref.t[-1] + 1.0)[2] == pytest.approx(0.0, abs=1e-12)
