@@ -142,7 +142,13 @@ def _print_summary(result) -> None:
         est = result.estimate
         lines.append(f"estimate      k1 = {est['k1']:.4f}, k2 = {est['k2']:.4f} ({est['method']})")
     if result.mode:
-        lines.append(f"mode          {result.mode}")
+        line = f"mode          {result.mode}"
+        if result.plan:
+            line += (
+                f"  (planned {result.plan['predicted_cost_mj']:.1f} mJ from control start, of "
+                f"which beam damping {result.plan.get('predicted_dissipation_mj', 0.0):.1f})"
+            )
+        lines.append(line)
     lines.append(
         f"time          {result.sim_time_s:.2f} s simulated in {result.wall_s:.3f} s "
         f"({result.sim_time_s / max(result.wall_s, 1e-9):.0f}x real time)"

@@ -37,3 +37,27 @@ def test_help_names_units_and_bounds():
     proc = _run("run", "--help")
     assert "N m/rad in [0.001, 5]" in proc.stdout
     assert "--time-limit" in proc.stdout
+
+
+def test_force_feedback_flags_reach_the_config_and_the_summary(tmp_path):
+    """--quasi-static-plan and --fixed-window are plain switches: each must land in the run's
+    config (a flag missing from the CLI's path list was once silently dropped)."""
+    out = tmp_path / "ff.json"
+    proc = _run(
+        "run",
+        "--strategy",
+        "force_feedback",
+        "--k",
+        "0.2",
+        "--quasi-static-plan",
+        "--fixed-window",
+        "--json",
+        str(out),
+    )
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(out.read_text())
+    assert data["config"]["control"]["plan_damping"] is False
+    assert data["config"]["sensing"]["adaptive"] is False
+    assert data["plan"]["predicted_dissipation_mj"] == 0.0
+    assert "by phase    approach" in proc.stdout and "sensing and delay" in proc.stdout
+    assert "mode          roll  (planned" in proc.stdout
