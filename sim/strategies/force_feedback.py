@@ -19,15 +19,17 @@ Phases, measured from the first contact t_c:
    effort that balances the *modelled* external load (beams' contact force from the physics model
    with k-hat, eqs 3-4, and gravity on the bottom-heavy body); the feedback is a PD on roll and
    pitch with K_p = ``control.kp`` (the paper's 0.1 N m/rad by default) and critical damping
-   K_d = 2 sqrt(K_p I), and the X velocity servo (v_X, position term toward X_d). Limits as the
-   world sets them (|F_X| <= 1 N, |tau| <= 0.1 N m).
+   K_d = 2 sqrt(K_p I), plus the reference's angular acceleration fed forward through the joint
+   inertia, and the X velocity servo (v_X, position term toward X_d). Limits as the world sets
+   them (|F_X| <= 1 N, |tau| <= 0.1 N m).
    The planner is quasi-static: its roll-mode paths start by rolling in place while the beams are
    still pressed. The reference (``planner.reference.plan_reference``) times the path by arc
    length: X steps at v_X, orientation steps with X_d holding, at ``control.turn_rate_deg_s``
    (runs of in-place turns below 10 deg are folded into the next X step: stopping and restarting
-   the body for every 2 deg step costs (1/2) M v^2 each time).
+   the body for every 2 deg step costs (1/2) M v^2 each time), and bounds its roll and pitch
+   rates by that turn rate, rounding the corners (``planner.reference.rate_limited``).
    Rotating while moving on at v_X instead (torque-limited, the roll takes ~1 s) keeps pushing
-   stiff beams and costs ~50 mJ against ~29 mJ at 30 deg/s, where roll is tracked within ~2 deg.
+   stiff beams and cost ~50 mJ where rolling in place then cost ~29 (session 1; 21.5 now).
 After the path's end, the reference holds level and v_X until the run ends.
 """
 
