@@ -29,7 +29,8 @@ Phases, measured from the first contact t_c:
    the body for every 2 deg step costs (1/2) M v^2 each time), and bounds its roll and pitch
    rates by that turn rate, rounding the corners (``planner.reference.rate_limited``).
    Rotating while moving on at v_X instead (torque-limited, the roll takes ~1 s) keeps pushing
-   stiff beams and cost ~50 mJ where rolling in place then cost ~29 (session 1; 21.5 now).
+   stiff beams: ~50 mJ against ~29 for rolling in place, measured before the rate bound and the
+   acceleration feed-forward (rolling in place now costs 21.5 mJ).
 After the path's end, the reference holds level and v_X until the run ends.
 """
 
