@@ -70,6 +70,20 @@ def plan_pace(control: ControlConfig) -> tuple[float, float] | None:
     return (FORWARD_SPEED, math.radians(control.turn_rate_deg_s))
 
 
+def warm_caches() -> list[str]:
+    """Build, into the planner's cache directory, what a force-feedback run with the default
+    geometry reads on first use: the geometry grid and the critical stiffness on both costs
+    (quasi-static and at the default pace), about 20 s cold. Returns what it holds."""
+    from planner.cache import cached_critical_stiffness, cached_geometry_grid
+
+    cached_geometry_grid()
+    held = ["geometry grid"]
+    for pace in (None, plan_pace(ControlConfig())):
+        record = cached_critical_stiffness(pace=pace)
+        held.append(f"k0 = {record['numeric_n_m_per_rad']:.4f} N m/rad (pace {pace})")
+    return held
+
+
 @dataclass
 class ForceFeedback:
     config: RunConfig

@@ -167,3 +167,19 @@ def test_result_json_records_estimate_plan_and_energy_split(ff_runs):
     assert data["mode"] == "roll" and data["plan"]["mode"] == "roll"
     assert len(data["plan"]["path"]["alpha_deg"]) == len(data["plan"]["path"]["x_m"])
     assert math.isfinite(data["extras"]["tracking_error"]["roll_rms_deg"])
+
+
+def test_warm_caches_holds_what_a_run_reads():
+    """The image build calls it, so that no first run pays ~20 s: afterwards a run finds the
+    geometry grid and both critical stiffnesses on disk (the cache directory is what
+    BEAMSENSE_CACHE_DIR names)."""
+    import os
+
+    from planner.cache import default_cache_dir
+    from sim.strategies.force_feedback import warm_caches
+
+    held = warm_caches()
+    assert held[0] == "geometry grid" and len(held) == 3
+    files = os.listdir(default_cache_dir())
+    assert sum(f.startswith("critical-") for f in files) >= 2
+    assert any(f.endswith(".npz") for f in files)
