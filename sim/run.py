@@ -46,6 +46,7 @@ MAX_PENETRATION = 0.005  # m; deeper means the contact solver has failed
 MAX_SPEED = 50.0  # m/s or rad/s; faster means the integration has diverged
 CHECK_EVERY = 25  # ticks between end-of-run checks (0.05 s)
 HOOK_EVERY = 50  # ticks between progress/cancel hooks (0.1 s)
+MAX_REALTIME_LAG = 0.5  # s a realtime run may fall behind the wall clock before it re-anchors
 
 if abs(SUBSTEPS * TIMESTEP - CONTROL_DT) > 1e-12:
     raise RuntimeError(f"control dt {CONTROL_DT} must be a whole multiple of timestep {TIMESTEP}")
@@ -339,6 +340,9 @@ class _Loop:
                     lag = t - (time.perf_counter() - wall0)
                     if lag > 0:
                         time.sleep(lag)
+                    elif lag < -MAX_REALTIME_LAG:  # fell behind (a stall): go on at real time
+                        wall0 -= lag  # from here, rather than race through to catch up
+
             if tick == self.max_ticks:
                 break
             cmd = self.strategy.control(self.observe())

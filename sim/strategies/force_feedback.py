@@ -181,7 +181,7 @@ class ForceFeedback:
         return (k1, k2)
 
     def _plan(self, obs: Observation) -> None:
-        from planner.cache import cached_critical_stiffness, cached_geometry_grid
+        from planner.cache import cached_geometry_grid
         from planner.landscape import build_landscape
         from planner.reference import plan_reference
         from planner.search import plan_path
@@ -209,12 +209,20 @@ class ForceFeedback:
             max_turn_rate=self.turn_rate,
         )
         self.control_start_t = obs.t
-        try:  # reporting only (the plan above already chose the mode); cached per geometry
-            record = cached_critical_stiffness(geometry, pace=pace)  # the plan's own cost
-            self.critical_stiffness = record["numeric_n_m_per_rad"]
-        except ValueError:
-            self.critical_stiffness = None
         self.plan_wall_s = time.perf_counter() - t0
+
+    def _lookup_critical_stiffness(self) -> float | None:
+        """k0 of the cost the plan was made on, for the classification: reporting only (the plan
+        already chose the mode), so it is looked up after the run, not at control start, where
+        a cold cache (~8 s per cost) would stall a realtime run."""
+        from planner.cache import cached_critical_stiffness
+
+        geometry = Geometry(body=self.body, beams=self.beams)
+        try:
+            record = cached_critical_stiffness(geometry, pace=plan_pace(self.config.control))
+        except ValueError:
+            return None
+        return float(record["numeric_n_m_per_rad"])
 
     def _external_load(self, obs: Observation) -> tuple[float, float, float]:
         """Modelled generalized external force on (X, roll, pitch): contact (eqs 3-4, k-hat)
@@ -277,6 +285,8 @@ class ForceFeedback:
             est["estimated_at_s"] = self.estimate_t
             rel = self.estimate.relative_error(k_true)
             est["relative_error"] = [None if math.isnan(e) else float(e) for e in rel]
+            if self.critical_stiffness is None:
+                self.critical_stiffness = self._lookup_critical_stiffness()
             k_crit = self.critical_stiffness
             if k_crit is not None:
                 khat = self._stiffness_hat()

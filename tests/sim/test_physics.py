@@ -220,3 +220,30 @@ def test_x_servo_does_not_wind_up_when_stuck():
     free = _point_mass(servo, v0=stuck[-1, 1], v_ref=0.05, load=lambda x: 0.0, ff=0.0, seconds=1)
     assert free[:, 1].max() < 0.05 * 1.05
     assert free[-1, 1] == pytest.approx(0.05, abs=1e-4)
+
+
+def test_a_realtime_run_that_stalls_goes_on_at_real_time():
+    """A stall (here 1 s in a hook; in practice a cold planner cache at control start) must not
+    make the rest of a realtime run race to catch up: the live viewer would see it flash past.
+    Behind by more than MAX_REALTIME_LAG, the run re-anchors to the wall clock."""
+    import time
+
+    from sim.hooks import RunHooks
+
+    stalled = []
+
+    def progress(t: float) -> None:
+        if t >= 0.5 and not stalled:
+            stalled.append(t)
+            time.sleep(1.0)
+
+    t0 = time.perf_counter()
+    result = simulate(
+        RunConfig(strategy="push", pace="realtime", time_limit_s=2.0),
+        hooks=RunHooks(progress=progress),
+    )
+    wall = time.perf_counter() - t0
+    assert stalled and result.sim_time_s == pytest.approx(2.0, abs=0.01)
+    # 2 s simulated at wall-clock pace plus the 1 s stall, less the 0.5 s it may fall behind;
+    # racing to catch up would finish in ~2 s
+    assert wall > 2.4
