@@ -100,26 +100,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 def config_from_args(args: argparse.Namespace) -> RunConfig:
     data: dict[str, Any] = json.loads(args.config.read_text()) if args.config else {}
-    overrides = {p: v for p, v in vars(args).items() if "." in p or p in CHOICES or p == "seed"}
-    overrides = {p: v for p, v in overrides.items() if v is not None and p in _all_paths()}
+    # Every flag that sets a config field has the field's path as its dest (BOUNDS, CHOICES).
+    overrides = {
+        p: v
+        for p, v in vars(args).items()
+        if v is not None and ("." in p or p in CHOICES or p == "seed")
+    }
     if args.k is not None:
         overrides.setdefault("beams.k1", args.k)
         overrides.setdefault("beams.k2", args.k)
     base = RunConfig.from_dict(data)
     return base.replace(**overrides) if overrides else base
-
-
-def _all_paths() -> set[str]:
-    return (
-        set(RUN_FLAGS.values())
-        | set(CHOICE_FLAGS.values())
-        | {
-            "oscillation.vertical",
-            "control.limits",
-            "control.plan_damping",
-            "sensing.adaptive",
-        }
-    )
 
 
 def _print_summary(result) -> None:
