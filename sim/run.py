@@ -139,6 +139,8 @@ class _Loop:
         self.energy = [0.0, 0.0, 0.0]  # J: x, roll, pitch
         self.first_contact_t: float | None = None
         self.energy_marks: dict[str, float] = {}  # phase -> total energy (J) when it began
+        # strategies with a control start (force feedback) mark the "control" phase
+        self._awaiting_control = hasattr(strategy, "control_start_t")
         self.sensor = ForceLog(config.sensing.rate_hz)
         self.record_every = round(500.0 / config.record_hz)
         ticks = math.ceil(config.time_limit_s / CONTROL_DT)
@@ -307,11 +309,9 @@ class _Loop:
                 self.first_contact_t = t
                 self.sensor.start(t)
                 self.energy_marks["contact"] = sum(self.energy)
-            if (
-                "control" not in self.energy_marks
-                and getattr(self.strategy, "control_start_t", None) is not None
-            ):
+            if self._awaiting_control and self.strategy.control_start_t is not None:  # type: ignore[attr-defined]
                 self.energy_marks["control"] = sum(self.energy)
+                self._awaiting_control = False
             recording = tick % self.record_every == 0
             sensing = self.sensor.due(t)
             if recording or sensing:
