@@ -140,10 +140,11 @@ class SearchProblem:
         cells, flags = nodes % self.n_cells, nodes // self.n_cells
         ix, rem = np.divmod(cells, na * nb)
         ia, ib = np.divmod(rem, nb)
-        e_tail = self.energy[nodes]
         pos = np.arange(len(nodes))
         tails, heads, costs = [], [], []
-        for stride, coord, size in ((na * nb, ix, nx), (nb, ia, na), (1, ib, nb)):
+        for axis, (stride, coord, size) in enumerate(
+            ((na * nb, ix, nx), (nb, ia, na), (1, ib, nb))
+        ):
             for step in (1, -1):
                 ok = coord < size - 1 if step > 0 else coord > 0
                 head_cell = cells[ok] + step * stride
@@ -154,13 +155,7 @@ class SearchProblem:
                 head = hf.astype(np.int64) * self.n_cells + head_cell
                 tails.append(src)
                 heads.append(head)
-                cost = np.maximum(self.energy[head] - e_tail[src], 0.0)
-                if self.damping_weight is not None:
-                    axis = 0 if stride == na * nb else (1 if stride == nb else 2)
-                    cost += self.damping_weight[axis] * self._pushed_sq(nodes[src], head)
-                    if axis == 0 and step < 0:
-                        cost += self.backoff_cost
-                costs.append(cost)
+                costs.append(self._costs(nodes[src], head, axis, axis == 0 and step < 0)[0])
         return np.concatenate(tails), np.concatenate(heads), np.concatenate(costs)
 
     def _pushed_sq(self, tails: np.ndarray, heads: np.ndarray) -> np.ndarray:
@@ -178,15 +173,21 @@ class SearchProblem:
 
     def edge_cost(self, tails: np.ndarray, heads: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(cost, damping part) J of the edges tails -> heads (neighbouring nodes)."""
-        rise = np.maximum(self.energy[heads] - self.energy[tails], 0.0)
-        if self.damping_weight is None:
-            return rise, np.zeros(len(tails))
         _, na, nb = self.shape
         step = heads % self.n_cells - tails % self.n_cells
         axis = np.where(np.abs(step) == na * nb, 0, np.where(np.abs(step) == nb, 1, 2))
+        return self._costs(tails, heads, axis, step == -na * nb)
+
+    def _costs(
+        self, tails: np.ndarray, heads: np.ndarray, axis: Any, backward: Any
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(cost, damping part) J of edges along grid ``axis`` (0 X, 1 alpha, 2 beta; per edge
+        or one for all), ``backward`` where the edge steps back in X."""
+        rise = np.maximum(self.energy[heads] - self.energy[tails], 0.0)
+        if self.damping_weight is None:
+            return rise, np.zeros(len(tails))
         damping = self.damping_weight[axis] * self._pushed_sq(tails, heads)
-        backoff = np.where(step == -na * nb, self.backoff_cost, 0.0)
-        return rise + damping + backoff, damping
+        return rise + damping + np.where(backward, self.backoff_cost, 0.0), damping
 
 
 def build_problem(
