@@ -7,6 +7,7 @@ computed from our numbers.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -210,11 +211,14 @@ def critical_stiffness() -> dict[str, Any]:
     }
 
 
+@functools.cache
 def roll_floor_mj() -> dict[str, float]:
     """The least energy any strategy can spend rolling through the gap with the beams upright:
     the CoM lift to the clearance roll, M g h_c (1 - cos alpha_c), plus starting the body at
     v_X, (1/2) M v_X^2. Actuators do not recycle energy, so the positive work up to the moment
-    the body passes the gap is at least the mechanical energy it then has."""
+    the body passes the gap is at least the mechanical energy it then has. Computed once per
+    process (the clearance search takes ~0.2 s; the report asks in three places): read it, do
+    not change it."""
     from planner.avoidance import avoidance_plan
     from planner.params import GRAVITY, BodyParams
     from sim.strategies.base import FORWARD_SPEED
