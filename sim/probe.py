@@ -14,6 +14,7 @@ import numpy as np
 
 from sim.config import BeamsConfig, RunConfig
 from sim.sensing import sensing_samples
+from sim.strategies.base import PUSH
 from sim.world import build_world
 
 
@@ -33,7 +34,6 @@ def beam_angles_along(
         raise ValueError(f"poses must have shape (N, 3), got {poses.shape!r}")
     world = build_world(RunConfig(strategy="push", beams=BeamsConfig(k1=k, k2=k)))
     m, d = world.model, world.new_data()
-    m.opt.gravity[:] = (0, 0, -9.81)
     dt = m.opt.timestep
     out = np.zeros((len(poses), 2))
     current = poses[0].copy()
@@ -73,8 +73,6 @@ class Listener:
         self.last = None
 
     def control(self, obs):
-        from sim.strategies.base import PUSH
-
         self.last = obs
         return PUSH
 

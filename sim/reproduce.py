@@ -219,12 +219,12 @@ def roll_floor_mj() -> dict[str, float]:
     the body passes the gap is at least the mechanical energy it then has. Computed once per
     process (the clearance search takes ~0.2 s; the report asks in three places): read it, do
     not change it."""
-    from planner.avoidance import avoidance_plan
+    from planner.avoidance import clearance_roll
     from planner.params import GRAVITY, BodyParams
     from sim.strategies.base import FORWARD_SPEED
 
     body = BodyParams()
-    clearance = avoidance_plan().clearance_roll
+    clearance = clearance_roll()
     lift = body.mass * GRAVITY * body.com_offset * (1 - math.cos(clearance))
     start = 0.5 * body.mass * FORWARD_SPEED**2
     return {

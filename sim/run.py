@@ -176,7 +176,6 @@ class _Loop:
             qd=qvel[:5],
             theta=qpos[5:7],
             omega=qvel[5:7],
-            in_contact=self.data.ncon > 0,
             first_contact_t=self.first_contact_t,
             sensor=self.sensor,
         )

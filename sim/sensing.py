@@ -22,7 +22,6 @@ class Observation(NamedTuple):
     qd: np.ndarray  # (5,) their rates
     theta: np.ndarray  # (2,) beam deflections, rad
     omega: np.ndarray  # (2,) beam rates, rad/s
-    in_contact: bool
     first_contact_t: float | None
     sensor: ForceLog
 

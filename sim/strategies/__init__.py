@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Any
 
@@ -18,12 +17,7 @@ def _push(config: RunConfig, world: Any) -> Strategy:
 def _force_feedback(config: RunConfig, world: Any) -> Strategy:
     from sim.strategies.force_feedback import ForceFeedback
 
-    return ForceFeedback(
-        config=config,
-        body=world.body,
-        beams=world.beams,
-        turn_rate=math.radians(config.control.turn_rate_deg_s),
-    )
+    return ForceFeedback(config=config, body=world.body, beams=world.beams)
 
 
 def _avoid(config: RunConfig, world: Any) -> Strategy:

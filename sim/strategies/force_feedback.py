@@ -90,7 +90,6 @@ class ForceFeedback:
     body: BodyParams
     beams: BeamParams
     name: str = "force_feedback"
-    turn_rate: float = math.radians(30.0)  # rad/s of the reference's in-place turns
     estimate: Estimate | None = None
     estimate_t: float | None = None
     sensing_used_s: float | None = None
@@ -98,7 +97,6 @@ class ForceFeedback:
     plan_wall_s: float | None = None
     reference: Any = None  # planner.reference.Reference once planned
     control_start_t: float | None = None
-    critical_stiffness: float | None = None
     _ticks: int = 0
     _tried_at: int = 0  # samples in the log at the last estimation attempt
     _f_ext: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -200,13 +198,14 @@ class ForceFeedback:
         self.plan = plan_path(
             landscape, x=x, alpha=float(q[3]), beta=float(q[4]), engaged=engaged, pace=pace
         )
+        turn_rate = math.radians(self.config.control.turn_rate_deg_s)
         self.reference = plan_reference(
             self.plan,
             t_start=obs.t,
             x_start=float(q[0]),
-            length_per_radian=FORWARD_SPEED / self.turn_rate,
+            length_per_radian=FORWARD_SPEED / turn_rate,
             min_turn_in_place=MIN_TURN_IN_PLACE,
-            max_turn_rate=self.turn_rate,
+            max_turn_rate=turn_rate,
         )
         self.control_start_t = obs.t
         self.plan_wall_s = time.perf_counter() - t0
@@ -285,9 +284,7 @@ class ForceFeedback:
             est["estimated_at_s"] = self.estimate_t
             rel = self.estimate.relative_error(k_true)
             est["relative_error"] = [None if math.isnan(e) else float(e) for e in rel]
-            if self.critical_stiffness is None:
-                self.critical_stiffness = self._lookup_critical_stiffness()
-            k_crit = self.critical_stiffness
+            k_crit = self._lookup_critical_stiffness()
             if k_crit is not None:
                 khat = self._stiffness_hat()
                 classification = {
