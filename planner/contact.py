@@ -73,6 +73,7 @@ from typing import Literal
 
 import numpy as np
 
+from planner.geometry import body_rotation
 from planner.params import GRAVITY, BeamParams, BodyParams
 
 PositionError = Literal["none", "y_zero"]
@@ -176,15 +177,6 @@ class ContactModel:
         """Total model contact torque on the body about its geometric centre, (N, 3), world, N m."""
         arm = self.geometry.point - self.pose[:, None, :3]  # (N, 2, 3)
         return np.cross(arm, self.force_on_body(k)).sum(axis=1)
-
-
-def body_rotation(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
-    """R = Rx(alpha) Ry(beta), body to world, (N, 3, 3), for roll alpha and pitch beta (N,)."""
-    ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
-    zero, one = np.zeros_like(ca), np.ones_like(ca)
-    rx = np.stack([one, zero, zero, zero, ca, -sa, zero, sa, ca], axis=-1).reshape(-1, 3, 3)
-    ry = np.stack([cb, zero, sb, zero, one, zero, -sb, zero, cb], axis=-1).reshape(-1, 3, 3)
-    return rx @ ry
 
 
 def beam_rotation(theta: np.ndarray) -> np.ndarray:

@@ -82,11 +82,6 @@ class CriticalStiffness:
     paper_printed: float = PAPER_PRINTED_K0
     pace: tuple[float, float] | None = None  # the searches' pace (planner.search.build_problem)
 
-    @property
-    def k(self) -> float:
-        """The numeric k0, N m/rad."""
-        return self.numeric
-
     def to_dict(self) -> dict[str, Any]:
         return {
             "closed_form_n_m_per_rad": self.closed_form,

@@ -187,8 +187,8 @@ def com_height(body: BodyParams, *, alpha: np.ndarray, beta: np.ndarray) -> np.n
     return body.centre_height - body.com_offset * np.cos(alpha) * np.cos(beta)
 
 
-def _rotation(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
-    """R = Rx(alpha) Ry(beta), shape (n, 3, 3) for alpha, beta of shape (n,)."""
+def body_rotation(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
+    """R = Rx(alpha) Ry(beta), body to world, shape (n, 3, 3) for roll alpha, pitch beta (n,)."""
     ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
     zero = np.zeros_like(alpha)
     return np.stack(
@@ -223,7 +223,7 @@ def slab_section_boundary(
     """
     body = geometry.body
     lo, hi = slab_limits(geometry.beams, beam)
-    rot = _rotation(np.asarray(alpha, float), np.asarray(beta, float))
+    rot = body_rotation(np.asarray(alpha, float), np.asarray(beta, float))
     cov = np.einsum("nij,j,nkj->nik", rot, np.square(body.semi_axes), rot)  # P = A^-1
     p_yy = cov[:, 1, 1]
     p_uy = cov[:, [0, 2], 1]  # (n, 2)

@@ -19,10 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import maximum_filter1d
 
+from planner.geometry import DEFAULT_GRID
 from planner.search import Plan
 
 FORWARD_SPEED = 0.05  # m/s, v_X (paper section 2.3)
-DEFAULT_LENGTH_PER_RADIAN = 0.002 / math.radians(2.0)  # m of arc per rad: one grid step each
+# m of arc per rad: one grid step of either kind is one X step of arc
+DEFAULT_LENGTH_PER_RADIAN = DEFAULT_GRID.x_step / DEFAULT_GRID.alpha_step
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,10 +49,6 @@ class Reference:
             [x, np.interp(tt, self.t, self.alpha), np.interp(tt, self.t, self.beta)], axis=-1
         )
         return out
-
-    @property
-    def duration(self) -> float:
-        return float(self.t[-1] - self.t[0])
 
 
 def plan_reference(

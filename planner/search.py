@@ -41,7 +41,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
 
 from planner.heuristic import coarse_index, relaxed_bounds, relaxed_energy, roll_entry_bounds
-from planner.landscape import N_FLAGS, Landscape
+from planner.landscape import N_FLAGS, Landscape, flag_bits, flag_index
 
 TARGET_X = 0.1  # m, paper section 2.6
 ROLL_MODE_THRESHOLD = math.radians(30.0)  # a path is roll mode if its peak |alpha| reaches this
@@ -120,14 +120,6 @@ class SearchProblem:
         tx, rem = divmod(self.target_cell, na * nb)
         ta, tb = divmod(rem, nb)
         return np.abs(ix - tx) + np.abs(ia - ta) + np.abs(ib - tb)
-
-    def node(self, *, ix: int, ia: int, ib: int, flags: int) -> int:
-        nx, na, nb = self.shape
-        if not (0 <= ix < nx and 0 <= ia < na and 0 <= ib < nb and 0 <= flags < self.n_flags):
-            raise ValueError(
-                f"grid index ({ix}, {ia}, {ib}) flags {flags} outside {self.shape} x {self.n_flags}"
-            )
-        return flags * self.n_cells + (ix * na + ia) * nb + ib
 
     def unravel(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """nodes (n,) -> grid indices (n, 3) and flags (n,)."""
@@ -374,7 +366,7 @@ def start_node(
             f"start (x={x!r}, alpha={alpha!r}, beta={beta!r}) is outside the {problem.mode} "
             f"states (|alpha| < {problem.roll_threshold!r})"
         )
-    given = 0 if engaged is None else int(bool(engaged[0])) | (int(bool(engaged[1])) << 1)
+    given = 0 if engaged is None else flag_index(engaged)
     flags = int(problem.set_bits[cell]) | (given & int(problem.keep_bits[cell]))
     return flags * problem.n_cells + cell
 
@@ -537,7 +529,7 @@ def _make_plan(
     grid = problem.landscape.grid
     idx, flags = problem.unravel(path)
     states = np.stack([grid.x[idx[:, 0]], grid.alpha[idx[:, 1]], grid.beta[idx[:, 2]]], axis=-1)
-    engaged = np.stack([(flags & 1) != 0, (flags & 2) != 0], axis=-1)
+    engaged = flag_bits(flags)
     peak = float(np.max(np.abs(states[:, 1])))
     edge, damping = problem.edge_cost(path[:-1], path[1:])
     return Plan(
