@@ -36,6 +36,10 @@ def default_cache_dir() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "beamsense"
 
 
+_LOADED: dict[tuple, GeometryGrid] = {}  # grids loaded in this process, oldest first
+_LOADED_MAX = 4
+
+
 def cached_geometry_grid(
     geometry: Geometry = DEFAULT_GEOMETRY,
     grid: GridSpec = DEFAULT_GRID,
@@ -53,12 +57,23 @@ def cached_geometry_grid(
     name = f"geometry-{geometry.key()}-{grid.key()}-d{n_directions}-v{FORMAT_VERSION}.npz"
     path = folder / name
     if path.exists():
+        # Loaded before in this process, from the file as it is now: reuse it (a force-feedback
+        # run plans once, but a worker runs many; the load and its derived terms take ~0.1 s).
+        stat = path.stat()
+        memo_key = (path, stat.st_mtime_ns, stat.st_size, geometry)
+        if memo_key in _LOADED:
+            return _LOADED[memo_key]
         try:
             with np.load(path) as data:
                 arrays = {k: data[k] for k in _ARRAYS}
-            return GeometryGrid(geometry=geometry, grid=grid, **arrays)
+            loaded = GeometryGrid(geometry=geometry, grid=grid, **arrays)
         except (OSError, KeyError, ValueError, zipfile.BadZipFile):
             pass  # unreadable or wrong shape: rebuild below and overwrite
+        else:
+            if len(_LOADED) >= _LOADED_MAX:
+                _LOADED.pop(next(iter(_LOADED)))
+            _LOADED[memo_key] = loaded
+            return loaded
     built = build_geometry_grid(geometry=geometry, grid=grid, n_directions=n_directions)
     folder.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".npz")
