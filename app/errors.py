@@ -112,9 +112,9 @@ async def _on_invalid_field(_request: Request, exc: InvalidField) -> JSONRespons
 
 
 async def _on_http(_request: Request, exc: StarletteHTTPException) -> JSONResponse:
-    detail = exc.detail
-    content = detail if isinstance(detail, dict) and "detail" in detail else error_body(str(detail))
-    return JSONResponse(status_code=exc.status_code, content=content, headers=exc.headers)
+    return JSONResponse(
+        status_code=exc.status_code, content=error_body(str(exc.detail)), headers=exc.headers
+    )
 
 
 async def _on_integrity(_request: Request, _exc: IntegrityError) -> JSONResponse:

@@ -6,7 +6,6 @@ object, which the lifespan owns; a landscape for a new (k1, k2) then costs milli
 
 from __future__ import annotations
 
-import importlib
 import threading
 from typing import Any
 
@@ -62,12 +61,9 @@ class LandscapeService:
 
     def _compute_critical(self) -> None:
         try:
-            cache = importlib.import_module("planner.cache")
-            if hasattr(cache, "cached_critical_stiffness"):  # on disk, shared with the workers
-                value = dict(cache.cached_critical_stiffness())
-            else:
-                critical = importlib.import_module("planner.critical")
-                value = critical.critical_stiffness(self.geometry_grid()).to_dict()
+            from planner.cache import cached_critical_stiffness  # on disk, shared with workers
+
+            value = dict(cached_critical_stiffness())
         except Exception as err:  # reported in the response, never raised into a request
             with self._lock:
                 self._critical_error = f"{type(err).__name__}: {err}"

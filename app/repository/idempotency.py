@@ -8,11 +8,11 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from fastapi import HTTPException
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from app.models import IdempotencyKey
+from app.schemas.run_config import InvalidField
 
 
 def request_digest(body: Any) -> str:
@@ -30,16 +30,8 @@ def replayed(session: Session, scope: str, key: str, digest: str) -> str | None:
     if row is None:
         return None
     if row.request_sha256 != digest:
-        raise HTTPException(
-            422,
-            {
-                "detail": [
-                    {
-                        "field": "Idempotency-Key",
-                        "message": f"key {key!r} was already used with a different request body",
-                    }
-                ]
-            },
+        raise InvalidField(
+            "Idempotency-Key", f"key {key!r} was already used with a different request body"
         )
     return row.resource_id
 

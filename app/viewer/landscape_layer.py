@@ -26,7 +26,6 @@ from app.viewer.polyline import add_polyline, set_polyline
 
 PLAN_COLOR = (20, 160, 60)
 EXECUTED_COLOR = (220, 40, 40)
-AXIS_COLOR = (90, 90, 90)
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
-from app.viewer.track import Track
+from app.viewer.track import Track, decimate
 
 COLORS = ("#d62728", "#1f77b4", "#2ca02c", "#9467bd")
 CURSOR_COLOR = "#222222"
@@ -121,7 +121,7 @@ class PlotPanel:
         names = tuple({"t_s"} | {c for spec in PLOTS for c in spec.columns})
         cols = track.columns(names)
         n = len(cols["t_s"])
-        idx = np.unique(np.linspace(0, n - 1, self.max_points).round().astype(int)) if n else []
+        idx = decimate(n, self.max_points)
         cols = {k: v[idx] for k, v in cols.items()}
         self._t = cols["t_s"]
         self._curves = [

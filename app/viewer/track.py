@@ -161,11 +161,11 @@ class Track:
             end = min(end_index + 1, self._n)
             if end <= 0:
                 return np.zeros((0, 3))
-            idx = _decimate(end, max_points)
+            idx = decimate(end, max_points)
             return np.stack([self._cols[name][idx] for name in names], axis=1)
 
 
-def _decimate(n: int, max_points: int) -> np.ndarray:
+def decimate(n: int, max_points: int) -> np.ndarray:
     """Up to ``max_points`` indices spread over range(n), always keeping the last one."""
     if n <= max_points:
         return np.arange(n)

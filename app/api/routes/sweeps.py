@@ -44,8 +44,10 @@ def submit_sweep(
     digest = idempotency.request_digest(spec)
     expanded = expand(body, max_runs=settings.max_sweep_runs)  # validate before taking the lock
 
+    created: list[str] = []
+
     def create() -> str:
-        sweep, _ = sweeps_repo.create(
+        sweep, ids = sweeps_repo.create(
             session,
             name=body.name,
             kind=body.kind,
@@ -53,13 +55,15 @@ def submit_sweep(
             expanded=expanded,
             max_attempts=settings.max_attempts,
         )
+        created.extend(ids)
         return sweep.id
 
     with session.begin():
         sweep_id, replayed = idempotency.create_once(
             session, "sweeps", key=idempotency_key, digest=digest, create=create
         )
-        run_ids = sweeps_repo.run_ids(session, sweep_id)  # a replay knows only the id
+        # a replay knows only the id
+        run_ids = sweeps_repo.run_ids(session, sweep_id) if replayed else created
     if replayed:
         response.headers["Idempotent-Replayed"] = "true"
     executor.notify()
