@@ -63,7 +63,7 @@ class LandscapeService:
         try:
             from planner.cache import cached_critical_stiffness  # on disk, shared with workers
 
-            value = dict(cached_critical_stiffness())
+            value = cached_critical_stiffness().to_dict()
         except Exception as err:  # reported in the response, never raised into a request
             with self._lock:
                 self._critical_error = f"{type(err).__name__}: {err}"

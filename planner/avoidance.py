@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.geometry import DEFAULT_GEOMETRY, beam_contact_states, slab_limits
-from planner.params import Geometry
+from planner.params import FORWARD_SPEED, GRAVITY, Geometry
 
 DEFAULT_ROLL_MARGIN = math.radians(2.0)  # rad added to the clearance roll
 DEFAULT_X_MARGIN = 0.005  # m added on both sides of the contact X range
@@ -138,4 +138,32 @@ def avoidance_plan(
         x_end=contact[1] + x_margin,
         contact_x=contact,
         x_margin=x_margin,
+    )
+
+
+@dataclass(frozen=True)
+class RollFloor:
+    """The least energy (J) any strategy can spend rolling through the gap with the beams
+    upright (:func:`roll_floor`): ``lift`` + ``start`` = ``total``."""
+
+    clearance_roll: float  # rad
+    lift: float  # M g h_c (1 - cos clearance_roll), J
+    start: float  # (1/2) M v^2, J
+    speed: float  # m/s
+
+    @property
+    def total(self) -> float:
+        return self.lift + self.start
+
+
+def roll_floor(*, geometry: Geometry = DEFAULT_GEOMETRY, speed: float = FORWARD_SPEED) -> RollFloor:
+    """The CoM lift to the clearance roll, M g h_c (1 - cos alpha_c), plus starting the body at
+    ``speed``, (1/2) M v^2. Actuators do not recycle energy (eq 8), so their positive work up to
+    the moment the body passes the gap upright beams is at least the mechanical energy it then
+    has. It ignores what the beams' springs can return once pushed."""
+    body = geometry.body
+    clearance = clearance_roll(geometry=geometry)
+    lift = body.mass * GRAVITY * body.com_offset * (1 - math.cos(clearance))
+    return RollFloor(
+        clearance_roll=clearance, lift=lift, start=0.5 * body.mass * speed**2, speed=speed
     )

@@ -1,20 +1,35 @@
-"""The planner's only I/O: an on-disk npz cache of the k-independent geometry grid.
+"""The planner's only I/O: an on-disk cache of what does not depend on a run's stiffness.
 
-Keyed by :meth:`planner.params.Geometry.key` and :meth:`planner.geometry.GridSpec.key` (and a
-format version), so a change of body, beams or grid never reads a stale file. Writes are atomic
-(temporary file, then rename), so concurrent workers never read a half-written file; a file that
-fails to load is rebuilt.
+Two kinds of file, both keyed by what they depend on (and a format version each), so a change of body,
+beams, grid or cost never reads a stale file:
+
+- the geometry grid (:func:`cached_geometry_grid`, npz), keyed by
+  :meth:`planner.params.Geometry.key` and :meth:`planner.geometry.GridSpec.key`;
+- the critical stiffness (:func:`cached_critical_stiffness`, JSON), keyed by the whole geometry
+  (masses included: eq 6 weighs them) and the grid, and with a pace by the pace and the beams'
+  damping too.
+
+Writes are atomic (temporary file, then rename), so concurrent workers never read a half-written
+file; a file that fails to load is rebuilt. Within a process, a loaded grid is kept (keyed by the
+file's identity), so a worker that plans many runs reads it once: this module is the one holder
+of geometry grids, for the strategies, the API and the viewer alike.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import json
 import os
 import tempfile
+import threading
 import zipfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from planner.critical import CriticalStiffness, critical_stiffness
 from planner.geometry import (
     DEFAULT_DIRECTIONS,
     DEFAULT_GEOMETRY,
@@ -25,9 +40,16 @@ from planner.geometry import (
 )
 from planner.params import Geometry
 
-FORMAT_VERSION = 1
+GRID_FORMAT = 1  # bump when the grid file changes shape
+CRITICAL_FORMAT = 2  # bump when the critical-stiffness record changes shape
 CACHE_ENV = "BEAMSENSE_CACHE_DIR"
 _ARRAYS = ("z_com", "theta_push", "cut", "in_reach")
+_LOADED_MAX = 4  # grids kept per process, oldest dropped first
+
+_loaded: dict[tuple[Any, ...], GeometryGrid] = {}
+_loaded_lock = threading.Lock()
+
+PathLike = str | os.PathLike[str]
 
 
 def default_cache_dir() -> Path:
@@ -36,75 +58,80 @@ def default_cache_dir() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "beamsense"
 
 
-_LOADED: dict[tuple, GeometryGrid] = {}  # grids loaded in this process, oldest first
-_LOADED_MAX = 4
+def _folder(cache_dir: PathLike | None) -> Path:
+    return Path(cache_dir) if cache_dir is not None else default_cache_dir()
+
+
+def _write_atomic(path: Path, write: Any, *, binary: bool) -> None:
+    """Write through ``write(file)`` into a temporary file beside ``path``, then rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=path.suffix)
+    try:
+        with os.fdopen(fd, "wb" if binary else "w") as fh:
+            write(fh)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def geometry_grid_path(
+    geometry: Geometry = DEFAULT_GEOMETRY,
+    grid: GridSpec = DEFAULT_GRID,
+    *,
+    cache_dir: PathLike | None = None,
+    n_directions: int = DEFAULT_DIRECTIONS,
+) -> Path:
+    """Where :func:`cached_geometry_grid` keeps the grid of ``geometry``."""
+    name = f"geometry-{geometry.key()}-{grid.key()}-d{n_directions}-v{GRID_FORMAT}.npz"
+    return _folder(cache_dir) / name
 
 
 def cached_geometry_grid(
     geometry: Geometry = DEFAULT_GEOMETRY,
     grid: GridSpec = DEFAULT_GRID,
     *,
-    cache_dir: str | os.PathLike[str] | None = None,
+    cache_dir: PathLike | None = None,
     n_directions: int = DEFAULT_DIRECTIONS,
 ) -> GeometryGrid:
-    """Load the geometry grid from the cache, or build it and store it there.
+    """The geometry grid of ``geometry``: kept in this process, else loaded from the cache, else
+    built (:func:`planner.geometry.build_geometry_grid`, a few seconds) and stored there.
 
-    ``cache_dir`` defaults to :func:`default_cache_dir`. Returns the same arrays as
-    :func:`planner.geometry.build_geometry_grid` with ``geometry`` attached (the masses that eq 6
-    needs are not part of the key, so one file serves every mass).
+    The same arrays as a fresh build, with ``geometry`` attached (the masses that eq 6 needs are
+    not part of the key, so one file serves every mass). Thread-safe.
     """
-    folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    name = f"geometry-{geometry.key()}-{grid.key()}-d{n_directions}-v{FORMAT_VERSION}.npz"
-    path = folder / name
-    if path.exists():
-        # Loaded before in this process, from the file as it is now: reuse it (a force-feedback
-        # run plans once, but a worker runs many; the load and its derived terms take ~0.1 s).
-        stat = path.stat()
-        memo_key = (path, stat.st_mtime_ns, stat.st_size, geometry)
-        if memo_key in _LOADED:
-            return _LOADED[memo_key]
-        try:
-            with np.load(path) as data:
-                arrays = {k: data[k] for k in _ARRAYS}
-            loaded = GeometryGrid(geometry=geometry, grid=grid, **arrays)
-        except (OSError, KeyError, ValueError, zipfile.BadZipFile):
-            pass  # unreadable or wrong shape: rebuild below and overwrite
-        else:
-            if len(_LOADED) >= _LOADED_MAX:
-                _LOADED.pop(next(iter(_LOADED)))
-            _LOADED[memo_key] = loaded
-            return loaded
-    built = build_geometry_grid(geometry=geometry, grid=grid, n_directions=n_directions)
-    folder.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".npz")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **{k: getattr(built, k) for k in _ARRAYS})
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return built
+    path = geometry_grid_path(geometry, grid, cache_dir=cache_dir, n_directions=n_directions)
+    with _loaded_lock:
+        if path.exists():
+            stat = path.stat()
+            memo_key = (path, stat.st_mtime_ns, stat.st_size, geometry)
+            if memo_key in _loaded:
+                return _loaded[memo_key]
+            try:
+                with np.load(path) as data:
+                    arrays = {k: data[k] for k in _ARRAYS}
+                loaded = GeometryGrid(geometry=geometry, grid=grid, **arrays)
+            except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+                pass  # unreadable or wrong shape: rebuild below and overwrite
+            else:
+                if len(_loaded) >= _LOADED_MAX:
+                    _loaded.pop(next(iter(_loaded)))
+                _loaded[memo_key] = loaded
+                return loaded
+        built = build_geometry_grid(geometry=geometry, grid=grid, n_directions=n_directions)
+        arrays = {k: getattr(built, k) for k in _ARRAYS}
+        _write_atomic(path, lambda fh: np.savez(fh, **arrays), binary=True)
+        return built
 
 
-def cached_critical_stiffness(
+def critical_stiffness_path(
     geometry: Geometry = DEFAULT_GEOMETRY,
     grid: GridSpec = DEFAULT_GRID,
     *,
-    cache_dir: str | os.PathLike[str] | None = None,
+    cache_dir: PathLike | None = None,
     pace: tuple[float, float] | None = None,
-) -> dict:
-    """:func:`planner.critical.numeric_critical_stiffness` (about 10 s) stored as JSON beside the
-    geometry grid, keyed by the *whole* geometry (masses included: eq 6 weighs them) and the grid,
-    and with a ``pace`` (the damping-aware cost) by the pace and the beams' damping too.
-    Returns the :meth:`CriticalStiffness.to_dict` record."""
-    import dataclasses
-    import hashlib
-    import json
-
-    from planner.critical import numeric_critical_stiffness
-
-    folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+) -> Path:
+    """Where :func:`cached_critical_stiffness` keeps the k0 of ``geometry`` on a cost."""
     params = dataclasses.asdict(geometry)
     for per_run in ("k1", "k2"):  # a run's stiffness is what k0 is compared with
         params["beams"].pop(per_run)
@@ -114,22 +141,34 @@ def cached_critical_stiffness(
         params["pace"] = [float(v) for v in pace]
     blob = json.dumps(params, sort_keys=True) + grid.key()
     key = hashlib.sha256(blob.encode()).hexdigest()[:16]
-    path = folder / f"critical-{key}-v{FORMAT_VERSION}.json"
+    return _folder(cache_dir) / f"critical-{key}-v{CRITICAL_FORMAT}.json"
+
+
+def _critical_from_json(data: dict[str, Any]) -> CriticalStiffness:
+    fields = dict(data)
+    for name in ("bracket", "start", "pace"):
+        if fields.get(name) is not None:
+            fields[name] = tuple(float(v) for v in fields[name])
+    return CriticalStiffness(**fields)
+
+
+def cached_critical_stiffness(
+    geometry: Geometry = DEFAULT_GEOMETRY,
+    grid: GridSpec = DEFAULT_GRID,
+    *,
+    cache_dir: PathLike | None = None,
+    pace: tuple[float, float] | None = None,
+) -> CriticalStiffness:
+    """:func:`planner.critical.critical_stiffness` on the cached geometry grid (about 10 s the
+    first time), stored beside it (module docstring); ``pace`` selects the damping-aware cost."""
+    path = critical_stiffness_path(geometry, grid, cache_dir=cache_dir, pace=pace)
     if path.exists():
         try:
-            return json.loads(path.read_text())
-        except (OSError, ValueError):
-            pass  # unreadable: recompute and overwrite
-    record = numeric_critical_stiffness(
-        geometry, grid=grid, cache_dir=cache_dir, pace=pace
-    ).to_dict()
-    folder.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".json")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(record, fh)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return record
+            return _critical_from_json(json.loads(path.read_text()))
+        except (OSError, ValueError, TypeError):
+            pass  # unreadable or another shape: recompute and overwrite
+    grid_ = cached_geometry_grid(geometry, grid, cache_dir=cache_dir)
+    result = critical_stiffness(grid_, pace=pace)
+    record = dataclasses.asdict(result)
+    _write_atomic(path, lambda fh: json.dump(record, fh), binary=False)
+    return result

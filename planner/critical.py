@@ -45,10 +45,9 @@ from typing import Any
 
 from scipy.optimize import brentq
 
-from planner.cache import cached_geometry_grid
-from planner.geometry import DEFAULT_GEOMETRY, DEFAULT_GRID, GeometryGrid, GridSpec
+from planner.geometry import GeometryGrid
 from planner.landscape import build_landscape
-from planner.params import Geometry, critical_stiffness_closed_form
+from planner.params import critical_stiffness_closed_form
 from planner.search import ROLL_MODE_THRESHOLD, TARGET_X, astar, build_problem
 
 PAPER_PRINTED_K0 = 0.146  # N m/rad, as printed in paper section 2.5; a comparison value only
@@ -191,15 +190,3 @@ def critical_stiffness(
         start=(float(start[0]), float(start[1]), float(start[2])),
         pace=None if pace is None else (float(pace[0]), float(pace[1])),
     )
-
-
-def numeric_critical_stiffness(
-    geometry: Geometry = DEFAULT_GEOMETRY,
-    *,
-    grid: GridSpec = DEFAULT_GRID,
-    cache_dir: str | None = None,
-    **options: Any,
-) -> CriticalStiffness:
-    """:func:`critical_stiffness` on the cached geometry grid of ``geometry`` (``options`` are
-    passed on). About ten seconds on the full grid: compute it once per geometry, not per run."""
-    return critical_stiffness(cached_geometry_grid(geometry, grid, cache_dir=cache_dir), **options)

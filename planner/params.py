@@ -20,6 +20,7 @@ import math
 from dataclasses import dataclass
 
 GRAVITY = 9.81  # m/s^2
+FORWARD_SPEED = 0.05  # v_X, m/s: the forward speed of every strategy (paper section 2.3)
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from sim.protocol import CONTROL_RATE_HZ
+
 STRATEGIES = ("push", "push_limited", "avoid", "force_feedback")
 ESTIMATORS = ("direct", "nelder_mead")
 POSITION_ERRORS = ("none", "y_zero")
@@ -75,7 +77,7 @@ class RunConfig:
     seed: int = 0
     pace: str = "fast"
     time_limit_s: float = 20.0
-    record_hz: float = 100.0  # time-series sampling rate in the result; divides 500
+    record_hz: float = 100.0  # time-series sampling rate in the result; divides the control rate
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -214,9 +216,11 @@ def validate(config: RunConfig) -> None:
         value = _get(config, path)
         if value not in choices:
             raise ConfigError(path, f"must be one of {list(choices)}, got {value!r}")
-    if abs(500.0 / config.record_hz - round(500.0 / config.record_hz)) > 1e-9:
+    ticks = CONTROL_RATE_HZ / config.record_hz
+    if abs(ticks - round(ticks)) > 1e-9:
         raise ConfigError(
-            "record_hz", f"must divide the 500 Hz control rate, got {config.record_hz!r}"
+            "record_hz",
+            f"must divide the {CONTROL_RATE_HZ:g} Hz control rate, got {config.record_hz!r}",
         )
     if config.control.sensorimotor_delay_s < config.sensing.sensing_time_s:
         raise ConfigError(

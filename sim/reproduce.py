@@ -199,39 +199,29 @@ def critical_stiffness() -> dict[str, Any]:
     record = cached_critical_stiffness()
     paced = cached_critical_stiffness(pace=plan_pace(ControlConfig()))
     return {
-        "closed_form": record["closed_form_n_m_per_rad"],
-        "closed_form_height_m": record["closed_form_height_m"],
-        "numeric": record["numeric_n_m_per_rad"],
-        "pitch_cost_mj": record["pitch_cost_mj"],
-        "roll_cost_mj": record["roll_cost_mj"],
-        "numeric_damping_aware": paced["numeric_n_m_per_rad"],
-        "damping_aware_cost_mj": paced["roll_cost_mj"],
-        "search_s": record["solve_s"] + paced["solve_s"],
+        "closed_form": record.closed_form,
+        "closed_form_height_m": record.closed_form_height,
+        "numeric": record.numeric,
+        "pitch_cost_mj": 1e3 * record.pitch_cost,
+        "roll_cost_mj": 1e3 * record.roll_cost,
+        "numeric_damping_aware": paced.numeric,
+        "damping_aware_cost_mj": 1e3 * paced.roll_cost,
+        "search_s": record.solve_s + paced.solve_s,
         "wall_s": time.perf_counter() - t0,
     }
 
 
 @functools.cache
 def roll_floor_mj() -> dict[str, float]:
-    """The least energy any strategy can spend rolling through the gap with the beams upright:
-    the CoM lift to the clearance roll, M g h_c (1 - cos alpha_c), plus starting the body at
-    v_X, (1/2) M v_X^2. Actuators do not recycle energy, so the positive work up to the moment
-    the body passes the gap is at least the mechanical energy it then has. Computed once per
-    process (the clearance search takes ~0.2 s; the report asks in three places): read it, do
-    not change it."""
-    from planner.avoidance import clearance_roll
-    from planner.params import GRAVITY, BodyParams
-    from sim.strategies.base import FORWARD_SPEED
+    """:func:`planner.avoidance.roll_floor` in mJ, computed once per process."""
+    from planner.avoidance import roll_floor
 
-    body = BodyParams()
-    clearance = clearance_roll()
-    lift = body.mass * GRAVITY * body.com_offset * (1 - math.cos(clearance))
-    start = 0.5 * body.mass * FORWARD_SPEED**2
+    floor = roll_floor()
     return {
-        "clearance_roll_deg": math.degrees(clearance),
-        "lift_mj": 1e3 * lift,
-        "start_mj": 1e3 * start,
-        "total_mj": 1e3 * (lift + start),
+        "clearance_roll_deg": math.degrees(floor.clearance_roll),
+        "lift_mj": 1e3 * floor.lift,
+        "start_mj": 1e3 * floor.start,
+        "total_mj": 1e3 * (floor.lift + floor.start),
     }
 
 

@@ -7,9 +7,7 @@ mj_step x2 -> account energy (eq 8) -> sense/record -> check the end of the run.
 from __future__ import annotations
 
 import math
-import platform
 import time
-from importlib import metadata
 
 import mujoco
 import numpy as np
@@ -17,17 +15,25 @@ import numpy as np
 from sim.config import RunConfig, validate
 from sim.hooks import RunCancelled, RunHooks
 from sim.oscillation import Oscillation
+from sim.protocol import (
+    CONTROL_DT,
+    CONTROL_RATE_HZ,
+    FORCE_LIMIT,
+    START_X,
+    STUCK_ADVANCE,
+    STUCK_WINDOW,
+    TIMESTEP,
+    TORQUE_LIMIT,
+    TRAVERSED_X,
+    UPRIGHT,
+)
 from sim.result import SERIES_SCALARS, SERIES_VECTORS, Energy, RunResult
 from sim.sensing import ForceLog, Observation
 from sim.strategies import make_strategy
 from sim.strategies.base import Command, Strategy
+from sim.versions import versions
 from sim.world import (
-    CONTROL_DT,
-    FORCE_LIMIT,
     QPOS,
-    START_X,
-    TIMESTEP,
-    TORQUE_LIMIT,
     YZ_KP,
     YZ_KV,
     World,
@@ -38,33 +44,11 @@ from sim.world import (
 )
 
 SUBSTEPS = round(CONTROL_DT / TIMESTEP)
-TRAVERSED_X = 0.25  # m, past the beams
-UPRIGHT = math.radians(5.0)  # beams back within 5 degrees
-STUCK_WINDOW = 2.0  # s
-STUCK_ADVANCE = 0.005  # m
 MAX_PENETRATION = 0.005  # m; deeper means the contact solver has failed
 MAX_SPEED = 50.0  # m/s or rad/s; faster means the integration has diverged
 CHECK_EVERY = 25  # ticks between end-of-run checks (0.05 s)
 HOOK_EVERY = 50  # ticks between progress/cancel hooks (0.1 s)
 MAX_REALTIME_LAG = 0.5  # s a realtime run may fall behind the wall clock before it re-anchors
-
-if abs(SUBSTEPS * TIMESTEP - CONTROL_DT) > 1e-12:
-    raise RuntimeError(f"control dt {CONTROL_DT} must be a whole multiple of timestep {TIMESTEP}")
-
-
-def versions() -> dict[str, str]:
-    def version(name: str) -> str:
-        try:
-            return metadata.version(name)
-        except metadata.PackageNotFoundError:
-            return "unknown"
-
-    return {
-        "beamsense": version("beamsense"),
-        "mujoco": mujoco.__version__,
-        "numpy": np.__version__,
-        "python": platform.python_version(),
-    }
 
 
 class _Recorder:
@@ -142,7 +126,7 @@ class _Loop:
         # strategies with a control start (force feedback) mark the "control" phase
         self._awaiting_control = hasattr(strategy, "control_start_t")
         self.sensor = ForceLog(config.sensing.rate_hz)
-        self.record_every = round(500.0 / config.record_hz)
+        self.record_every = round(CONTROL_RATE_HZ / config.record_hz)
         ticks = math.ceil(config.time_limit_s / CONTROL_DT)
         self.max_ticks = ticks
         self.recorder = _Recorder(ticks // self.record_every + 2)

@@ -38,12 +38,8 @@ import numpy as np
 
 from planner.params import GRAVITY, BeamParams, BodyParams
 from sim.config import RunConfig
+from sim.protocol import CONTROL_DT, FORCE_LIMIT, START_X, TIMESTEP, TORQUE_LIMIT
 
-TIMESTEP = 0.001  # s, physics
-CONTROL_DT = 0.002  # s, eq 7-8
-START_X = -0.13  # m: body front 2 cm short of the beams
-FORCE_LIMIT = 1.0  # N, |F_X|
-TORQUE_LIMIT = 0.1  # N m, |tau_roll|, |tau_pitch|
 IMPEDANCE = 0.9  # d of the contact's soft constraint (solimp dmin = dmax)
 
 # Servo gains (N/m, N s/m). X: explicit at the 2 ms tick (kv T / M = 0.4); a 1.5 N load lags

@@ -12,10 +12,10 @@ from typing import Any
 import numpy as np
 
 from planner.avoidance import AvoidancePlan
-from planner.params import BodyParams
+from planner.params import FORWARD_SPEED, BodyParams
+from sim.protocol import START_X
 from sim.sensing import Observation
-from sim.strategies.base import FORWARD_SPEED, Command, attitude_torques, gravity_torques
-from sim.world import START_X
+from sim.strategies.base import Command, attitude_torques, gravity_torques
 
 LEAD = 0.01  # m: reach the roll this far before the body could first touch a plate
 ROLL_BACK = 0.03  # m of travel over which it rolls back to level after passing

@@ -6,10 +6,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from planner.params import GRAVITY, BodyParams
+from planner.params import FORWARD_SPEED, GRAVITY, BodyParams
 from sim.sensing import Observation
-
-FORWARD_SPEED = 0.05  # v_X, m/s
 
 
 @dataclass(frozen=True)

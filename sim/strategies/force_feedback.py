@@ -46,11 +46,10 @@ import numpy as np
 
 from planner.contact import DEFAULT_RULE, ContactRule, contact_model
 from planner.estimation import Estimate, estimate
-from planner.params import BeamParams, BodyParams, Geometry
+from planner.params import FORWARD_SPEED, BeamParams, BodyParams, Geometry
 from sim.config import ControlConfig, RunConfig
 from sim.sensing import Observation, sensing_samples
 from sim.strategies.base import (
-    FORWARD_SPEED,
     PUSH,
     Command,
     attitude_torques,
@@ -79,8 +78,8 @@ def warm_caches() -> list[str]:
     cached_geometry_grid()
     held = ["geometry grid"]
     for pace in (None, plan_pace(ControlConfig())):
-        record = cached_critical_stiffness(pace=pace)
-        held.append(f"k0 = {record['numeric_n_m_per_rad']:.4f} N m/rad (pace {pace})")
+        k0 = cached_critical_stiffness(pace=pace)
+        held.append(f"k0 = {k0.numeric:.4f} N m/rad (pace {pace})")
     return held
 
 
@@ -218,10 +217,10 @@ class ForceFeedback:
 
         geometry = Geometry(body=self.body, beams=self.beams)
         try:
-            record = cached_critical_stiffness(geometry, pace=plan_pace(self.config.control))
+            k0 = cached_critical_stiffness(geometry, pace=plan_pace(self.config.control))
         except ValueError:
             return None
-        return float(record["numeric_n_m_per_rad"])
+        return k0.numeric
 
     def _external_load(self, obs: Observation) -> tuple[float, float, float]:
         """Modelled generalized external force on (X, roll, pitch): contact (eqs 3-4, k-hat)

@@ -15,7 +15,8 @@ from scipy.sparse.csgraph import dijkstra
 from planner.cache import cached_geometry_grid
 from planner.geometry import GridSpec, update_engagement
 from planner.landscape import build_landscape
-from planner.reference import FORWARD_SPEED, plan_reference
+from planner.params import FORWARD_SPEED
+from planner.reference import plan_reference
 from planner.search import (
     ROLL_MODE_THRESHOLD,
     astar,
