@@ -7,8 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from planner.avoidance import avoidance_plan
-from sim.reproduce import roll_floor_mj
+from planner.avoidance import avoidance_plan, roll_floor
 
 
 def test_avoid_traverses_both_without_contact_at_the_same_cost(avoid_runs):
@@ -39,7 +38,7 @@ def test_avoid_spends_little_more_than_the_floor_of_rolling_through(avoid_runs):
     """Its roll (with the reference's acceleration fed forward) tracks without overshoot, so the
     whole run costs within 15% of the CoM lift to the clearance roll plus starting the body."""
     run = avoid_runs["stiff"]
-    floor = roll_floor_mj()["total_mj"]
+    floor = 1e3 * roll_floor().total
     assert floor < run.energy.total_mj < 1.15 * floor
     plan = avoidance_plan()
     assert np.max(np.abs(run.series["roll_rad"])) < abs(plan.roll) + math.radians(0.5)

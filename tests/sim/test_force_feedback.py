@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
+from planner.avoidance import roll_floor
 from planner.contact import contact_model
 from planner.estimation import estimate
 from sim.config import BeamsConfig, ControlConfig, RunConfig
 from sim.probe import sensed_window
-from sim.reproduce import roll_floor_mj
 from sim.run import simulate
 from tests.sim.conftest import FLIMSY, STIFF, beams
 
@@ -95,7 +95,7 @@ def test_on_stiff_beams_the_beams_help_the_roll(ff_runs, avoid_runs):
     assert ff.energy.roll_mj < 0.8 * avoid.energy.roll_mj
     phases = ff.energy.by_phase_mj
     assert ff.energy.total_mj - phases["sensing_and_delay"] < avoid.energy.total_mj
-    floor = roll_floor_mj()["total_mj"]
+    floor = 1e3 * roll_floor().total
     assert ff.energy.total_mj > floor and avoid.energy.total_mj > floor
 
 
