@@ -13,12 +13,14 @@ import statistics
 import tempfile
 import time
 
+from planner.astar import astar
 from planner.cache import cached_geometry_grid
 from planner.critical import PAPER_PRINTED_K0, critical_stiffness
+from planner.dijkstra import build_csgraph, dijkstra_cost
 from planner.geometry import GridSpec
+from planner.graph import build_problem, start_node
 from planner.landscape import build_landscape
 from planner.params import Geometry
-from planner.search import astar, build_csgraph, build_problem, dijkstra_cost, start_node
 
 
 def timed(fn, *args, **kwargs):

@@ -18,22 +18,16 @@ Two values, side by side:
   (bisection safeguarded by secant steps).
 
 Beyond the paper, with a ``pace`` the crossing is taken on the damping-aware cost the
-force-feedback planner uses (:func:`planner.search.build_problem`): 0.0113 N m/rad, since pushing
-the beams over also pays their damping and rolling through does not. Force feedback classifies
+force-feedback planner uses (:func:`planner.graph.build_problem`): pushing the beams over also
+pays their damping and rolling through does not, so it comes lower. Force feedback classifies
 against the crossing of the cost it plans on, so its label and its mode agree.
 
 The paper prints k0 = 0.146 N m/rad; :data:`PAPER_PRINTED_K0` holds it for comparison only and
-nothing here computes with it. With the parameters of DESIGN section 2 neither value comes near it:
-the closed form gives 0.0119 N m/rad (H = 0.075 m) and the landscape 0.0185 N m/rad (bench/
-planner_speed.py). They differ in both barriers. Roll: on the landscape the barrier is the full
-CoM lift to the clearing roll on the 2 deg grid, h_c (1 - cos 34 deg) = 1.71 mm, i.e. 16.77 mJ,
-against the similar-triangle h_c (1 - d / (2 b)) = 1.38 mm (13.5 mJ). Pitch: the best pitch-mode
-path keeps the body level and its peak energy is at the target itself, X = 0.1 m, where both beams
-are still pressed under the body at 55.7 deg (they are released only once the body's slab section
-leaves their reach), against acos(H / L) = 61 deg in the closed form; the beams' own weight
-(1/2) m g L (cos theta - 1) lowers it a little further. Reaching 0.146 with the closed form would
-need H of about 0.148 m (a pitch barrier angle of about 17 deg), or a roll barrier twelve times
-higher; we found no reading of the paper's parameters that gives it.
+nothing here computes with it. The two barriers differ from the closed form's on the landscape:
+the roll barrier is the full CoM lift to the clearing roll on the grid rather than the
+similar-triangle lift, and the best pitch-mode path peaks at the target, where both beams are
+still pressed under the body below acos(H / L). docs/landscape.md explains the comparison;
+docs/results.md gives the values.
 """
 
 from __future__ import annotations
@@ -45,10 +39,11 @@ from typing import Any
 
 from scipy.optimize import brentq
 
+from planner.astar import astar
 from planner.geometry import GeometryGrid
+from planner.graph import ROLL_MODE_THRESHOLD, TARGET_X, build_problem
 from planner.landscape import build_landscape
 from planner.params import critical_stiffness_closed_form
-from planner.search import ROLL_MODE_THRESHOLD, TARGET_X, astar, build_problem
 
 PAPER_PRINTED_K0 = 0.146  # N m/rad, as printed in paper section 2.5; a comparison value only
 
@@ -79,7 +74,7 @@ class CriticalStiffness:
     roll_threshold: float
     start: tuple[float, float, float]  # (X m, alpha rad, beta rad)
     paper_printed: float = PAPER_PRINTED_K0
-    pace: tuple[float, float] | None = None  # the searches' pace (planner.search.build_problem)
+    pace: tuple[float, float] | None = None  # the searches' pace (planner.graph.build_problem)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -112,7 +107,7 @@ def mode_costs(
     pace: tuple[float, float] | None = None,
 ) -> ModeCosts:
     """Least pitch-mode and roll-mode planned costs at k1 = k2 = k (module docstring); with a
-    ``pace`` on the damping-aware cost of :func:`planner.search.build_problem`."""
+    ``pace`` on the damping-aware cost of :func:`planner.graph.build_problem`."""
     landscape = build_landscape(geometry_grid, k1=k, k2=k)
     x, alpha, beta = start
     plans = {}

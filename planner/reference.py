@@ -21,7 +21,7 @@ from scipy.ndimage import maximum_filter1d
 
 from planner.geometry import DEFAULT_GRID
 from planner.params import FORWARD_SPEED
-from planner.search import Plan
+from planner.plan import Plan
 
 # m of arc per rad: one grid step of either kind is one X step of arc
 DEFAULT_LENGTH_PER_RADIAN = DEFAULT_GRID.x_step / DEFAULT_GRID.alpha_step

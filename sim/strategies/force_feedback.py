@@ -9,7 +9,7 @@ Phases, measured from the first contact t_c:
    actually used is reported. The paper's fixed window is ``adaptive=False``. With Y assumed 0
    (``position_error="y_zero"``) the contact rule accepts a 5 mm gap for every beam. Then eq 5 gives k-hat (``planner.estimation``);
 3. until t_s = t_c + Delta_t (the sensorimotor delay): still pushing, as the paper's robot does;
-4. at t_s: the PE landscape with k-hat, A* from the current state (``planner.search``) and the
+4. at t_s: the PE landscape with k-hat, A* from the current state (``planner.astar``) and the
    reference q_d(t) at constant forward speed. With ``control.plan_damping`` (default) the edge
    costs add, to the rise in E, the beams' damping at the reference's pace and M v^2 per step
    back in X: on the quasi-static cost, near the critical stiffness, rolling in place, pushing
@@ -178,10 +178,10 @@ class ForceFeedback:
         return (k1, k2)
 
     def _plan(self, obs: Observation) -> None:
+        from planner.astar import plan_path
         from planner.cache import cached_geometry_grid
         from planner.landscape import build_landscape
         from planner.reference import plan_reference
-        from planner.search import plan_path
 
         t0 = time.perf_counter()
         k1, k2 = self._stiffness_hat()

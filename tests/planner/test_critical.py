@@ -7,10 +7,10 @@ import math
 import pytest
 
 import planner.critical as critical_module
+from planner.astar import plan_path
 from planner.critical import PAPER_PRINTED_K0, critical_stiffness, mode_costs
 from planner.landscape import build_landscape
 from planner.params import GRAVITY, critical_stiffness_closed_form
-from planner.search import plan_path
 from tests.planner.grids import GEO
 
 

@@ -104,8 +104,8 @@ def test_rate_limited_rejects_bad_bounds():
 def test_a_small_turn_that_ends_the_path_is_kept():
     """In-place runs under ``min_turn_in_place`` fold into the next X step; the last one has
     none, and folding it away left the body pitched 2 deg for the rest of the run."""
+    from planner.plan import Plan
     from planner.reference import plan_reference
-    from planner.search import Plan
 
     states = np.array([[0.096, 0.0, -0.035], [0.098, 0.0, -0.035], [0.1, 0.0, -0.035]])
     states = np.vstack([states, [0.1, 0.0, 0.0]])

@@ -12,20 +12,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.sparse.csgraph import dijkstra
 
+from planner.astar import astar, plan_path
 from planner.cache import cached_geometry_grid
+from planner.dijkstra import build_csgraph, dijkstra_cost
 from planner.geometry import GridSpec, update_engagement
+from planner.graph import ROLL_MODE_THRESHOLD, build_problem, start_node
 from planner.landscape import build_landscape
 from planner.params import FORWARD_SPEED
 from planner.reference import plan_reference
-from planner.search import (
-    ROLL_MODE_THRESHOLD,
-    astar,
-    build_csgraph,
-    build_problem,
-    dijkstra_cost,
-    plan_path,
-    start_node,
-)
 from tests.planner.grids import COARSE, GEO
 
 PACE = (0.05, math.radians(30.0))  # the force-feedback reference: v_X, turn rate

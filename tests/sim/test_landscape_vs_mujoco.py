@@ -7,10 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from planner.astar import plan_path
 from planner.cache import cached_geometry_grid
 from planner.geometry import beam_angles_along_path
 from planner.landscape import build_landscape
-from planner.search import plan_path
 from sim.probe import beam_angles_along
 
 

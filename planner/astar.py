@@ -1,0 +1,256 @@
+"""A* on the search graph (paper section 2.6; docs/landscape.md), exact with the admissible
+heuristic of ``planner.graph``.
+
+The search (:func:`search`) is A* organised as a bucketed, vectorised label-correcting search: the
+open set is kept in buckets of width ``delta`` in f = g + h, and the whole lowest bucket is
+expanded at once with numpy (a node improved again is re-expanded, so order inside a bucket does not
+matter). It stops once the best target cost found is <= the lowest f still open, which with an
+admissible h makes the result exactly optimal: A*'s cost equals Dijkstra's on the same graph
+(``planner.dijkstra``), the test suite checks it.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import time
+
+import numpy as np
+
+from planner.graph import (
+    ROLL_MODE_THRESHOLD,
+    TARGET_X,
+    Mode,
+    SearchProblem,
+    build_problem,
+    start_node,
+)
+from planner.landscape import Landscape, flag_bits
+from planner.plan import Plan, path_mode
+
+DEFAULT_DELTA = 2e-5  # J, A* bucket width in f
+DEFAULT_MIN_BATCH = 256  # nodes expanded together at least (when the open set has them)
+DEFAULT_TOLERANCE = 1e-10  # J, A* stops when no open f is below best - tolerance
+_G_LEVELS = 1 << 29  # g buckets in the tie-break (deeper first)
+_STEP_SPAN = 1 << 10  # grid-step part of the tie-break
+
+
+class _OpenSet:
+    """A* open set: buckets of width ``delta`` in f (a heap of bucket numbers), and inside the
+    lowest bucket the entries with the smallest tie-break key go first.
+
+    The tie-break orders nodes of (almost) equal f: larger g first, then fewer grid steps to the
+    target, so a plateau of equal f is crossed towards the target instead of being flooded.
+    Entries are (node, g, f, tie) arrays; each bucket keeps its least f.
+    """
+
+    def __init__(self, delta: float) -> None:
+        self.delta = delta
+        self.parts: dict[int, list[tuple[np.ndarray, ...]]] = {}
+        self.min_f: dict[int, float] = {}
+        self.heap: list[int] = []
+
+    def __bool__(self) -> bool:
+        return bool(self.heap)
+
+    def _add(self, b: int, part: tuple[np.ndarray, ...]) -> None:
+        fmin = float(part[2].min())
+        if b not in self.parts:
+            self.parts[b] = []
+            self.min_f[b] = fmin
+            heapq.heappush(self.heap, b)
+        else:
+            self.min_f[b] = min(self.min_f[b], fmin)
+        self.parts[b].append(part)
+
+    def push(self, nodes: np.ndarray, g: np.ndarray, f: np.ndarray, tie: np.ndarray) -> None:
+        b = np.floor(f / self.delta).astype(np.int64)
+        lo, hi = int(b.min()), int(b.max())
+        if lo == hi:
+            self._add(lo, (nodes, g, f, tie))
+            return
+        order = np.argsort(b, kind="stable")
+        b, nodes, g, f, tie = b[order], nodes[order], g[order], f[order], tie[order]
+        cuts = np.flatnonzero(np.diff(b)) + 1
+        for i, j in zip([0, *cuts.tolist()], [*cuts.tolist(), len(b)], strict=True):
+            self._add(int(b[i]), (nodes[i:j], g[i:j], f[i:j], tie[i:j]))
+
+    def lowest_f(self) -> float:
+        """A lower bound of every open f (exact up to stale entries, which only raise it)."""
+        return self.min_f[self.heap[0]]
+
+    def pop(self, min_batch: int, g_now: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Up to ``min_batch`` live entries of the lowest bucket, smallest tie-break first (the
+        whole bucket, and the next ones, while it holds fewer)."""
+        out_n, out_g = [], []
+        size = 0
+        while self.heap and size < min_batch:
+            b = self.heap[0]
+            parts = self.parts[b]
+            cat = [np.concatenate([p[i] for p in parts]) for i in range(4)]
+            live = g_now[cat[0]] == cat[1]  # drop entries superseded by a better g
+            nodes, g, f, tie = (a[live] for a in cat)
+            want = min_batch - size
+            if len(nodes) > want:
+                sel = np.argpartition(tie, want - 1)[:want]
+                rest = np.ones(len(nodes), bool)
+                rest[sel] = False
+                self.parts[b] = [(nodes[rest], g[rest], f[rest], tie[rest])]
+                self.min_f[b] = float(f[rest].min())
+                nodes, g = nodes[sel], g[sel]
+            else:
+                heapq.heappop(self.heap)
+                del self.parts[b], self.min_f[b]
+            out_n.append(nodes)
+            out_g.append(g)
+            size += len(nodes)
+        return np.concatenate(out_n), np.concatenate(out_g)
+
+
+def _tie(problem: SearchProblem, nodes: np.ndarray, g: np.ndarray, delta: float) -> np.ndarray:
+    """Tie-break key among equal f: larger g first, then fewer grid steps to the target."""
+    gb = np.clip(np.floor(g / delta), 0, _G_LEVELS - 1).astype(np.int64)
+    steps = np.minimum(problem.target_steps(nodes), _STEP_SPAN - 1)
+    return (_G_LEVELS - 1 - gb) * _STEP_SPAN + steps
+
+
+def search(
+    problem: SearchProblem,
+    *,
+    start: int,
+    delta: float = DEFAULT_DELTA,
+    min_batch: int = DEFAULT_MIN_BATCH,
+    tolerance: float = DEFAULT_TOLERANCE,
+) -> tuple[float, np.ndarray, int]:
+    """A* from node ``start`` to the nearest target node (module docstring).
+
+    Returns (cost J, path nodes (n,) from start to target, node expansions). The open set is kept
+    in buckets of width ``delta`` J in f = g + h, ties broken towards the target; each step expands
+    the lowest buckets together until they hold ``min_batch`` entries. The search stops when every
+    open f is >= best - ``tolerance``, so the cost is optimal to within ``tolerance`` J (1e-10 J by
+    default, far below float noise in the landscape). Raises if no target is reachable.
+    """
+    if not (math.isfinite(delta) and delta > 0):
+        raise ValueError(f"delta must be a positive bucket width in J, got {delta!r}")
+    if min_batch < 1:
+        raise ValueError(f"min_batch must be >= 1, got {min_batch!r}")
+    if not (math.isfinite(tolerance) and tolerance >= 0):
+        raise ValueError(f"tolerance must be >= 0 J, got {tolerance!r}")
+    n = problem.n_nodes
+    g = np.full(n, np.inf)
+    parent = np.empty(n, np.int64)
+    g[start] = 0.0
+    parent[start] = -1
+    first = np.array([start])
+    h0 = problem.heuristic(first)
+    if not np.isfinite(h0[0]):
+        raise ValueError(f"no path from node {start} to the target: it lies outside its component")
+    best, best_node = (0.0, start) if problem.is_target(first)[0] else (np.inf, -1)
+    open_set = _OpenSet(delta)
+    open_set.push(first, np.zeros(1), h0, _tie(problem, first, np.zeros(1), delta))
+    expanded = 0
+    while open_set:
+        if open_set.lowest_f() >= best - tolerance:  # nothing open can beat ``best``
+            break
+        nodes, _ = open_set.pop(min_batch, g)
+        nodes = np.unique(nodes)
+        if nodes.size == 0:
+            continue
+        expanded += nodes.size
+        pos, heads, costs = problem.successors(nodes)
+        ng = g[nodes][pos] + costs
+        better = ng < g[heads]
+        heads, ng, tails = heads[better], ng[better], nodes[pos[better]]
+        if heads.size == 0:
+            continue
+        np.minimum.at(g, heads, ng)
+        win = ng == g[heads]
+        heads, ng, tails = heads[win], ng[win], tails[win]
+        heads, first_idx = np.unique(heads, return_index=True)
+        ng, tails = ng[first_idx], tails[first_idx]
+        parent[heads] = tails
+        is_t = problem.is_target(heads)
+        if is_t.any():
+            i = int(np.argmin(np.where(is_t, ng, np.inf)))
+            if ng[i] < best:
+                best, best_node = float(ng[i]), int(heads[i])
+        f = ng + problem.heuristic(heads)
+        keep = f < best - tolerance  # f bounds any path through the node from below
+        if keep.any():
+            heads = heads[keep]
+            open_set.push(heads, ng[keep], f[keep], _tie(problem, heads, ng[keep], delta))
+    if not math.isfinite(best):
+        raise ValueError(f"no path from node {start} to the target")
+    path = [best_node]
+    while parent[path[-1]] >= 0:
+        path.append(int(parent[path[-1]]))
+    return best, np.array(path[::-1], np.int64), expanded
+
+
+def _make_plan(
+    problem: SearchProblem, *, cost: float, path: np.ndarray, expanded: int, solve_s: float
+) -> Plan:
+    grid = problem.landscape.grid
+    idx, flags = problem.unravel(path)
+    states = np.stack([grid.x[idx[:, 0]], grid.alpha[idx[:, 1]], grid.beta[idx[:, 2]]], axis=-1)
+    engaged = flag_bits(flags)
+    peak = float(np.max(np.abs(states[:, 1])))
+    edge, damping = problem.edge_cost(path[:-1], path[1:])
+    return Plan(
+        states=states,
+        engaged=engaged,
+        energy=problem.energy[path],
+        cost=cost,
+        mode=path_mode(states[:, 1], roll_threshold=problem.roll_threshold),
+        peak_roll=peak,
+        roll_threshold=problem.roll_threshold,
+        constraint=problem.mode,
+        k1=problem.landscape.k1,
+        k2=problem.landscape.k2,
+        expanded=expanded,
+        solve_s=solve_s,
+        heuristic_s=problem.heuristic_s,
+        edge_cost=edge,
+        dissipation=float(damping.sum()),
+    )
+
+
+def astar(
+    problem: SearchProblem,
+    *,
+    x: float,
+    alpha: float,
+    beta: float,
+    engaged: tuple[bool, bool] | None = None,
+    delta: float = DEFAULT_DELTA,
+    min_batch: int = DEFAULT_MIN_BATCH,
+    tolerance: float = DEFAULT_TOLERANCE,
+) -> Plan:
+    """The least-cost :class:`Plan` from the start state (see :func:`start_node`) to the target."""
+    t0 = time.perf_counter()
+    start = start_node(problem, x=x, alpha=alpha, beta=beta, engaged=engaged)
+    cost, path, expanded = search(
+        problem, start=start, delta=delta, min_batch=min_batch, tolerance=tolerance
+    )
+    return _make_plan(
+        problem, cost=cost, path=path, expanded=expanded, solve_s=time.perf_counter() - t0
+    )
+
+
+def plan_path(
+    landscape: Landscape,
+    *,
+    x: float,
+    alpha: float,
+    beta: float,
+    engaged: tuple[bool, bool] | None = None,
+    mode: Mode | None = None,
+    roll_threshold: float = ROLL_MODE_THRESHOLD,
+    target_x: float = TARGET_X,
+    pace: tuple[float, float] | None = None,
+) -> Plan:
+    """:func:`build_problem` then :func:`astar`: plan on a landscape from one start state."""
+    problem = build_problem(
+        landscape, mode=mode, roll_threshold=roll_threshold, target_x=target_x, pace=pace
+    )
+    return astar(problem, x=x, alpha=alpha, beta=beta, engaged=engaged)

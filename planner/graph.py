@@ -1,0 +1,286 @@
+"""The search graph on the PE landscape (paper section 2.6; docs/landscape.md).
+
+A vertex is a grid state (X, alpha, beta) with the two beams' engagement flags (and, for a
+roll-mode search, a third flag "has rolled past the threshold"). Each vertex has up to six
+directed edges, to (X +- dX, alpha, beta), (X, alpha +- dalpha, beta), (X, alpha, beta +- dbeta);
+the flags of the head follow from the tail's flags and the head state
+(``engaged' = cut or (engaged and in_reach)``, ``planner.geometry``). An edge costs the rise in
+eq 6, max(0, E(head) - E(tail)) (zero for a fall: no energy recovered). The target is X = 0.1 m,
+alpha = beta = 0 with any flags. Beyond the paper, a problem given the reference's ``pace`` also
+charges the beams' damping while the body pushes them forward and the restarts a back-off needs
+(:func:`build_problem`).
+
+Node numbering: ``node = flags * n_cells + cell`` with ``cell = (ix * nA + ia) * nB + ib``.
+
+The heuristic (admissible and consistent, so A* is exact). Any path's cost is at least the highest
+energy it must climb to, minus where it starts. Relax the flags per grid cell to the lowest energy
+any feasible engagement allows (a beam must be engaged where it cuts the body and cannot be where it
+is out of reach), take the block minimum over 2 x 2 x 2 cells, and compute on that coarse, undirected
+grid the minimax level B (the lowest "pass" any path to the target must cross) through a minimum
+spanning tree (``planner.heuristic``). Then h = max(0, B - E, E_target - E). Both terms are
+consistent, so is their max.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from planner.heuristic import coarse_index, relaxed_bounds, relaxed_energy, roll_entry_bounds
+from planner.landscape import N_FLAGS, Landscape, flag_index
+
+TARGET_X = 0.1  # m, paper section 2.6
+ROLL_MODE_THRESHOLD = math.radians(30.0)  # a path is roll mode if its peak |alpha| reaches this
+ROLL_FLAG = 4  # third flag bit of a roll-mode search: the path has reached the roll threshold
+Mode = Literal["pitch", "roll"]
+_SLACK = 1e-12  # J, keeps h below the true cost despite rounding
+
+
+@dataclass(frozen=True, eq=False)
+class SearchProblem:
+    """The directed graph of one landscape under an optional mode constraint.
+
+    ``mode=None``: unconstrained. ``"pitch"``: states with |alpha| >= roll_threshold removed.
+    ``"roll"``: a flag records whether |alpha| >= roll_threshold has been reached, and only target
+    nodes carrying it count. Arrays: ``energy`` (n_flags * n_cells,) J per node; ``set_bits``,
+    ``keep_bits`` (n_cells,) uint8 (head flags = set | (tail flags & keep)); ``allowed``
+    (n_cells,) bool; ``bounds`` (n_flags, n_blocks) J the minimax level per flag set and coarse
+    block (``planner.heuristic``), ``coarse`` (n_cells,) the block of each cell.
+    """
+
+    landscape: Landscape
+    mode: Mode | None
+    roll_threshold: float
+    shape: tuple[int, int, int]
+    n_flags: int
+    energy: np.ndarray
+    set_bits: np.ndarray
+    keep_bits: np.ndarray
+    allowed: np.ndarray
+    target_cell: int
+    target_flags: int  # bits a target node must carry
+    target_energy: float  # lowest energy of any feasible target node, J
+    coarse: np.ndarray
+    bounds: np.ndarray
+    heuristic_s: float
+    # Beam damping at the reference's pace (None: the paper's cost, the rise in E alone):
+    # theta (2, n_cells) rad of an engaged beam per cell; damping_weight (3,) J/rad^2 per grid
+    # step along X, alpha, beta, c / (duration of one step).
+    theta: np.ndarray | None = None
+    damping_weight: np.ndarray | None = None
+    backoff_cost: float = 0.0  # J per step back in X (with a pace: M v^2, two restarts)
+
+    @property
+    def n_cells(self) -> int:
+        return self.shape[0] * self.shape[1] * self.shape[2]
+
+    @property
+    def n_nodes(self) -> int:
+        return self.n_flags * self.n_cells
+
+    def is_target(self, nodes: np.ndarray) -> np.ndarray:
+        cells, flags = nodes % self.n_cells, nodes // self.n_cells
+        return (cells == self.target_cell) & ((flags & self.target_flags) == self.target_flags)
+
+    def target_nodes(self) -> np.ndarray:
+        nodes = self.target_cell + self.n_cells * np.arange(self.n_flags)
+        return nodes[self.is_target(nodes)]
+
+    def heuristic(self, nodes: np.ndarray) -> np.ndarray:
+        """h(node) <= cost-to-target, consistent (``planner.heuristic``). nodes: (n,) -> (n,) J."""
+        e = self.energy[nodes]
+        b = self.bounds[nodes // self.n_cells, self.coarse[nodes % self.n_cells]]
+        return np.maximum(np.maximum(b - e - _SLACK, self.target_energy - e - _SLACK), 0.0)
+
+    def target_steps(self, nodes: np.ndarray) -> np.ndarray:
+        """(n,) grid steps (L1) from each node's state to the target state (a tie-breaker)."""
+        _, na, nb = self.shape
+        cells = nodes % self.n_cells
+        ix, rem = np.divmod(cells, na * nb)
+        ia, ib = np.divmod(rem, nb)
+        tx, rem = divmod(self.target_cell, na * nb)
+        ta, tb = divmod(rem, nb)
+        return np.abs(ix - tx) + np.abs(ia - ta) + np.abs(ib - tb)
+
+    def unravel(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """nodes (n,) -> grid indices (n, 3) and flags (n,)."""
+        cells, flags = nodes % self.n_cells, nodes // self.n_cells
+        return np.stack(np.unravel_index(cells, self.shape), axis=-1), flags
+
+    def successors(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """All out-edges of ``nodes`` (n,): (tail position in ``nodes``, head node, cost J)."""
+        nx, na, nb = self.shape
+        cells, flags = nodes % self.n_cells, nodes // self.n_cells
+        ix, rem = np.divmod(cells, na * nb)
+        ia, ib = np.divmod(rem, nb)
+        pos = np.arange(len(nodes))
+        tails, heads, costs = [], [], []
+        for axis, (stride, coord, size) in enumerate(
+            ((na * nb, ix, nx), (nb, ia, na), (1, ib, nb))
+        ):
+            for step in (1, -1):
+                ok = coord < size - 1 if step > 0 else coord > 0
+                head_cell = cells[ok] + step * stride
+                keep = self.allowed[head_cell]
+                head_cell = head_cell[keep]
+                src = pos[ok][keep]
+                hf = self.set_bits[head_cell] | (flags[src] & self.keep_bits[head_cell])
+                head = hf.astype(np.int64) * self.n_cells + head_cell
+                tails.append(src)
+                heads.append(head)
+                costs.append(self._costs(nodes[src], head, axis, axis == 0 and step < 0)[0])
+        return np.concatenate(tails), np.concatenate(heads), np.concatenate(costs)
+
+    def _pushed_sq(self, tails: np.ndarray, heads: np.ndarray) -> np.ndarray:
+        """sum over beams of max(0, theta(head) - theta(tail))^2: how far the body pushes the
+        beams forward on each edge (a beam that is not engaged stands upright, theta = 0)."""
+        assert self.theta is not None
+        out = np.zeros(len(tails))
+        for i in range(2):
+            th = [
+                np.where((n // self.n_cells) & (1 << i), self.theta[i, n % self.n_cells], 0.0)
+                for n in (tails, heads)
+            ]
+            out += np.square(np.maximum(th[1] - th[0], 0.0))
+        return out
+
+    def edge_cost(self, tails: np.ndarray, heads: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(cost, damping part) J of the edges tails -> heads (neighbouring nodes)."""
+        _, na, nb = self.shape
+        step = heads % self.n_cells - tails % self.n_cells
+        axis = np.where(np.abs(step) == na * nb, 0, np.where(np.abs(step) == nb, 1, 2))
+        return self._costs(tails, heads, axis, step == -na * nb)
+
+    def _costs(
+        self, tails: np.ndarray, heads: np.ndarray, axis: Any, backward: Any
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(cost, damping part) J of edges along grid ``axis`` (0 X, 1 alpha, 2 beta; per edge
+        or one for all), ``backward`` where the edge steps back in X."""
+        rise = np.maximum(self.energy[heads] - self.energy[tails], 0.0)
+        if self.damping_weight is None:
+            return rise, np.zeros(len(tails))
+        damping = self.damping_weight[axis] * self._pushed_sq(tails, heads)
+        return rise + damping + np.where(backward, self.backoff_cost, 0.0), damping
+
+
+def build_problem(
+    landscape: Landscape,
+    *,
+    mode: Mode | None = None,
+    roll_threshold: float = ROLL_MODE_THRESHOLD,
+    target_x: float = TARGET_X,
+    pace: tuple[float, float] | None = None,
+) -> SearchProblem:
+    """The search graph and heuristic for ``landscape`` (module docstring); target (target_x, 0, 0).
+
+    ``pace`` = (speed m/s, turn rate rad/s) of the reference that will track the path: each edge
+    then also costs the beams' damping the body works against while it pushes them forward,
+    c (Delta theta)^2 / Delta t per beam with Delta t the step's duration at that pace (the
+    damper's power c omega^2 over the step), and each step back in X costs M v^2. That is the
+    price of the two restarts (back, then forward again) a back-off needs, charged per grid step
+    because the graph has no velocity in its state: a one-step back-off pays what it costs, a
+    longer one far more (75 mJ for 60 mm on the 2 mm grid), so back-offs are in effect ruled out.
+    That is deliberate: on the quasi-static landscape a back-off is free, and A* took 60 mm
+    detours that tied with rolling in place and cost ~10 mJ more when tracked. None: the paper's
+    cost, the rise in E alone. The heuristic stays admissible (it bounds the rises; the rest
+    only adds)."""
+    if mode not in (None, "pitch", "roll"):
+        raise ValueError(f"mode must be None, 'pitch' or 'roll', got {mode!r}")
+    if not 0 < roll_threshold <= math.pi / 2:
+        raise ValueError(f"roll_threshold must be in (0, pi/2] rad, got {roll_threshold!r}")
+    grid, geo = landscape.grid, landscape.geometry_grid
+    target = grid.index(x=target_x, alpha=0.0, beta=0.0)
+    shape = grid.shape
+    n_cells = shape[0] * shape[1] * shape[2]
+    beyond = np.broadcast_to((np.abs(grid.alpha) >= roll_threshold - 1e-12)[None, :, None], shape)
+    allowed = np.ones(shape, bool)
+    if mode == "pitch":
+        allowed = ~beyond
+        if not allowed[target]:
+            raise ValueError(
+                f"the target is outside the pitch-mode states (|alpha| < {roll_threshold!r})"
+            )
+    cut_bits = (geo.cut[0].astype(np.uint8) | (geo.cut[1].astype(np.uint8) << 1)).ravel()
+    keep_bits = (geo.in_reach[0].astype(np.uint8) | (geo.in_reach[1].astype(np.uint8) << 1)).ravel()
+    n_flags, set_bits, keep = N_FLAGS, cut_bits, keep_bits
+    energy = landscape.energy.reshape(N_FLAGS, n_cells)
+    target_flags = 0
+    if mode == "roll":
+        n_flags = 2 * N_FLAGS
+        set_bits = cut_bits | (beyond.ravel().astype(np.uint8) * ROLL_FLAG)
+        keep = keep_bits | ROLL_FLAG
+        energy = np.concatenate([energy, energy])
+        target_flags = ROLL_FLAG
+
+    t0 = time.perf_counter()
+    target_cell = int(np.ravel_multi_index(target, shape))
+    relaxed = relaxed_bounds(landscape, allowed=allowed, target_cell=target_cell)
+    bounds = np.repeat(relaxed[None], N_FLAGS, axis=0)
+    if mode == "roll":
+        entry = roll_entry_bounds(landscape, allowed=allowed, region=beyond, bounds=relaxed)
+        bounds = np.concatenate([np.repeat(np.maximum(relaxed, entry)[None], N_FLAGS, 0), bounds])
+    heuristic_s = time.perf_counter() - t0
+    theta = damping_weight = None
+    if pace is not None:
+        speed, turn_rate = (float(v) for v in pace)
+        if not (math.isfinite(speed) and speed > 0 and math.isfinite(turn_rate) and turn_rate > 0):
+            raise ValueError(f"pace must be (speed > 0, turn rate > 0), got {pace!r}")
+        c = landscape.geometry.beams.damping
+        durations = np.array(
+            [grid.x_step / speed, grid.alpha_step / turn_rate, grid.beta_step / turn_rate]
+        )
+        damping_weight = c / durations
+        theta = geo.theta_push.reshape(2, n_cells)
+        backoff_cost = landscape.geometry.body.mass * speed**2
+    else:
+        backoff_cost = 0.0
+    return SearchProblem(
+        landscape=landscape,
+        mode=mode,
+        roll_threshold=float(roll_threshold),
+        shape=shape,
+        n_flags=n_flags,
+        energy=energy.ravel(),
+        set_bits=set_bits,
+        keep_bits=keep,
+        allowed=allowed.ravel(),
+        target_cell=target_cell,
+        target_flags=target_flags,
+        target_energy=float(relaxed_energy(landscape, allowed=allowed).ravel()[target_cell]),
+        coarse=coarse_index(shape),
+        bounds=bounds,
+        heuristic_s=heuristic_s,
+        theta=theta,
+        damping_weight=damping_weight,
+        backoff_cost=backoff_cost,
+    )
+
+
+def start_node(
+    problem: SearchProblem,
+    *,
+    x: float,
+    alpha: float,
+    beta: float,
+    engaged: tuple[bool, bool] | None = None,
+) -> int:
+    """The node of a start state, snapped to the nearest grid state.
+
+    ``engaged`` None means "engaged where the upright plate cuts the body". Whatever is passed,
+    the flags are updated by the state itself as on arrival (a cutting beam is engaged, a beam out
+    of reach is not), and a roll-mode search's roll flag is set if |alpha| already reaches it.
+    """
+    ix, ia, ib = problem.landscape.grid.index(x=x, alpha=alpha, beta=beta)
+    cell = (ix * problem.shape[1] + ia) * problem.shape[2] + ib
+    if not problem.allowed[cell]:
+        raise ValueError(
+            f"start (x={x!r}, alpha={alpha!r}, beta={beta!r}) is outside the {problem.mode} "
+            f"states (|alpha| < {problem.roll_threshold!r})"
+        )
+    given = 0 if engaged is None else flag_index(engaged)
+    flags = int(problem.set_bits[cell]) | (given & int(problem.keep_bits[cell]))
+    return flags * problem.n_cells + cell
