@@ -16,10 +16,11 @@ from __future__ import annotations
 
 import math
 import statistics
+from typing import Any
 
 import numpy as np
 
-from planner.contact import contact_model, touching_deflection
+from planner.contact import PositionError, contact_model, touching_deflection
 from planner.estimation import Estimate, estimate
 from planner.params import BodyParams
 
@@ -108,7 +109,7 @@ def synthetic_data(
     seed: int,
     lateral_amplitude: float = 2e-3,
     lateral_frequency: float = 2.0,
-    position_error: str = "none",
+    position_error: PositionError = "none",
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(A, b, F_sensed) of the body pushing into the beams for ``sensing_time`` s at 40 Hz.
 
@@ -136,14 +137,18 @@ def synthetic_data(
     omega = np.gradient(theta, 1 / RATE_HZ, axis=0)
     truth = contact_model(pose, theta, omega)
     F = truth.force(np.array(k_true)) + rng.normal(0.0, noise, (n, 3))
-    model = contact_model(pose, theta, omega, position_error=position_error)  # type: ignore
+    model = contact_model(pose, theta, omega, position_error=position_error)
     return model.A, model.b, F
 
 
 def synthetic_section() -> list[dict[str, float]]:
     print("== synthetic data (contact model + noise)")
-    y_zero = dict(lateral_amplitude=3e-3, lateral_frequency=6.0, position_error="y_zero")
-    cases = [  # (label, sensing time s, k_true, noise N, other options)
+    y_zero: dict[str, Any] = dict(
+        lateral_amplitude=3e-3, lateral_frequency=6.0, position_error="y_zero"
+    )
+    cases: list[
+        tuple[str, float, tuple[float, float], float, dict[str, Any]]
+    ] = [  # (label, sensing time s, k_true, noise N, other options)
         ("clean", 0.1, (0.5, 0.5), 0.0, {}),
         ("noisy", 0.1, (0.5, 0.5), 0.02, {}),
         ("noisy", 0.2, (0.2, 1.5), 0.02, {}),
@@ -176,7 +181,7 @@ def mujoco_section() -> list[dict[str, float]]:
 
     print("\nMuJoCo: forces sensed in the simulation, k = (0.5, 0.5)")
     rows = []
-    cases = (
+    cases: tuple[tuple[str, OscillationConfig, PositionError], ...] = (
         ("no oscillation, T_s = 0.1 s", OscillationConfig(), "none"),
         ("A = 2 mm, f = 4 Hz + vertical", OscillationConfig(2.0, 4.0, True), "none"),
         ("y_zero, A = 3 mm, f = 6 Hz", OscillationConfig(3.0, 6.0, True), "y_zero"),

@@ -1,4 +1,4 @@
-"""Planner speed figures (issue 3), side by side with their goals, in one run.
+"""Planner speed figures, side by side with their goals, in one run.
 
 Prints: cold geometry build of the full grid (goal < 10 s), cached load (< 0.5 s), eq 6 for a new
 (k1, k2) (< 50 ms), A* time and expansions against scipy's Dijkstra on the same graph (goal: A*

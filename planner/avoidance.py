@@ -1,4 +1,4 @@
-"""Obstacle avoidance from geometry alone (paper section 2.3, DESIGN section 3 ``avoid``).
+"""Obstacle avoidance from geometry alone (paper section 2.3; docs/strategies.md ``avoid``).
 
 The body, level in pitch, rolls until it passes through the gap between the beams' inner edges
 (Y = +-d/2) without touching either upright plate, holds that roll while passing and rolls back.

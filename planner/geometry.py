@@ -1,7 +1,7 @@
-"""Beam deflection and CoM height over the (X, alpha, beta) grid (paper section 2.5, DESIGN section 5).
+"""Beam deflection and CoM height over the (X, alpha, beta) grid (paper section 2.5; docs/landscape.md).
 
 The landscape of eq 6 needs, per state, theta_1, theta_2 and Z_CoM. Z_CoM = H_o - h_c cos(alpha)
-cos(beta) is closed form. The beam angles need care (DESIGN section 5): a beam is either *engaged*
+cos(beta) is closed form. The beam angles need care (docs/landscape.md): a beam is either *engaged*
 (pushed ahead of the body) or upright, and which one depends on the path, not on the state alone.
 This module computes, per state and beam, the three k-independent quantities the engagement model
 needs:
@@ -183,7 +183,7 @@ class GeometryGrid:
 
 
 def com_height(body: BodyParams, *, alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
-    """Z_CoM = H_o - h_c cos(alpha) cos(beta) (DESIGN section 2); broadcasts alpha and beta."""
+    """Z_CoM = H_o - h_c cos(alpha) cos(beta) (docs/model.md); broadcasts alpha and beta."""
     return body.centre_height - body.com_offset * np.cos(alpha) * np.cos(beta)
 
 
@@ -295,8 +295,8 @@ def beam_contact_states(
         best = val[..., :-1].max(axis=-1)
         in_v = inside[..., :-1]
         any_in = in_v.any(axis=-1)
-        front = (in_v & (px[..., :-1] >= -half_h)).any(axis=-1)
-        behind = (in_v & (px[..., :-1] <= half_h)).any(axis=-1)
+        front = np.asarray((in_v & (px[..., :-1] >= -half_h)).any(axis=-1))
+        behind = np.asarray((in_v & (px[..., :-1] <= half_h)).any(axis=-1))
         # where the boundary crosses the reach circle (sparse): interpolate between the vertices
         i, j, k = np.nonzero(inside[..., :-1] != inside[..., 1:])
         x0, z0 = px[i, j, k].astype(float), pz[i, j, k].astype(float)
@@ -356,7 +356,7 @@ def build_geometry_grid(
 
 
 def update_engagement(engaged: np.ndarray, *, cut: np.ndarray, in_reach: np.ndarray) -> np.ndarray:
-    """engaged' = cut(new) or (engaged and in_reach(new)), elementwise (DESIGN section 5)."""
+    """engaged' = cut(new) or (engaged and in_reach(new)), elementwise (docs/landscape.md)."""
     return np.logical_or(cut, np.logical_and(engaged, in_reach))
 
 

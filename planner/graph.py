@@ -102,8 +102,8 @@ class SearchProblem:
         cells = nodes % self.n_cells
         ix, rem = np.divmod(cells, na * nb)
         ia, ib = np.divmod(rem, nb)
-        tx, rem = divmod(self.target_cell, na * nb)
-        ta, tb = divmod(rem, nb)
+        tx, t_rem = divmod(self.target_cell, na * nb)
+        ta, tb = divmod(t_rem, nb)
         return np.abs(ix - tx) + np.abs(ia - ta) + np.abs(ib - tb)
 
     def unravel(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -1,4 +1,4 @@
-"""Physical parameters of the robot and the beams (paper section 2.1, DESIGN section 2), SI units.
+"""Physical parameters of the robot and the beams (paper section 2.1; docs/model.md), SI units.
 
 Frozen dataclasses shared by the simulation (``sim``) and the models (``planner``), so both speak of
 one robot. Stiffness is a per-run quantity and lives in :class:`BeamParams`; the *geometry* (what the

@@ -52,7 +52,7 @@ class Plan:
         return np.maximum(np.diff(self.energy), 0.0)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-able: the result JSON's ``plan`` (DESIGN section 6), angles in degrees."""
+        """JSON-able: the result JSON's ``plan`` (docs/api.md), angles in degrees."""
         return {
             "predicted_cost_mj": self.cost_mj,
             "predicted_dissipation_mj": 1e3 * self.dissipation,

@@ -1,6 +1,6 @@
 """Run configuration: one frozen dataclass tree shared by the CLI, the service, sweeps and studies.
 
-The JSON shape (DESIGN section 6) maps 1:1 onto these dataclasses; every field is optional and
+The JSON shape (docs/api.md) maps 1:1 onto these dataclasses; every field is optional and
 defaults to the paper's value. ``BOUNDS`` is the single table of numeric bounds: the CLI validates
 with it here and the API's pydantic schemas are generated from it, so the two cannot drift.
 """

@@ -1,5 +1,5 @@
 """Hold the simulated body at given poses and read what the beams do: the MuJoCo side of the
-check that the PE landscape's beam deflections are right (DESIGN section 5).
+check that the PE landscape's beam deflections are right (docs/landscape.md).
 
 The body is driven kinematically (its joint positions set every physics step, moving slowly
 between poses), so the beams respond quasi-statically to a body that goes where the path says.
@@ -13,9 +13,10 @@ import mujoco
 import numpy as np
 
 from sim.config import BeamsConfig, RunConfig
-from sim.sensing import sensing_samples
-from sim.strategies.base import PUSH
-from sim.world import build_world
+from sim.run import simulate
+from sim.sensing import Observation, sensing_samples
+from sim.strategies.base import PUSH, Command, Strategy
+from sim.world import PITCH, ROLL, X, Y, Z, beam_angles, body_rates, build_world, force_limited
 
 
 def beam_angles_along(
@@ -53,40 +54,34 @@ def beam_angles_along(
         for _ in range(max(1, round(settle_s / dt))):
             _place(d, current, world.body.centre_height)
             mujoco.mj_step(m, d)
-        out[i] = d.qpos[5:7]
+        out[i] = beam_angles(d)
     return out
 
 
 def _place(d: mujoco.MjData, pose: np.ndarray, height: float) -> None:
-    d.qpos[0], d.qpos[1], d.qpos[2] = pose[0], 0.0, height
-    d.qpos[3], d.qpos[4] = pose[1], pose[2]
-    d.qvel[:5] = 0.0
+    d.qpos[X], d.qpos[Y], d.qpos[Z] = pose[0], 0.0, height
+    d.qpos[ROLL], d.qpos[PITCH] = pose[1], pose[2]
+    body_rates(d)[:] = 0.0
 
 
-class Listener:
+class Listener(Strategy):
     """A strategy that pushes like ``push`` and keeps the latest observation (and so the force
     log), for reading what the robot senses."""
 
     name = "push"
 
     def __init__(self) -> None:
-        self.last = None
+        self.last: Observation | None = None
 
-    def control(self, obs):
+    def control(self, obs: Observation) -> Command:
         self.last = obs
         return PUSH
-
-    def report(self) -> dict:
-        return {}
 
 
 def sensed_window(config: RunConfig) -> dict[str, np.ndarray]:
     """The samples the force-feedback strategy would sense with ``config``: push until the first
     contact, then floor(T_s rate) + 1 samples at ``sensing.rate_hz``. Arrays as
     :meth:`sim.sensing.ForceLog.head` returns them."""
-    from sim.run import simulate
-    from sim.world import force_limited
-
     listener = Listener()
     s = config.sensing
     limit = min(config.time_limit_s, 4.0 + s.sensing_time_s)
@@ -94,7 +89,6 @@ def sensed_window(config: RunConfig) -> dict[str, np.ndarray]:
     # rest, and so the phase of the oscillation at first contact, depends on it).
     push = "push_limited" if force_limited(config) else "push"
     simulate(config.replace(strategy=push, time_limit_s=limit), strategy=listener)
-    log = listener.last.sensor
-    if not log.t:
+    if listener.last is None or not listener.last.sensor.t:
         raise ValueError("the body never touched the beams within the time limit")
-    return log.head(sensing_samples(s))
+    return listener.last.sensor.head(sensing_samples(s))

@@ -1,4 +1,4 @@
-"""The result of one run and its JSON form (DESIGN section 6)."""
+"""The result of one run and its JSON form (docs/api.md)."""
 
 from __future__ import annotations
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -33,11 +34,17 @@ from sim.strategies import make_strategy
 from sim.strategies.base import Command, Strategy
 from sim.versions import versions
 from sim.world import (
-    QPOS,
+    BEAMS,
+    BODY,
+    PITCH,
+    ROLL,
     YZ_KP,
     YZ_KV,
     World,
+    X,
     XServo,
+    Y,
+    Z,
     build_world,
     servo_ctrl,
     world_contact_forces,
@@ -73,7 +80,7 @@ class _Recorder:
 def simulate(
     config: RunConfig, *, hooks: RunHooks | None = None, strategy: Strategy | None = None
 ) -> RunResult:
-    """Run one traversal (DESIGN section 2 protocol) and return its result.
+    """Run one traversal (the protocol of docs/model.md) and return its result.
 
     ``strategy`` overrides the one named in the config (for tests and experiments). Raises
     :class:`RunCancelled` when ``hooks.cancelled()`` turns true; a diverging simulation does not
@@ -94,16 +101,21 @@ def simulate(
         versions=versions(),
         outcome=outcome,
         reason=reason,
-        energy=Energy(*(1e3 * e for e in loop.energy), by_phase_mj=loop.energy_by_phase()),
+        energy=Energy(
+            x_mj=1e3 * loop.energy[0],
+            roll_mj=1e3 * loop.energy[1],
+            pitch_mj=1e3 * loop.energy[2],
+            by_phase_mj=loop.energy_by_phase(),
+        ),
         series=loop.recorder.arrays(),
         wall_s=time.perf_counter() - wall_start,
         sim_time_s=float(loop.data.time),
         first_contact_s=loop.first_contact_t,
-        estimate=report.get("estimate"),
-        classification=report.get("classification"),
-        mode=report.get("mode"),
-        plan=report.get("plan"),
-        extras=report.get("extras", {}),
+        estimate=report.estimate,
+        classification=report.classification,
+        mode=report.mode,
+        plan=report.plan,
+        extras=report.extras,
     )
 
 
@@ -123,8 +135,6 @@ class _Loop:
         self.energy = [0.0, 0.0, 0.0]  # J: x, roll, pitch
         self.first_contact_t: float | None = None
         self.energy_marks: dict[str, float] = {}  # phase -> total energy (J) when it began
-        # strategies with a control start (force feedback) mark the "control" phase
-        self._awaiting_control = hasattr(strategy, "control_start_t")
         self.sensor = ForceLog(config.sensing.rate_hz)
         self.record_every = round(CONTROL_RATE_HZ / config.record_hz)
         ticks = math.ceil(config.time_limit_s / CONTROL_DT)
@@ -141,11 +151,11 @@ class _Loop:
         self.qfrc_actuator = d.qfrc_actuator
         self.oscillating = oscillation.active
         if self.oscillating:  # start on the oscillation, not with a jump onto it
-            (d.qpos[1], d.qvel[1]), (dz, d.qvel[2]) = (
+            (d.qpos[Y], d.qvel[Y]), (dz, d.qvel[Z]) = (
                 oscillation.lateral(0.0),
                 oscillation.vertical(0.0),
             )
-            d.qpos[2] += dz
+            d.qpos[Z] += dz
             mujoco.mj_forward(self.model, d)
         d.ctrl[world.act_z] = servo_ctrl(
             world.body.centre_height, 0.0, YZ_KP, YZ_KV, self.z_feedforward
@@ -156,10 +166,10 @@ class _Loop:
         qpos, qvel = self.qpos.copy(), self.qvel.copy()  # one copy each; fields are views of it
         return Observation(
             t=self.data.time,
-            q=qpos[:5],
-            qd=qvel[:5],
-            theta=qpos[5:7],
-            omega=qvel[5:7],
+            q=qpos[BODY],
+            qd=qvel[BODY],
+            theta=qpos[BEAMS],
+            omega=qvel[BEAMS],
             first_contact_t=self.first_contact_t,
             sensor=self.sensor,
         )
@@ -168,10 +178,10 @@ class _Loop:
         w, ctrl = self.world, self.ctrl
         fx = cmd.x_force
         if cmd.x_velocity is None:
-            self.x_servo.x_ref = float(self.qpos[0])  # bumpless when the servo takes over again
+            self.x_servo.x_ref = float(self.qpos[X])  # bumpless when the servo takes over again
         else:
             fx = self.x_servo.force(
-                float(self.qpos[0]), float(self.qvel[0]), cmd.x_velocity, self.force_limit, fx
+                float(self.qpos[X]), float(self.qvel[X]), cmd.x_velocity, self.force_limit, fx
             )
         if self.force_limit is not None:
             fx = min(max(fx, -self.force_limit), self.force_limit)
@@ -192,7 +202,7 @@ class _Loop:
     def account(self) -> tuple[float, float, float]:
         """Eq 8: positive actuator power of X, roll, pitch, accumulated over the control dt."""
         f, v = self.qfrc_actuator.tolist(), self.qvel.tolist()
-        px, pr, pp = f[0] * v[0], f[3] * v[3], f[4] * v[4]
+        px, pr, pp = f[X] * v[X], f[ROLL] * v[ROLL], f[PITCH] * v[PITCH]
         e = self.energy
         if px > 0.0:
             e[0] += px * CONTROL_DT
@@ -202,18 +212,21 @@ class _Loop:
             e[2] += pp * CONTROL_DT
         return px, pr, pp
 
-    def record(self, power: tuple[float, float, float], forces: np.ndarray) -> dict:
+    def record(self, power: tuple[float, float, float], forces: np.ndarray) -> dict[str, Any]:
         d, r = self.data, self.recorder
         i = r.row()
         s, v = r.scalars, r.vectors
         q, qd, f = d.qpos, d.qvel, d.qfrc_actuator
+        theta, omega = q[BEAMS], qd[BEAMS]
         s["t_s"][i] = d.time
-        s["x_m"][i], s["y_m"][i], s["z_m"][i] = q[0], q[1], q[2]
-        s["roll_rad"][i], s["pitch_rad"][i] = q[3], q[4]
-        s["vx_m_s"][i], s["roll_rate_rad_s"][i], s["pitch_rate_rad_s"][i] = qd[0], qd[3], qd[4]
-        s["theta1_rad"][i], s["theta2_rad"][i] = q[5], q[6]
-        s["omega1_rad_s"][i], s["omega2_rad_s"][i] = qd[5], qd[6]
-        s["force_x_n"][i], s["torque_roll_nm"][i], s["torque_pitch_nm"][i] = f[0], f[3], f[4]
+        s["x_m"][i], s["y_m"][i], s["z_m"][i] = q[X], q[Y], q[Z]
+        s["roll_rad"][i], s["pitch_rad"][i] = q[ROLL], q[PITCH]
+        s["vx_m_s"][i], s["roll_rate_rad_s"][i] = qd[X], qd[ROLL]
+        s["pitch_rate_rad_s"][i] = qd[PITCH]
+        s["theta1_rad"][i], s["theta2_rad"][i] = theta
+        s["omega1_rad_s"][i], s["omega2_rad_s"][i] = omega
+        s["force_x_n"][i], s["torque_roll_nm"][i] = f[X], f[ROLL]
+        s["torque_pitch_nm"][i] = f[PITCH]
         s["power_x_w"][i], s["power_roll_w"][i], s["power_pitch_w"][i] = power
         s["energy_mj"][i] = 1e3 * sum(self.energy)
         total = forces[0, 0] + forces[1, 0]
@@ -223,7 +236,7 @@ class _Loop:
         v["contact2_force_n"][i], v["contact2_point_m"][i] = forces[1, 0], forces[1, 1]
         if self.hooks.frame is None:
             return {}
-        frame = {k: float(a[i]) for k, a in s.items()}
+        frame: dict[str, Any] = {k: float(a[i]) for k, a in s.items()}
         frame.update({k: [None if math.isnan(x) else float(x) for x in a[i]] for k, a in v.items()})
         return frame
 
@@ -246,12 +259,11 @@ class _Loop:
 
     def finished(self) -> tuple[str, str] | None:
         d = self.data
-        t, x = d.time, float(d.qpos[QPOS["x"]])
-        theta = d.qpos[5:7]
+        t, x = d.time, float(d.qpos[X])
+        theta = d.qpos[BEAMS]
         if x >= TRAVERSED_X and d.ncon == 0 and np.all(np.abs(theta) < UPRIGHT):
             return "traversed", f"passed the beams at t = {t:.2f} s"
-        pause = getattr(self.strategy, "deliberate_pause", None)
-        if pause is not None and pause(t):
+        if self.strategy.deliberate_pause(t):
             self.x_history.clear()  # a planned in-place manoeuvre is not being stuck
         self.x_history.append((t, x))
         while self.x_history and self.x_history[0][0] < t - STUCK_WINDOW - 1e-9:
@@ -292,20 +304,19 @@ class _Loop:
                 self.first_contact_t = t
                 self.sensor.start(t)
                 self.energy_marks["contact"] = sum(self.energy)
-            if self._awaiting_control and self.strategy.control_start_t is not None:  # type: ignore[attr-defined]
+            if "control" not in self.energy_marks and self.strategy.control_start() is not None:
                 self.energy_marks["control"] = sum(self.energy)
-                self._awaiting_control = False
             recording = tick % self.record_every == 0
             sensing = self.sensor.due(t)
             if recording or sensing:
                 forces = world_contact_forces(self.world, d) if in_contact else no_contact
                 if sensing:
                     self.sensor.add(
-                        t, forces[0, 0] + forces[1, 0], d.qpos[:5], d.qpos[5:7], d.qvel[5:7]
+                        t, forces[0, 0] + forces[1, 0], d.qpos[BODY], d.qpos[BEAMS], d.qvel[BEAMS]
                     )
             if recording:
                 frame = self.record(power, forces)
-                if frame:
+                if frame and hooks.frame is not None:
                     hooks.frame(frame)
             if tick % CHECK_EVERY == 0:
                 reason = self.diverged()
@@ -332,5 +343,5 @@ class _Loop:
             self.actuate(cmd, t)
             mujoco.mj_step(m, d, SUBSTEPS)
             power = self.account()
-        x = float(d.qpos[0])
+        x = float(d.qpos[X])
         return "stuck", f"time limit {self.config.time_limit_s:g} s reached at X = {x:.3f} m"

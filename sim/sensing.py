@@ -10,6 +10,7 @@ from typing import NamedTuple
 import numpy as np
 
 from sim.config import SensingConfig
+from sim.world import PITCH, ROLL, X
 
 
 class Observation(NamedTuple):
@@ -24,6 +25,29 @@ class Observation(NamedTuple):
     omega: np.ndarray  # (2,) beam rates, rad/s
     first_contact_t: float | None
     sensor: ForceLog
+
+    @property
+    def x(self) -> float:
+        """X of the body's geometric centre, m."""
+        return float(self.q[X])
+
+    @property
+    def roll(self) -> float:
+        """alpha, rad."""
+        return float(self.q[ROLL])
+
+    @property
+    def pitch(self) -> float:
+        """beta, rad (> 0 tips the nose down)."""
+        return float(self.q[PITCH])
+
+    @property
+    def roll_rate(self) -> float:
+        return float(self.qd[ROLL])
+
+    @property
+    def pitch_rate(self) -> float:
+        return float(self.qd[PITCH])
 
 
 @dataclass

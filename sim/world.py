@@ -47,7 +47,12 @@ IMPEDANCE = 0.9  # d of the contact's soft constraint (solimp dmin = dmax)
 X_KP, X_KV = 2000.0, 200.0
 YZ_KP, YZ_KV = 2.0e4, 300.0
 
-QPOS = {"x": 0, "y": 1, "z": 2, "roll": 3, "pitch": 4, "theta1": 5, "theta2": 6}
+# Generalised coordinates, in the order the MJCF declares the joints (checked by build_world):
+# the body's pose q = (X, Y, Z, roll, pitch), then the beams' deflections (theta1, theta2).
+X, Y, Z, ROLL, PITCH = range(5)
+BODY = slice(0, 5)
+BEAMS = slice(5, 7)
+JOINTS = ("x", "y", "z", "roll", "pitch", "theta1", "theta2")
 
 
 @dataclass(frozen=True)
@@ -70,10 +75,30 @@ class World:
     def new_data(self) -> mujoco.MjData:
         """State at the run's start: level body at rest at X0, beams upright."""
         data = mujoco.MjData(self.model)
-        data.qpos[QPOS["x"]] = START_X
-        data.qpos[QPOS["z"]] = self.body.centre_height
+        data.qpos[X] = START_X
+        data.qpos[Z] = self.body.centre_height
         mujoco.mj_forward(self.model, data)
         return data
+
+
+def body_pose(data: mujoco.MjData) -> np.ndarray:
+    """(5,) view: X, Y, Z of the geometric centre (m), roll, pitch (rad)."""
+    return data.qpos[BODY]
+
+
+def body_rates(data: mujoco.MjData) -> np.ndarray:
+    """(5,) view: the rates of :func:`body_pose`."""
+    return data.qvel[BODY]
+
+
+def beam_angles(data: mujoco.MjData) -> np.ndarray:
+    """(2,) view: theta1, theta2 (rad, >= 0 tips a beam forward)."""
+    return data.qpos[BEAMS]
+
+
+def beam_rates(data: mujoco.MjData) -> np.ndarray:
+    """(2,) view: the beams' deflection rates (rad/s)."""
+    return data.qvel[BEAMS]
 
 
 def beam_params(config: RunConfig) -> BeamParams:
@@ -167,6 +192,10 @@ def build_world(config: RunConfig, body: BodyParams | None = None) -> World:
     body = body or BodyParams()
     model = mujoco.MjModel.from_xml_string(build_mjcf(config, body))
     name = mujoco.mj_name2id
+    J = mujoco.mjtObj.mjOBJ_JOINT
+    adr = [int(model.jnt_qposadr[name(model, J, j)]) for j in JOINTS]
+    if adr != list(range(len(JOINTS))) or model.nq != len(JOINTS):
+        raise RuntimeError(f"joints {JOINTS} must be qpos 0..6 in order, got addresses {adr}")
     G, A, B = mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_ACTUATOR, mujoco.mjtObj.mjOBJ_BODY
     return World(
         model=model,

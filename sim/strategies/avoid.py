@@ -7,7 +7,6 @@ beams are passed the same way."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -15,14 +14,20 @@ from planner.avoidance import AvoidancePlan
 from planner.params import FORWARD_SPEED, BodyParams
 from sim.protocol import START_X
 from sim.sensing import Observation
-from sim.strategies.base import Command, attitude_torques, gravity_torques
+from sim.strategies.base import (
+    Command,
+    Strategy,
+    StrategyReport,
+    attitude_torques,
+    gravity_torques,
+)
 
 LEAD = 0.01  # m: reach the roll this far before the body could first touch a plate
 ROLL_BACK = 0.03  # m of travel over which it rolls back to level after passing
 
 
 @dataclass
-class Avoid:
+class Avoid(Strategy):
     plan: AvoidancePlan
     body: BodyParams
     kp: float
@@ -48,8 +53,8 @@ class Avoid:
         return p.roll * (1 - s), -p.roll * ds / span, -p.roll * dds / span**2
 
     def control(self, obs: Observation) -> Command:
-        alpha_d, slope, curvature = self.roll_reference(float(obs.q[0]))
-        load = gravity_torques(self.body, float(obs.q[3]), float(obs.q[4]))
+        alpha_d, slope, curvature = self.roll_reference(obs.x)
+        load = gravity_torques(self.body, obs.roll, obs.pitch)
         roll, pitch = attitude_torques(
             obs,
             body=self.body,
@@ -61,16 +66,16 @@ class Avoid:
         )
         return Command(roll_torque=roll, pitch_torque=pitch)
 
-    def report(self) -> dict[str, Any]:
+    def report(self) -> StrategyReport:
         p = self.plan
-        return {
-            "mode": "avoid",
-            "extras": {
+        return StrategyReport(
+            mode="avoid",
+            extras={
                 "avoid_roll_deg": float(np.degrees(p.roll)),
                 "clearance_roll_deg": float(np.degrees(p.clearance_roll)),
                 "hold_x_m": [p.x_start, p.x_end],
             },
-        }
+        )
 
 
 def _smoothstep(u: float) -> tuple[float, float, float]:

@@ -1,10 +1,18 @@
-"""The strategy interface: a small object mapping an observation to a command, with no stepping."""
+"""The strategy contract (docs/strategies.md): a small object that maps each observation to a
+command and never steps the physics; the one run loop (``sim.run``) drives every strategy alike.
+
+The loop calls, per control tick, :meth:`Strategy.control`; it asks :meth:`Strategy.control_start`
+(to split the energy into phases) and :meth:`Strategy.deliberate_pause` (so a planned in-place
+manoeuvre is not called stuck), and at the end :meth:`Strategy.report`. The last three have
+defaults here, so a strategy overrides only what it uses.
+"""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any, Protocol
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Any
 
 from planner.params import FORWARD_SPEED, GRAVITY, BodyParams
 from sim.sensing import Observation
@@ -15,8 +23,8 @@ class Command:
     """Actuator command for one control tick.
 
     ``x_velocity`` is the X velocity servo's reference; ``None`` switches the servo off so that
-    ``x_force`` alone drives X (eq 7). Torques are about the roll and pitch joints. Limits are
-    applied by the world (joint actuator force ranges), not here."""
+    ``x_force`` alone drives X (eq 7). Torques are about the roll and pitch joints. The loop
+    clamps them to the limits when the world is limited."""
 
     x_velocity: float | None = FORWARD_SPEED
     x_force: float = 0.0
@@ -27,17 +35,39 @@ class Command:
 PUSH = Command()
 
 
-class Strategy(Protocol):
+@dataclass(frozen=True)
+class StrategyReport:
+    """What a strategy adds to the result JSON (docs/api.md): its locomotor ``mode``
+    (``"pitch"``, ``"roll"``, ``"avoid"``) and, where it made them, its stiffness ``estimate``,
+    per-beam ``classification``, ``plan``, and ``extras`` (strategy-specific figures)."""
+
+    mode: str | None = None
+    estimate: dict[str, Any] | None = None
+    classification: dict[str, Any] | None = None
+    plan: dict[str, Any] | None = None
+    extras: dict[str, Any] = field(default_factory=dict)
+
+
+class Strategy(ABC):
+    """Base of every strategy (module docstring); ``name`` is its registry name."""
+
     name: str
 
-    def control(self, obs: Observation) -> Command: ...
+    @abstractmethod
+    def control(self, obs: Observation) -> Command:
+        """The command for the tick observed in ``obs``."""
 
-    def report(self) -> dict[str, Any]:
-        """Strategy-specific result fields: any of estimate, classification, mode, plan, extras."""
-        ...
+    def control_start(self) -> float | None:
+        """When active control began (s), for strategies with a sensing phase before it; the
+        loop then splits the energy into approach, sensing and delay, and traversal."""
+        return None
 
-    # Optional: ``deliberate_pause(t) -> bool``, true while the strategy holds X on purpose (an
-    # in-place turn), so the run loop does not call that being stuck.
+    def deliberate_pause(self, t: float) -> bool:
+        """True while the strategy holds X still on purpose (an in-place turn) at time ``t``."""
+        return False
+
+    def report(self) -> StrategyReport:
+        return StrategyReport()
 
 
 def gravity_torques(body: BodyParams, alpha: float, beta: float) -> tuple[float, float]:
@@ -71,22 +101,20 @@ def attitude_torques(
     """Eq 7 on roll and pitch: u = -load + I qddot_d + K_p (q_d - q) + K_d (qdot_d - qdot), with
     K_d the critical damping 2 sqrt(K_p I) of each axis and I the moment about the joint.
     ``load`` is the modelled external torque (gravity, and contact where a strategy models it)
-    that u balances; ``accel`` the reference's angular acceleration, fed forward through I
-    (an addition to eq 7: without it a critically damped K_p = 0.1 lags a reference that starts
-    or stops turning and then overshoots it by ~Delta omega / (e omega_n), about 2 deg for a
-    30 deg/s turn, which costs ~2 mJ of roll against gravity)."""
+    that u balances; ``accel`` the reference's angular acceleration, fed forward through I (an
+    addition to eq 7: without it a critically damped K_p lags a reference that starts or stops
+    turning, then overshoots it, and the overshoot is paid against gravity)."""
     i_roll, i_pitch = joint_inertia(body)
-    q, qd = obs.q, obs.qd
     roll = (
         -load[0]
         + i_roll * accel[0]
-        + kp * (target[0] - q[3])
-        + 2 * math.sqrt(kp * i_roll) * (rate[0] - qd[3])
+        + kp * (target[0] - obs.roll)
+        + 2 * math.sqrt(kp * i_roll) * (rate[0] - obs.roll_rate)
     )
     pitch = (
         -load[1]
         + i_pitch * accel[1]
-        + kp * (target[1] - q[4])
-        + 2 * math.sqrt(kp * i_pitch) * (rate[1] - qd[4])
+        + kp * (target[1] - obs.pitch)
+        + 2 * math.sqrt(kp * i_pitch) * (rate[1] - obs.pitch_rate)
     )
     return float(roll), float(pitch)

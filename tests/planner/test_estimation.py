@@ -237,7 +237,7 @@ def test_estimate_reports_and_serialises() -> None:
     result = estimate(model.A, model.b, model.force(np.array([0.5, 0.4])))
     assert isinstance(result, Estimate) and result.solve_s > 0
     with pytest.raises(AttributeError):
-        result.k1 = 1.0  # type: ignore[misc]
+        result.k1 = 1.0  # type: ignore[misc]  # writing a frozen field is what is tested
     np.testing.assert_allclose(result.relative_error((0.4, 0.5)), [0.25, 0.2], rtol=1e-8)
     assert set(result.as_dict()) == {"k1", "k2", "method", "residual", "samples", "solve_s"}
     with pytest.raises(ValueError, match="k_true must be two positive stiffnesses"):
@@ -263,7 +263,7 @@ def test_errors_name_what_was_passed() -> None:
     model = approach()
     A, b, F = model.A, model.b, model.force(np.array([0.5, 0.5]))
     with pytest.raises(ValueError, match="method must be one of .* got 'fminsearch'"):
-        estimate(A, b, F, method="fminsearch")  # type: ignore[arg-type]
+        estimate(A, b, F, method="fminsearch")  # type: ignore[arg-type]  # the bad name is the test
     with pytest.raises(ValueError, match="needs rng, a numpy.random.Generator; got None"):
         estimate(A, b, F, method="nelder_mead")
     with pytest.raises(ValueError, match=r"A must have shape \(N, 3, 2\), got \(8, 2, 3\)"):

@@ -1,4 +1,4 @@
-"""The PE landscape's beam deflections against MuJoCo (DESIGN section 5, issue 3): the body held
+"""The PE landscape's beam deflections against MuJoCo (docs/landscape.md): the body held
 quasi-statically at the poses of a planned pitch-mode path and a planned roll-mode path (whose beams
 are first pressed, then released as it rolls), theta agrees within 2 degrees."""
 

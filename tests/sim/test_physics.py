@@ -1,4 +1,4 @@
-"""Physics checks of the MuJoCo world against analytic answers (issue 2, 'Must show')."""
+"""Physics checks of the MuJoCo world against analytic answers (docs/model.md)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from planner.params import GRAVITY
 from sim.config import BeamsConfig, OscillationConfig, RunConfig
 from sim.run import simulate
 from sim.sensing import Observation
-from sim.strategies.base import Command
+from sim.strategies.base import Command, Strategy
 from sim.world import (
     YZ_KP,
     YZ_KV,
@@ -149,16 +149,13 @@ def test_energy_equals_integral_of_positive_power_from_series():
 
 
 @dataclass
-class _Spin:
+class _Spin(Strategy):
     """A deliberately broken strategy: unbounded torque makes the integration blow up."""
 
-    name: str = "spin"
+    name = "spin"
 
     def control(self, obs: Observation) -> Command:
         return Command(roll_torque=1e9)
-
-    def report(self):
-        return {}
 
 
 def test_diverging_simulation_fails_with_a_reason():

@@ -1,0 +1,105 @@
+"""Force feedback's tracker (paper section 2.7, eq 7; docs/strategies.md): follow a planned
+reference q_d(t) = (X_d, alpha_d, beta_d) with u = F_ext(q) - K_p (q - q_d).
+
+F_ext is the actuator effort that balances the *modelled* external load: the beams' contact force
+from the physics model with the estimated stiffness (eqs 3-4) and gravity on the bottom-heavy
+body. On roll and pitch the feedback is a PD with K_p = ``control.kp`` and critical damping, plus
+the reference's angular acceleration fed forward through the joint inertia
+(:func:`sim.strategies.base.attitude_torques`); on X, the velocity servo at v_X while the
+reference moves forward, holding X while it turns in place, with -F_ext fed forward. The contact
+model is evaluated every ``MODEL_EVERY`` ticks: the load changes slowly against the control rate.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from planner.contact import ContactModel
+from planner.params import FORWARD_SPEED, BodyParams
+from planner.reference import Reference
+from sim.sensing import Observation
+from sim.strategies.base import Command, attitude_torques, gravity_torques
+
+MODEL_EVERY = 5  # control ticks between evaluations of the contact model for F_ext
+ERROR_EVERY = 5  # control ticks between samples of the tracking error
+REFERENCE_H = 0.01  # s: the reference is piecewise linear on 5 ms samples; difference over two
+
+ContactModelFn = Callable[[np.ndarray, np.ndarray, np.ndarray], ContactModel]
+
+
+@dataclass
+class PlanTracker:
+    """Eq 7 on ``reference`` with the load of ``model`` at stiffness ``k_hat`` (module docstring).
+
+    ``model(pose (1, 5), theta (1, 2), omega (1, 2))`` is the physics model of one sample."""
+
+    reference: Reference
+    model: ContactModelFn
+    k_hat: tuple[float, float]
+    body: BodyParams
+    kp: float
+    _ticks: int = 0
+    _load: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    _errors: list[tuple[float, float, float, float]] = field(default_factory=list)
+
+    def external_load(self, obs: Observation) -> tuple[float, float, float]:
+        """Modelled generalized external force on (X, roll, pitch): contact (eqs 3-4, k-hat)
+        plus gravity on the CoM h_c below the centre."""
+        model = self.model(obs.q[None, :], obs.theta[None, :], obs.omega[None, :])
+        force = model.force(self.k_hat)[0]
+        torque = model.torque(self.k_hat)[0]
+        alpha, beta = obs.roll, obs.pitch
+        pitch_axis = np.array([0.0, math.cos(alpha), math.sin(alpha)])
+        g_roll, g_pitch = gravity_torques(self.body, alpha, beta)
+        return (
+            float(force[0]),
+            float(torque[0]) + g_roll,
+            float(torque @ pitch_axis) + g_pitch,
+        )
+
+    def command(self, obs: Observation) -> Command:
+        if self._ticks % MODEL_EVERY == 0:
+            self._load = self.external_load(obs)
+        self._ticks += 1
+        h = REFERENCE_H
+        (x_d, a_d, b_d), (x_h, a_h, b_h), (_, a_l, b_l) = self.reference(
+            np.array([obs.t, obs.t + h, obs.t - h])
+        )
+        ad_d, bd_d = (a_h - a_l) / (2 * h), (b_h - b_l) / (2 * h)
+        add_d, bdd_d = (a_h - 2 * a_d + a_l) / h**2, (b_h - 2 * b_d + b_l) / h**2
+        moving = FORWARD_SPEED if x_h > x_d + 1e-12 else 0.0
+        fx, froll, fpitch = self._load
+        roll, pitch = attitude_torques(
+            obs,
+            body=self.body,
+            kp=self.kp,
+            target=(a_d, b_d),
+            rate=(ad_d, bd_d),
+            accel=(add_d, bdd_d),
+            load=(froll, fpitch),
+        )
+        if self._ticks % ERROR_EVERY == 1:
+            self._errors.append((obs.t, obs.x - x_d, obs.roll - a_d, obs.pitch - b_d))
+        return Command(x_velocity=moving, x_force=-fx, roll_torque=roll, pitch_torque=pitch)
+
+    def turning_in_place(self, t: float) -> bool:
+        """True while the reference's X holds (an in-place turn) at time ``t``."""
+        return bool(self.reference(t + 1e-3)[0] <= self.reference(t)[0] + 1e-12)
+
+    def tracking_error(self) -> dict[str, Any] | None:
+        """RMS and peak tracking errors over the sampled ticks, or None before tracking."""
+        if not self._errors:
+            return None
+        e = np.array(self._errors)
+        return {
+            "x_rms_m": float(np.sqrt(np.mean(e[:, 1] ** 2))),
+            "roll_rms_deg": math.degrees(float(np.sqrt(np.mean(e[:, 2] ** 2)))),
+            "pitch_rms_deg": math.degrees(float(np.sqrt(np.mean(e[:, 3] ** 2)))),
+            "roll_max_deg": math.degrees(float(np.max(np.abs(e[:, 2])))),
+            "pitch_max_deg": math.degrees(float(np.max(np.abs(e[:, 3])))),
+        }
