@@ -28,7 +28,7 @@ from app.executors.dask_task import (
     progress_variable_name,
     run_on_dask,
 )
-from app.executors.execution import DEFAULT_RUNNER, cancelled_completion, completion_for_error
+from app.executors.execution import cancelled_completion, completion_for_error
 from app.jobqueue import Claim, claim, complete, heartbeat, release, should_stop
 from app.settings import Settings
 
@@ -49,12 +49,10 @@ class DaskExecutor:
         db: Database,
         settings: Settings,
         *,
-        runner: str = DEFAULT_RUNNER,
         frame_sink: FrameSink | None = None,
     ):
         self.db = db
         self.settings = settings
-        self.runner = runner
         self.frame_sink = frame_sink
         self.address = str(settings.dask_scheduler)
         self.name = f"dask@{socket.gethostname()}->{self.address}"
@@ -144,7 +142,6 @@ class DaskExecutor:
                 run_on_dask,
                 job.config,
                 job.token,
-                self.runner,
                 frames is not None,
                 key=f"beamsense-{job.token}",
                 pure=False,

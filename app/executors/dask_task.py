@@ -12,14 +12,9 @@ import contextlib
 import time
 from typing import Any
 
-from app.executors.execution import (
-    DEFAULT_RUNNER,
-    Throttled,
-    completion_for,
-    completion_for_error,
-    load_runner,
-)
+from app.executors.execution import Throttled, run_attempt
 from app.jobqueue import Completion
+from sim.hooks import RunHooks
 
 
 def cancel_event_name(token: str) -> str:
@@ -78,17 +73,14 @@ class _ProgressPublisher:
 
 
 def run_on_dask(
-    config: dict[str, Any],
-    token: str,
-    runner: str = DEFAULT_RUNNER,
-    stream_frames: bool = False,
+    config: dict[str, Any], token: str, stream_frames: bool = False
 ) -> Completion | None:
-    """Returns the Completion, or None if the run was cancelled. ``stream_frames``: the
-    dispatcher holds the run's frame queue open and drains it (it has a viewer to feed)."""
-    from distributed import Event, Queue, Variable
+    """One attempt (:func:`~app.executors.execution.run_attempt`, as a local worker makes it)
+    with hooks that talk through the scheduler; None if the run was cancelled.
 
-    from sim.config import RunConfig
-    from sim.hooks import RunCancelled, RunHooks
+    ``stream_frames``: the dispatcher holds the run's frame queue open and drains it (it has a
+    viewer to feed)."""
+    from distributed import Event, Queue, Variable
 
     event = Event(cancel_event_name(token))
     frames = None
@@ -101,14 +93,9 @@ def run_on_dask(
         frame=frames,
     )
     try:
-        result = load_runner(runner)(RunConfig.from_dict(config), hooks=hooks)
-    except RunCancelled:
-        return None
-    except Exception as exc:  # recorded as the job's failure, like a local worker does
-        return completion_for_error(exc)
+        return run_attempt(config, hooks, name=f"attempt {token}")
     finally:
         if frames is not None:
             frames.flush()
             with contextlib.suppress(Exception):  # drop this side's reference to the queue
                 frames.queue.close()
-    return completion_for(result)

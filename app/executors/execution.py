@@ -1,13 +1,15 @@
-"""Turning a claimed job into a simulate() call and its outcome into a Completion.
+"""One attempt at a claimed job: simulate its config and say what the job records.
 
-Shared by the local worker processes and the Dask task, so both record results the same way.
+The local worker processes and the Dask task both call :func:`run_attempt` with their own hooks
+(how cancellation, progress and live frames travel differs), so both map a run's end to a
+:class:`~app.jobqueue.Completion` the same way (docs/queue.md).
 """
 
 from __future__ import annotations
 
 import gzip
-import importlib
 import json
+import logging
 import math
 import time
 import traceback
@@ -16,14 +18,30 @@ from typing import Any
 
 from app.jobqueue import Completion
 from app.models import AttemptOutcome, JobStatus
+from sim.config import RunConfig
+from sim.hooks import RunCancelled, RunHooks
+from sim.result import RunResult
 
-Runner = Callable[..., Any]  # simulate(config, *, hooks) -> RunResult
-DEFAULT_RUNNER = "sim.run:simulate"
+log = logging.getLogger("beamsense.execution")
 
 
-def load_runner(path: str = DEFAULT_RUNNER) -> Runner:
-    module, _, name = path.partition(":")
-    return getattr(importlib.import_module(module), name)  # type: ignore[no-any-return]
+def run_attempt(config: dict[str, Any], hooks: RunHooks, *, name: str) -> Completion | None:
+    """Simulate ``config`` (a stored job config) with ``hooks``; ``name`` labels the log.
+
+    Returns what the job records: succeeded, or failed with the reason when the run diverged or
+    raised (deterministic, so not retried). Returns None when ``hooks.cancelled`` stopped the run:
+    whether that was a cancellation or a hand-back at shutdown is the caller's to decide.
+    """
+    # Imported here: the API process imports this module for its executors but never simulates.
+    from sim.run import simulate
+
+    try:
+        return completion_for(simulate(RunConfig.from_dict(config), hooks=hooks))
+    except RunCancelled:
+        return None
+    except Exception as exc:  # a broken simulation fails its job, never the worker
+        log.exception("run %s raised", name)
+        return completion_for_error(exc)
 
 
 def finite(obj: Any) -> Any:
@@ -46,7 +64,7 @@ def encode_result(result_json: dict[str, Any]) -> tuple[bytes, int]:
     return gzip.compress(raw, compresslevel=6, mtime=0), len(raw)
 
 
-def completion_for(result: Any) -> Completion:
+def completion_for(result: RunResult) -> Completion:
     """A RunResult -> what the job records. A diverged run (outcome "failed") fails the job."""
     summary = finite(result.summary())
     blob, size = encode_result(result.to_json())
@@ -69,7 +87,7 @@ def completion_for(result: Any) -> Completion:
 
 
 def completion_for_error(exc: BaseException) -> Completion:
-    """simulate() raised: record the error (deterministic, so not retried)."""
+    """The run raised: record the error (deterministic, so not retried)."""
     tail = "".join(traceback.format_exception(exc, limit=-4))[-4000:]
     return Completion(
         status=JobStatus.failed,

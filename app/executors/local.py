@@ -19,7 +19,6 @@ from typing import Any
 
 from app.db import Database
 from app.executors.base import FrameSink, Reaper
-from app.executors.execution import DEFAULT_RUNNER
 from app.executors.worker import WorkerSpec, worker_main
 
 log = logging.getLogger("beamsense.executor")
@@ -50,7 +49,6 @@ class LocalExecutor:
         heartbeat_s: float,
         poll_s: float,
         frame_sink: FrameSink | None = None,
-        runner: str = DEFAULT_RUNNER,
         nice: int = 10,
     ):
         self.db = db
@@ -58,7 +56,6 @@ class LocalExecutor:
         self.n_workers = workers
         self.lease_s, self.heartbeat_s, self.poll_s = lease_s, heartbeat_s, poll_s
         self.frame_sink = frame_sink
-        self.runner = runner
         self.nice = nice
         self.ctx = mp.get_context("spawn")
         self.stop_event = self.ctx.Event()
@@ -134,7 +131,6 @@ class LocalExecutor:
             heartbeat_s=self.heartbeat_s,
             poll_s=self.poll_s,
             parent_pid=os.getpid(),
-            runner=self.runner,
             nice=self.nice,
         )
         process = self.ctx.Process(

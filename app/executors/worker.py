@@ -14,21 +14,15 @@ import queue
 import signal
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 from app.db import Database
-from app.executors.execution import (
-    DEFAULT_RUNNER,
-    Runner,
-    Throttled,
-    cancelled_completion,
-    completion_for,
-    completion_for_error,
-    load_runner,
-)
+from app.executors.execution import Throttled, cancelled_completion, run_attempt
 from app.jobqueue import (
     Claim,
+    Completion,
     cancel_requested,
     claim,
     complete,
@@ -36,6 +30,7 @@ from app.jobqueue import (
     release,
     should_stop,
 )
+from sim.hooks import RunHooks
 
 log = logging.getLogger("beamsense.worker")
 
@@ -48,7 +43,6 @@ class WorkerSpec:
     heartbeat_s: float
     poll_s: float
     parent_pid: int
-    runner: str = DEFAULT_RUNNER
     nice: int = 10
 
 
@@ -89,7 +83,6 @@ class Worker:
         self.frames = frames
         self.name = f"{spec.name}:{os.getpid()}"
         self.db = Database.connect(spec.database_url, synchronous="NORMAL")
-        self.runner: Runner = load_runner(spec.runner)
 
     def stopping(self) -> bool:
         return self.stop_event.is_set() or os.getppid() != self.spec.parent_pid
@@ -123,9 +116,6 @@ class Worker:
             time.sleep(0.02)
 
     def execute(self, job: Claim) -> None:
-        from sim.config import RunConfig
-        from sim.hooks import RunCancelled, RunHooks
-
         beat = Heartbeat(self.db, job, lease_s=self.spec.lease_s, interval_s=self.spec.heartbeat_s)
         beat.start()
 
@@ -144,18 +134,14 @@ class Worker:
             frame=self.frame_sender(job) if job.config.get("pace") == "realtime" else None,
         )
         try:
-            result = self.runner(RunConfig.from_dict(job.config), hooks=hooks)
-            outcome = completion_for(result)
-        except RunCancelled:
-            outcome = None
-        except Exception as exc:  # a broken simulation fails its job, never the worker
-            log.exception("job %s raised", job.job_id)
-            outcome = completion_for_error(exc)
+            outcome = run_attempt(job.config, hooks, name=f"job {job.job_id}")
         finally:
             beat.stop()
         self.record(job, outcome)
 
-    def record(self, job: Claim, outcome: Any) -> None:
+    def record(self, job: Claim, outcome: Completion | None) -> None:
+        """Record the attempt's end; ``outcome`` None (the run was stopped) is a cancellation,
+        or a hand-back to the queue when this worker is stopping and nobody cancelled."""
         for delay in (0.0, 0.5, 2.0):  # ride out a briefly locked database
             time.sleep(delay)
             try:
@@ -174,7 +160,7 @@ class Worker:
         with self.db.read() as session:
             return cancel_requested(session, job.job_id)
 
-    def frame_sender(self, job: Claim):  # type: ignore[no-untyped-def]
+    def frame_sender(self, job: Claim) -> Callable[[dict[str, Any]], None] | None:
         frames = self.frames
         if frames is None:
             return None
