@@ -8,38 +8,38 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from sim.config import BOUNDS, CHOICES, UNITS, ConfigError, RunConfig
-
-# flag -> config field path; help text is built from the bounds table.
-RUN_FLAGS: dict[str, str] = {
-    "--k1": "beams.k1",
-    "--k2": "beams.k2",
-    "--damping": "beams.damping",
-    "--gap": "beams.gap",
-    "--amplitude-mm": "oscillation.lateral_amplitude_mm",
-    "--frequency-hz": "oscillation.frequency_hz",
-    "--sensing-time": "sensing.sensing_time_s",
-    "--rate-hz": "sensing.rate_hz",
-    "--delay": "control.sensorimotor_delay_s",
-    "--kp": "control.kp",
-    "--turn-rate": "control.turn_rate_deg_s",
-    "--contact-stiffness": "contact.stiffness_n_per_m",
-    "--time-limit": "time_limit_s",
-    "--record-hz": "record_hz",
-    "--seed": "seed",
-}
-CHOICE_FLAGS = {
-    "--strategy": "strategy",
-    "--estimator": "estimator",
-    "--position-error": "sensing.position_error",
-    "--pace": "pace",
-}
+from sim.config import ConfigError, ConfigField, RunConfig, config_fields
 
 
-def _bounds_help(path: str) -> str:
-    low, high = BOUNDS[path]
-    unit = UNITS.get(path, "")
-    return f"{path}, {unit} in [{low:g}, {high:g}]".replace(",  in", " in")
+def _field_help(f: ConfigField) -> str:
+    where = f.path
+    if isinstance(f.default, bool):
+        where = f"sets {f.path} to {str(not f.default).lower()}"
+    elif f.bounds is not None:
+        low, high = f.bounds
+        where += f", {f.unit} in [{low:g}, {high:g}]".replace(",  in", " in")
+    return f"{f.help} ({where})"
+
+
+def add_config_flags(parser: argparse.ArgumentParser) -> None:
+    """One flag per config field (``sim.config.config_fields``), its dest the field's path: a
+    value for numbers and strings (bounds and units in the help, checked by the config), a
+    switch to the other value for booleans; plus ``--k`` for both beams' stiffness."""
+    for f in config_fields():
+        flag = f"--{f.flag}"
+        if isinstance(f.default, bool):
+            parser.add_argument(
+                flag, dest=f.path, action="store_const", const=not f.default, help=_field_help(f)
+            )
+        elif f.choices is not None:
+            parser.add_argument(flag, dest=f.path, choices=f.choices, help=_field_help(f))
+        else:
+            kind = int if isinstance(f.default, int) else float if f.bounds else str
+            parser.add_argument(flag, dest=f.path, type=kind, metavar="X", help=_field_help(f))
+    k1 = next(f for f in config_fields() if f.path == "beams.k1")
+    parser.add_argument(
+        "--k", dest="k", type=float, metavar="X", help="both beams' stiffness, " + _field_help(k1)
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -47,47 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="simulate one traversal and print a summary")
     run.add_argument("--config", type=Path, help="a RunConfig JSON file; flags override it")
-    for flag, path in CHOICE_FLAGS.items():
-        run.add_argument(flag, dest=path, choices=CHOICES[path], help=path)
-    run.add_argument(
-        "--k",
-        dest="k",
-        type=float,
-        metavar="X",
-        help="both beams' stiffness, " + _bounds_help("beams.k1"),
-    )
-    for flag, path in RUN_FLAGS.items():
-        kind = int if path == "seed" else float
-        run.add_argument(flag, dest=path, type=kind, metavar="X", help=_bounds_help(path))
-    run.add_argument(
-        "--vertical",
-        dest="oscillation.vertical",
-        action="store_const",
-        const=True,
-        help="add the vertical sum-of-30-sines oscillation",
-    )
-    run.add_argument(
-        "--fixed-window",
-        dest="sensing.adaptive",
-        action="store_const",
-        const=False,
-        help="estimate from exactly floor(T_s rate) + 1 samples (the paper's protocol)",
-    )
-    run.add_argument(
-        "--quasi-static-plan",
-        dest="control.plan_damping",
-        action="store_const",
-        const=False,
-        help="plan on the rise in potential energy alone (the paper's cost), without the beams' "
-        "damping",
-    )
-    run.add_argument(
-        "--no-limits",
-        dest="control.limits",
-        action="store_const",
-        const=False,
-        help="lift the force/torque limits (avoid and force_feedback)",
-    )
+    add_config_flags(run)
     run.add_argument("--json", type=Path, help="write the full result JSON here")
 
     rep = sub.add_parser("reproduce", help="rerun the paper's studies and write a report")
@@ -100,12 +60,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def config_from_args(args: argparse.Namespace) -> RunConfig:
     data: dict[str, Any] = json.loads(args.config.read_text()) if args.config else {}
-    # Every flag that sets a config field has the field's path as its dest (BOUNDS, CHOICES).
-    overrides = {
-        p: v
-        for p, v in vars(args).items()
-        if v is not None and ("." in p or p in CHOICES or p == "seed")
-    }
+    paths = {f.path for f in config_fields()}
+    overrides = {p: v for p, v in vars(args).items() if v is not None and p in paths}
     if args.k is not None:
         overrides.setdefault("beams.k1", args.k)
         overrides.setdefault("beams.k2", args.k)

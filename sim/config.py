@@ -1,8 +1,10 @@
 """Run configuration: one frozen dataclass tree shared by the CLI, the service, sweeps and studies.
 
 The JSON shape (docs/api.md) maps 1:1 onto these dataclasses; every field is optional and
-defaults to the paper's value. ``BOUNDS`` is the single table of numeric bounds: the CLI validates
-with it here and the API's pydantic schemas are generated from it, so the two cannot drift.
+defaults to the paper's value. Each field carries its help text (and, where it differs from the
+field's name, its CLI flag); ``BOUNDS``, ``CHOICES`` and ``UNITS`` are the single tables of bounds,
+choices and units. :func:`config_fields` walks the tree, and the API's pydantic schema, the CLI's
+flags and the error messages are all generated from it, so they cannot drift.
 """
 
 from __future__ import annotations
@@ -20,64 +22,96 @@ POSITION_ERRORS = ("none", "y_zero")
 PACES = ("fast", "realtime")
 
 
+def param(default: Any, help: str, *, flag: str | None = None) -> Any:
+    """A config field with its help text and, where the field's own name is not used, its CLI
+    flag (without the dashes). A boolean's flag is a switch to the other value."""
+    return field(default=default, metadata={"help": help, "flag": flag})
+
+
 @dataclass(frozen=True)
 class BeamsConfig:
-    k1: float = 0.2  # N m/rad, left beam (+Y)
-    k2: float = 0.2  # N m/rad, right beam (-Y)
-    damping: float = 0.01  # N m s/rad
-    gap: float = 0.138  # m, between inner edges
+    k1: float = param(0.2, "stiffness of beam 1 (left, +Y)")
+    k2: float = param(0.2, "stiffness of beam 2 (right, -Y)")
+    damping: float = param(0.01, "the beams' torsion damping c_d")
+    gap: float = param(0.138, "gap d between the beams' inner edges")
 
 
 @dataclass(frozen=True)
 class OscillationConfig:
-    lateral_amplitude_mm: float = 0.0  # triangle wave amplitude A
-    frequency_hz: float = 2.0  # f: triangle frequency; vertical sines at j f / 50
-    vertical: bool = False  # sum of 30 seeded sines, amplitudes U(-0.5, 0.5) mm
+    lateral_amplitude_mm: float = param(
+        0.0, "amplitude A of the lateral triangle wave", flag="amplitude-mm"
+    )
+    frequency_hz: float = param(2.0, "f: the triangle's frequency; the vertical sines' j f / 50")
+    vertical: bool = param(False, "add the vertical sum of 30 seeded sines (U(-0.5, 0.5) mm)")
 
 
 @dataclass(frozen=True)
 class SensingConfig:
-    sensing_time_s: float = 0.1  # T_s
-    rate_hz: float = 40.0  # force sampling rate
-    position_error: str = "none"  # "none" | "y_zero"
-    # force_feedback: past T_s, keep sensing until each beam has been pushed (deflected > 0.5
-    # deg); false keeps the paper's fixed window of floor(T_s rate) + 1 samples
-    adaptive: bool = True
+    sensing_time_s: float = param(
+        0.1, "T_s, the sensing window after first contact", flag="sensing-time"
+    )
+    rate_hz: float = param(40.0, "force sampling rate")
+    position_error: str = param("none", "position sensing: exact, or Y assumed 0 (y_zero)")
+    adaptive: bool = param(
+        True,
+        "force_feedback: past T_s, keep sensing until each beam has been pushed; the switch "
+        "estimates from exactly floor(T_s rate) + 1 samples (the paper's protocol)",
+        flag="fixed-window",
+    )
 
 
 @dataclass(frozen=True)
 class ControlConfig:
-    sensorimotor_delay_s: float = 0.32  # Delta_t, from first contact to control start
-    kp: float = 0.1  # eq 7 gain as printed; see the force-feedback strategy for the gains used
-    limits: bool = True  # |F_X| <= 1 N, |tau_roll|, |tau_pitch| <= 0.1 N m for limited strategies
-    # force_feedback: rate of the reference's in-place turns (X_d holds while it turns)
-    turn_rate_deg_s: float = 30.0
-    # force_feedback: plan with the beams' damping at the reference's pace as well as the rise in
-    # E; false plans on the paper's cost, the rise in E alone
-    plan_damping: bool = True
+    sensorimotor_delay_s: float = param(
+        0.32, "Delta_t, from first contact to control start", flag="delay"
+    )
+    kp: float = param(0.1, "eq 7's gain K_p on roll and pitch")
+    limits: bool = param(
+        True,
+        "|F_X| <= 1 N, |tau_roll|, |tau_pitch| <= 0.1 N m (avoid, force_feedback); the switch "
+        "lifts them",
+        flag="no-limits",
+    )
+    turn_rate_deg_s: float = param(
+        30.0, "force_feedback: rate of the reference's in-place turns", flag="turn-rate"
+    )
+    plan_damping: bool = param(
+        True,
+        "force_feedback: plan with the beams' damping at the reference's pace and a price on "
+        "backing off; the switch plans on the rise in potential energy alone (the paper's cost)",
+        flag="quasi-static-plan",
+    )
 
 
 @dataclass(frozen=True)
 class ContactConfig:
-    """Body-beam contact: linear spring-damper mapped from the paper's material (sim.world)."""
+    """Body-beam contact: a linear spring-damper mapped from the paper's material (sim.world)."""
 
-    stiffness_n_per_m: float = 3000.0
-    damping_ratio: float = 1.0  # CoR = 0 -> critically damped
+    stiffness_n_per_m: float = param(
+        3000.0, "body-beam contact stiffness", flag="contact-stiffness"
+    )
+    damping_ratio: float = param(
+        1.0, "body-beam contact damping ratio (1: critical, CoR = 0)", flag="contact-damping-ratio"
+    )
 
 
 @dataclass(frozen=True)
 class RunConfig:
-    strategy: str = "force_feedback"
+    strategy: str = param("force_feedback", "the strategy to run")
     beams: BeamsConfig = field(default_factory=BeamsConfig)
     oscillation: OscillationConfig = field(default_factory=OscillationConfig)
     sensing: SensingConfig = field(default_factory=SensingConfig)
     control: ControlConfig = field(default_factory=ControlConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)
-    estimator: str = "direct"
-    seed: int = 0
-    pace: str = "fast"
-    time_limit_s: float = 20.0
-    record_hz: float = 100.0  # time-series sampling rate in the result; divides the control rate
+    estimator: str = param("direct", "eq 5's solver: direct (convex) or nelder_mead (the paper's)")
+    seed: int = param(0, "seed of the oscillation and of the estimator's random starts")
+    pace: str = param("fast", "fast, or realtime (wall-clock pace, streamed to the viewer)")
+    time_limit_s: float = param(
+        20.0, "the run ends stuck at this simulated time", flag="time-limit"
+    )
+    record_hz: float = param(
+        100.0, "time-series sampling rate of the result; divides the control rate"
+    )
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -154,6 +188,42 @@ UNITS: dict[str, str] = {
     "time_limit_s": "s",
     "record_hz": "Hz",
 }
+
+
+@dataclass(frozen=True)
+class ConfigField:
+    """One settable leaf of the config tree, with what the API, the CLI and errors say of it."""
+
+    path: str  # dotted, e.g. "beams.k1"
+    default: Any
+    help: str
+    flag: str  # CLI flag without the dashes
+
+    @property
+    def bounds(self) -> tuple[float, float] | None:
+        return BOUNDS.get(self.path)
+
+    @property
+    def unit(self) -> str:
+        return UNITS.get(self.path, "")
+
+    @property
+    def choices(self) -> tuple[str, ...] | None:
+        return CHOICES.get(self.path)
+
+
+def config_fields(cls: type = RunConfig, prefix: str = "") -> list[ConfigField]:
+    """Every leaf field of the config tree (depth first, in declaration order)."""
+    out: list[ConfigField] = []
+    for f in dataclasses.fields(cls):
+        path = prefix + f.name
+        default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+        if dataclasses.is_dataclass(default):
+            out += config_fields(type(default), f"{path}.")
+            continue
+        flag = f.metadata.get("flag") or f.name.replace("_", "-")
+        out.append(ConfigField(path=path, default=default, help=f.metadata["help"], flag=flag))
+    return out
 
 
 def _build(cls: type, data: Any, prefix: str) -> Any:

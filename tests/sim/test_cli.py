@@ -4,6 +4,11 @@ import json
 import subprocess
 import sys
 
+import pytest
+
+from sim.cli import build_parser, config_from_args
+from sim.config import RunConfig, config_fields
+
 
 def _run(*args):
     return subprocess.run(
@@ -61,3 +66,43 @@ def test_force_feedback_flags_reach_the_config_and_the_summary(tmp_path):
     assert data["plan"]["predicted_dissipation_mj"] == 0.0
     assert "by phase    approach" in proc.stdout and "sensing and delay" in proc.stdout
     assert "mode          roll  (planned" in proc.stdout
+
+
+def _other_value(field):
+    """A valid value of ``field`` other than its default, as a command-line word (None for a
+    switch)."""
+    if isinstance(field.default, bool):
+        return None
+    if field.choices is not None:
+        return next(c for c in field.choices if c != field.default)
+    low, high = field.bounds
+    value = low if field.default != low else high
+    return str(int(value) if isinstance(field.default, int) else value)
+
+
+@pytest.mark.parametrize("field", config_fields(), ids=lambda f: f.path)
+def test_every_config_field_has_a_flag_that_reaches_the_config(field):
+    # the delay must stay >= the sensing time
+    extra = ["--sensing-time", "0.025"] if field.path == "control.sensorimotor_delay_s" else []
+    word = _other_value(field)
+    argv = ["run", f"--{field.flag}", *([] if word is None else [word]), *extra]
+    config = config_from_args(build_parser().parse_args(argv))
+    node = config
+    for part in field.path.split("."):
+        node = getattr(node, part)
+    assert node != field.default
+    assert node == (not field.default if word is None else type(field.default)(word))
+
+
+def _leaves(tree, prefix=""):
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            yield from _leaves(value, f"{prefix}{key}.")
+        else:
+            yield prefix + key
+
+
+def test_flags_are_unique_and_cover_every_field():
+    flags = [f.flag for f in config_fields()]
+    assert len(flags) == len(set(flags))
+    assert [f.path for f in config_fields()] == list(_leaves(RunConfig().to_dict()))
