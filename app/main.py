@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
-from importlib import metadata
 
 from anyio import to_thread
 from fastapi import FastAPI
@@ -16,6 +15,7 @@ from app.errors import BodySizeLimit, install_error_handlers
 from app.lifecycle import start_services, stop_services
 from app.migrate import REPO_ROOT
 from app.settings import Settings
+from sim.versions import package_version
 
 FRONTEND_DIR = REPO_ROOT / "frontend_static"
 
@@ -33,13 +33,9 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
 
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or Settings()
-    try:
-        version = metadata.version("beamsense")
-    except metadata.PackageNotFoundError:
-        version = "0"
     app = FastAPI(
         title="beamsense",
-        version=version,
+        version=package_version("beamsense"),
         summary="Simulated beam traversal with environmental force sensing",
         lifespan=lifespan,
         docs_url=None,
@@ -51,6 +47,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(api_router)
     app.include_router(site_router)
     install_offline_docs(app)
-    # The page (written by the viewer team) at /; mounted last so the API routes win.
+    # The page at /, mounted last so that the API routes win.
     app.mount("/", StaticFiles(directory=FRONTEND_DIR, html=True, check_dir=False), name="site")
     return app

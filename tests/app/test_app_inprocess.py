@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import time
+from importlib import metadata
 
 import pytest
 from fastapi.testclient import TestClient
@@ -79,6 +80,16 @@ def test_docs_are_served_offline(db_url):
         k1 = schema["components"]["schemas"]["BeamsConfigIn"]["properties"]["k1"]
         assert (k1["minimum"], k1["maximum"]) == (0.001, 5.0)  # from sim.config.BOUNDS
         assert client.get("/api/version").json()["result_schema_version"] == 1
+
+
+def test_version_names_the_installed_packages(db_url):
+    with TestClient(create_app(_settings(db_url))) as client:
+        versions = client.get("/api/version").json()
+        title = client.get("/openapi.json").json()["info"]
+    assert versions["beamsense"] == metadata.version("beamsense") == title["version"]
+    assert versions["mujoco"] == metadata.version("mujoco")
+    assert versions["fastapi"] == metadata.version("fastapi")
+    assert versions["sqlalchemy"] == metadata.version("sqlalchemy")
 
 
 def test_listing_filters_and_pages(db_url):

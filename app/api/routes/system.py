@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import functools
-from importlib import metadata
 from typing import Any
 
 from fastapi import APIRouter
@@ -11,29 +10,22 @@ from sqlalchemy import text
 
 from app.api.deps import ServicesDep, SessionDep
 from app.jobqueue import count_by_status
+from sim.result import SCHEMA_VERSION
+from sim.versions import package_version
 
 router = APIRouter(tags=["system"])
-
-
-def _version(name: str) -> str:
-    try:
-        return metadata.version(name)
-    except metadata.PackageNotFoundError:
-        return "unknown"
 
 
 @functools.cache
 def software_versions() -> dict[str, Any]:
     """Looked up once: installed versions do not change while the process runs."""
-    from sim.result import SCHEMA_VERSION
-
     return {
-        "beamsense": _version("beamsense"),
+        "beamsense": package_version("beamsense"),
         "api": "1",
         "result_schema_version": SCHEMA_VERSION,
-        "mujoco": _version("mujoco"),
-        "fastapi": _version("fastapi"),
-        "sqlalchemy": _version("sqlalchemy"),
+        "mujoco": package_version("mujoco"),
+        "fastapi": package_version("fastapi"),
+        "sqlalchemy": package_version("sqlalchemy"),
     }
 
 
