@@ -32,9 +32,16 @@ from sim.config import (
 
 TRIALS = 5
 ESTIMATION_K = 0.5
+TABLE1_FREQUENCIES_HZ, TABLE1_AMPLITUDE_MM = (2.0, 4.0, 6.0), 1.0
+TABLE2_AMPLITUDES_MM, TABLE2_FREQUENCY_HZ = (1.0, 2.0, 3.0), 2.0
+FIG6_FREQUENCY_HZ = 6.0  # over table 2's amplitudes
+TABLE3_SENSING_TIMES_MS = (25, 50, 100, 200)  # at table 2's frequency and table 1's amplitude
 FLIMSY_K, STIFF_K = 0.01, 0.2
+TABLE4_STRATEGIES = ("push", "push_limited", "avoid", "force_feedback")
+TABLE4_BEAMS = (("stiff", STIFF_K), ("flimsy", FLIMSY_K))  # (label, k1 = k2 in N m/rad)
 FIG8_PAPER_DELAYS_MS = (320, 480, 640)
-FIG8_DELAYS_MS = (100, 200, *FIG8_PAPER_DELAYS_MS)
+FIG8_EXTRA_DELAYS_MS = (100, 200)  # T_s and 2 T_s: beyond the paper
+FIG8_DELAYS_MS = (*FIG8_EXTRA_DELAYS_MS, *FIG8_PAPER_DELAYS_MS)
 KSWEEP_K = (0.005, 0.01, 0.015, 0.02, 0.03, 0.05, 0.1, 0.2, 0.5, 1.0)
 KSWEEP_STRATEGIES = (  # (label, strategy, plan_damping)
     ("push", "push", True),
@@ -46,7 +53,7 @@ KSWEEP_STRATEGIES = (  # (label, strategy, plan_damping)
 
 @dataclass(frozen=True)
 class StudyRun:
-    labels: dict[str, object]  # what varies in this run, e.g. {"frequency_hz": 2, "trial": 0}
+    labels: dict[str, str | int | float]  # what varies in this run, e.g. {"delay_ms": 320}
     config: RunConfig
 
 
@@ -84,9 +91,10 @@ def _estimation(
 def _table1(trials: int) -> tuple[StudyRun, ...]:
     return tuple(
         StudyRun(
-            {"frequency_hz": f, "trial": j}, _estimation(amplitude_mm=1.0, frequency_hz=f, trial=j)
+            {"frequency_hz": f, "trial": j},
+            _estimation(amplitude_mm=TABLE1_AMPLITUDE_MM, frequency_hz=f, trial=j),
         )
-        for f in (2.0, 4.0, 6.0)
+        for f in TABLE1_FREQUENCIES_HZ
         for j in range(trials)
     )
 
@@ -94,9 +102,10 @@ def _table1(trials: int) -> tuple[StudyRun, ...]:
 def _table2(trials: int) -> tuple[StudyRun, ...]:
     return tuple(
         StudyRun(
-            {"amplitude_mm": a, "trial": j}, _estimation(amplitude_mm=a, frequency_hz=2.0, trial=j)
+            {"amplitude_mm": a, "trial": j},
+            _estimation(amplitude_mm=a, frequency_hz=TABLE2_FREQUENCY_HZ, trial=j),
         )
-        for a in (1.0, 2.0, 3.0)
+        for a in TABLE2_AMPLITUDES_MM
         for j in range(trials)
     )
 
@@ -105,9 +114,11 @@ def _fig6(trials: int) -> tuple[StudyRun, ...]:
     return tuple(
         StudyRun(
             {"amplitude_mm": a, "trial": j},
-            _estimation(amplitude_mm=a, frequency_hz=6.0, trial=j, position_error="y_zero"),
+            _estimation(
+                amplitude_mm=a, frequency_hz=FIG6_FREQUENCY_HZ, trial=j, position_error="y_zero"
+            ),
         )
-        for a in (1.0, 2.0, 3.0)
+        for a in TABLE2_AMPLITUDES_MM
         for j in range(trials)
     )
 
@@ -115,10 +126,15 @@ def _fig6(trials: int) -> tuple[StudyRun, ...]:
 def _table3(trials: int) -> tuple[StudyRun, ...]:
     return tuple(
         StudyRun(
-            {"sensing_time_ms": round(ts * 1000), "trial": j},
-            _estimation(amplitude_mm=1.0, frequency_hz=2.0, trial=j, sensing_time_s=ts),
+            {"sensing_time_ms": ms, "trial": j},
+            _estimation(
+                amplitude_mm=TABLE1_AMPLITUDE_MM,
+                frequency_hz=TABLE2_FREQUENCY_HZ,
+                trial=j,
+                sensing_time_s=ms / 1000,
+            ),
         )
-        for ts in (0.025, 0.05, 0.1, 0.2)
+        for ms in TABLE3_SENSING_TIMES_MS
         for j in range(trials)
     )
 
@@ -129,8 +145,8 @@ def _table4(trials: int) -> tuple[StudyRun, ...]:
             {"strategy": s, "beams": name},
             RunConfig(strategy=s, beams=BeamsConfig(k1=k, k2=k)),
         )
-        for s in ("push", "push_limited", "avoid", "force_feedback")
-        for name, k in (("stiff", STIFF_K), ("flimsy", FLIMSY_K))
+        for s in TABLE4_STRATEGIES
+        for name, k in TABLE4_BEAMS
     )
 
 
@@ -192,7 +208,7 @@ _BUILDERS = {
         _adaptive,
     ),
 }
-# k0 (critical stiffness) is a computation on the landscape, not a set of runs: see sim.reproduce.
+# k0 (critical stiffness) is a computation on the landscape, not a set of runs (sim.reproduce).
 COMPUTED_STUDIES = ("k0",)
 
 

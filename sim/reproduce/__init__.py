@@ -1,0 +1,102 @@
+"""``beamsense reproduce``: rerun the paper's studies (:mod:`sim.studies`) in parallel and write a
+report beside the paper's values: report.md (tables and a computed verdict per claim of the
+paper's section 3), report.json, PNG plots. docs/results.md is the same report, rendered from a
+run's report.json by :mod:`sim.reproduce.publish`.
+
+The modules, each with one job: :mod:`~sim.reproduce.running` (the process pool),
+:mod:`~sim.reproduce.records` (typed records), :mod:`~sim.reproduce.analysis` (tables from
+records), :mod:`~sim.reproduce.verdicts` (the claims), :mod:`~sim.reproduce.plots` (PNGs),
+:mod:`~sim.reproduce.sections` (what the report says per study, in order) and
+:mod:`~sim.reproduce.report` (markdown and JSON). See docs/architecture.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+from sim.reproduce.paper import paper_values
+from sim.reproduce.records import K0Record, Measurements
+from sim.reproduce.report import Environment, Reproduction, decide, write_report
+from sim.reproduce.running import run_studies
+from sim.studies import COMPUTED_STUDIES, get_study, study_names
+
+KEEP_SERIES = frozenset({"table4"})  # the studies whose time series are plotted
+
+
+def expand(names: list[str]) -> list[str]:
+    """Study names with ``all`` expanded, in the order given, each once; raises on an unknown
+    name, listing the valid ones."""
+    valid = study_names() + list(COMPUTED_STUDIES)
+    out: list[str] = []
+    for name in names or ["all"]:
+        for n in valid if name == "all" else [name]:
+            if n not in valid:
+                raise ValueError(f"unknown study {n!r}; valid: {valid + ['all']}")
+            if n not in out:
+                out.append(n)
+    return out
+
+
+def critical_stiffness() -> K0Record:
+    """k0 on the paper's quasi-static cost and on force feedback's damping-aware one, for the
+    paper's geometry (cached on disk, :func:`planner.cache.cached_critical_stiffness`)."""
+    from planner.cache import cached_critical_stiffness
+    from sim.config import ControlConfig
+    from sim.strategies.force_feedback import plan_pace
+
+    t0 = time.perf_counter()
+    quasi_static = cached_critical_stiffness()
+    damping_aware = cached_critical_stiffness(pace=plan_pace(ControlConfig()))
+    return K0Record.from_critical(quasi_static, damping_aware, wall_s=time.perf_counter() - t0)
+
+
+def environment() -> Environment:
+    from sim.versions import versions
+
+    return Environment(platform.processor() or platform.machine(), os.cpu_count(), versions())
+
+
+def reproduce(studies: list[str], *, out: Path, workers: int | None, trials: int | None) -> int:
+    """Run ``studies`` (names, or ``all``) on ``workers`` processes (default: one per core),
+    ``trials`` per condition (default: the studies' own), and write the report into ``out``.
+    Returns the exit status."""
+    from planner.avoidance import roll_floor
+
+    names = expand(studies)
+    workers = workers or os.cpu_count() or 1
+    t0 = time.perf_counter()
+    print(f"reproducing {', '.join(names)} on {workers} worker processes", file=sys.stderr)
+    chosen = [
+        get_study(n, **({} if trials is None else {"trials": trials}))
+        for n in names
+        if n not in COMPUTED_STUDIES
+    ]
+    results = run_studies(chosen, workers=workers, keep_series=KEEP_SERIES)
+    k0 = critical_stiffness() if "k0" in names else None
+    measurements = Measurements(results=results, roll_floor=roll_floor(), k0=k0)
+    claims = decide(measurements)
+    wall = time.perf_counter() - t0
+    rep = Reproduction(
+        measurements=measurements,
+        claims=claims,
+        wall_s=wall,
+        workers=workers,
+        environment=environment(),
+        paper=paper_values(),
+    )
+    path = write_report(rep, Path(out))
+    verdict = (
+        f"{rep.held}/{len(claims)} claims hold" if claims else "no paper claims in these studies"
+    )
+    print(f"{verdict}; report: {path} ({wall:.1f} s wall)", file=sys.stderr)
+    return 0
+
+
+def main(args: argparse.Namespace) -> int:
+    """``beamsense reproduce``'s arguments (sim.cli) to :func:`reproduce`."""
+    return reproduce(args.studies, out=args.out, workers=args.workers, trials=args.trials)

@@ -1,0 +1,319 @@
+"""What a reproduction keeps: typed, frozen records of each run and of k0, and their JSON form
+(``report.json``, docs/results.md).
+
+A :class:`RunRecord` holds what the report needs of one :class:`sim.result.RunResult` plus the
+study's labels and config; :class:`Measurements` holds every study's records, k0 and the roll
+floor, which is everything the analysis, verdicts, plots and report read. ``to_json`` /
+``from_json`` round-trip exactly, so the docs page can be rendered again from a stored report.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from planner.avoidance import RollFloor
+from planner.critical import CriticalStiffness
+from sim.config import RunConfig
+
+LabelValue = str | int | float  # what varies between a study's runs (sim.studies.StudyRun)
+SERIES_FOR_PLOTS = ("t_s", "contact_force_n", "pitch_rad", "roll_rad", "x_m")
+PHASES = ("approach", "sensing_and_delay", "traversal")  # sim.result.Energy.by_phase_mj
+
+
+@dataclass(frozen=True)
+class EnergyRecord:
+    """Eq 8 per actuator, mJ, and the total split at the protocol's marks (``PHASES``, only
+    those the run had; None when it recorded none)."""
+
+    x_mj: float
+    roll_mj: float
+    pitch_mj: float
+    by_phase_mj: Mapping[str, float] | None = None
+
+    @property
+    def total_mj(self) -> float:
+        return self.x_mj + self.roll_mj + self.pitch_mj
+
+    def phase_mj(self, phase: str) -> float | None:
+        """The energy spent in ``phase`` (one of ``PHASES``), None if the run had no such phase."""
+        if phase not in PHASES:
+            raise ValueError(f"unknown phase {phase!r}; valid: {list(PHASES)}")
+        return None if self.by_phase_mj is None else self.by_phase_mj.get(phase)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "total_mj": self.total_mj,
+            "by_actuator_mj": {"x": self.x_mj, "roll": self.roll_mj, "pitch": self.pitch_mj},
+            "by_phase_mj": None if self.by_phase_mj is None else dict(self.by_phase_mj),
+        }
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> EnergyRecord:
+        by = data["by_actuator_mj"]
+        phases = data["by_phase_mj"]
+        return cls(
+            x_mj=by["x"],
+            roll_mj=by["roll"],
+            pitch_mj=by["pitch"],
+            by_phase_mj=None if phases is None else {p: float(phases[p]) for p in phases},
+        )
+
+
+@dataclass(frozen=True)
+class EstimateRecord:
+    """The strategy's stiffness estimate (eq 3, docs/estimation.md); k None where a beam was
+    never pushed, so its k is unobservable."""
+
+    k1: float | None
+    k2: float | None
+    method: str
+    residual: float
+    samples: int
+    solve_s: float
+    sensing_time_used_s: float
+    estimated_at_s: float
+    relative_error: tuple[float | None, float | None]
+
+    def to_json(self) -> dict[str, Any]:
+        data = dataclasses.asdict(self)
+        data["relative_error"] = list(self.relative_error)
+        return data
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> EstimateRecord:
+        e1, e2 = data["relative_error"]
+        fields = {f.name for f in dataclasses.fields(cls)} - {"relative_error"}
+        return cls(**{name: data[name] for name in fields}, relative_error=(e1, e2))
+
+
+@dataclass(frozen=True)
+class Classification:
+    """Each beam's label against the critical stiffness the strategy classified with."""
+
+    beam1: str
+    beam2: str
+    critical_stiffness: float
+
+    def to_json(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> Classification:
+        return cls(**data)
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """:meth:`sim.result.RunResult.summary`, field for field."""
+
+    outcome: str
+    reason: str
+    energy_mj: float
+    sim_time_s: float
+    wall_s: float
+    first_contact_s: float | None
+    peak_contact_force_n: float
+    peak_resistive_force_n: float
+    pitch_min_deg: float
+    pitch_max_deg: float
+    roll_min_deg: float
+    roll_max_deg: float
+    final_x_m: float | None
+    mode: str | None
+    k1_hat: float | None
+    k2_hat: float | None
+
+    def to_json(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> RunSummary:
+        return cls(**data)
+
+
+@dataclass(frozen=True)
+class Series:
+    """The time series the plots draw, decimated; each a tuple of the same length."""
+
+    t_s: tuple[float, ...]
+    contact_force_n: tuple[float, ...]
+    pitch_rad: tuple[float, ...]
+    roll_rad: tuple[float, ...]
+    x_m: tuple[float, ...]
+
+    def to_json(self) -> dict[str, list[float]]:
+        return {name: list(getattr(self, name)) for name in SERIES_FOR_PLOTS}
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> Series:
+        return cls(**{name: tuple(data[name]) for name in SERIES_FOR_PLOTS})
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """One run of a study: its labels and config, and what it produced (None where a failed
+    run produced nothing)."""
+
+    labels: Mapping[str, LabelValue]
+    config: RunConfig
+    outcome: str
+    reason: str
+    energy: EnergyRecord | None = None
+    estimate: EstimateRecord | None = None
+    classification: Classification | None = None
+    mode: str | None = None
+    summary: RunSummary | None = None
+    wall_s: float | None = None
+    plan_cost_mj: float | None = None  # the force-feedback plan's predicted cost
+    series: Series | None = None
+
+    @property
+    def traversed(self) -> bool:
+        return self.outcome == "traversed"
+
+    @property
+    def energy_mj(self) -> float | None:
+        return None if self.energy is None else self.energy.total_mj
+
+    def label(self, key: str) -> LabelValue:
+        try:
+            return self.labels[key]
+        except KeyError:
+            raise KeyError(f"run has no label {key!r}; labels: {dict(self.labels)}") from None
+
+    def number(self, key: str) -> float:
+        """A numeric label (an int stays an int, so it prints as the study named it)."""
+        value = self.label(key)
+        if isinstance(value, str):
+            raise TypeError(f"label {key!r} is not a number, got {value!r}")
+        return value
+
+    def text(self, key: str) -> str:
+        value = self.label(key)
+        if not isinstance(value, str):
+            raise TypeError(f"label {key!r} is not a string, got {value!r}")
+        return value
+
+    def to_json(self) -> dict[str, Any]:
+        data: dict[str, Any] = {
+            "outcome": self.outcome,
+            "reason": self.reason,
+            "energy": None if self.energy is None else self.energy.to_json(),
+            "estimate": None if self.estimate is None else self.estimate.to_json(),
+            "classification": None
+            if self.classification is None
+            else self.classification.to_json(),
+            "mode": self.mode,
+            "summary": None if self.summary is None else self.summary.to_json(),
+            "wall_s": self.wall_s,
+            "plan_cost_mj": self.plan_cost_mj,
+        }
+        if self.series is not None:  # kept for the runs whose series are plotted only
+            data["series"] = self.series.to_json()
+        data["labels"] = dict(self.labels)
+        data["config"] = self.config.to_dict()
+        return data
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> RunRecord:
+        def part(key: str, build: Any) -> Any:
+            value = data.get(key)
+            return None if value is None else build(value)
+
+        return cls(
+            labels=dict(data["labels"]),
+            config=RunConfig.from_dict(data["config"]),
+            outcome=data["outcome"],
+            reason=data["reason"],
+            energy=part("energy", EnergyRecord.from_json),
+            estimate=part("estimate", EstimateRecord.from_json),
+            classification=part("classification", Classification.from_json),
+            mode=data.get("mode"),
+            summary=part("summary", RunSummary.from_json),
+            wall_s=data.get("wall_s"),
+            plan_cost_mj=data.get("plan_cost_mj"),
+            series=part("series", Series.from_json),
+        )
+
+
+@dataclass(frozen=True)
+class K0Record:
+    """Critical stiffness k0 (paper section 2.5, docs/landscape.md): the closed form and the
+    landscape crossing on the paper's quasi-static cost, and the crossing on force feedback's
+    damping-aware cost; N m/rad, costs in mJ at the crossing."""
+
+    closed_form: float
+    closed_form_height_m: float
+    numeric: float
+    pitch_cost_mj: float
+    roll_cost_mj: float
+    numeric_damping_aware: float
+    damping_aware_cost_mj: float
+    search_s: float  # the two searches' own time (zero when both came from the cache)
+    wall_s: float
+
+    @classmethod
+    def from_critical(
+        cls, quasi_static: CriticalStiffness, damping_aware: CriticalStiffness, *, wall_s: float
+    ) -> K0Record:
+        return cls(
+            closed_form=quasi_static.closed_form,
+            closed_form_height_m=quasi_static.closed_form_height,
+            numeric=quasi_static.numeric,
+            pitch_cost_mj=1e3 * quasi_static.pitch_cost,
+            roll_cost_mj=1e3 * quasi_static.roll_cost,
+            numeric_damping_aware=damping_aware.numeric,
+            damping_aware_cost_mj=1e3 * damping_aware.roll_cost,
+            search_s=quasi_static.solve_s + damping_aware.solve_s,
+            wall_s=wall_s,
+        )
+
+    def to_json(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> K0Record:
+        return cls(**data)
+
+
+def roll_floor_to_json(floor: RollFloor) -> dict[str, float]:
+    """:class:`planner.avoidance.RollFloor` as stored (SI: rad, J, m/s)."""
+    return dataclasses.asdict(floor)
+
+
+def roll_floor_from_json(data: Mapping[str, Any]) -> RollFloor:
+    return RollFloor(**data)
+
+
+@dataclass(frozen=True)
+class Measurements:
+    """Everything a reproduction measured: each study's records in the study's run order, k0 if
+    it was computed, and the roll floor the energy of the stiff-beam runs is read against."""
+
+    results: Mapping[str, tuple[RunRecord, ...]]
+    roll_floor: RollFloor
+    k0: K0Record | None = None
+
+    def has(self, study: str) -> bool:
+        return study in self.results
+
+    def records(self, study: str) -> tuple[RunRecord, ...]:
+        """The study's records; empty if it was not run."""
+        return self.results.get(study, ())
+
+    def find(self, study: str, **labels: LabelValue) -> RunRecord | None:
+        """The study's record whose labels are exactly ``labels``, or None."""
+        return next((r for r in self.records(study) if r.labels == labels), None)
+
+    def failed(self) -> list[tuple[str, RunRecord]]:
+        """(study, record) of every run that failed (an exception, not a stuck robot)."""
+        return [(n, r) for n, recs in self.results.items() for r in recs if r.outcome == "failed"]
+
+
+def finite(value: float | None) -> bool:
+    """A number that is there and not NaN or infinite."""
+    return value is not None and math.isfinite(value)

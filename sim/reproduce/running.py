@@ -1,0 +1,128 @@
+"""Running a reproduction's studies: every run in a pool of processes, a progress bar, and each
+:class:`sim.result.RunResult` turned into the :class:`RunRecord` the report reads."""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
+from typing import TextIO
+
+from sim.reproduce.records import (
+    SERIES_FOR_PLOTS,
+    Classification,
+    EnergyRecord,
+    EstimateRecord,
+    RunRecord,
+    RunSummary,
+    Series,
+)
+from sim.result import RunResult
+from sim.studies import Study, StudyRun
+
+MAX_PLOTTED_SAMPLES = 1000  # per kept series; the plots need no more
+
+
+def record_result(run: StudyRun, result: RunResult, *, keep_series: bool) -> RunRecord:
+    """What the report needs of one run's result, with the study's labels and config."""
+    energy = result.energy
+    series = None
+    if keep_series:
+        step = max(1, len(result.series["t_s"]) // MAX_PLOTTED_SAMPLES)
+        series = Series(
+            **{name: tuple(result.series[name][::step].tolist()) for name in SERIES_FOR_PLOTS}
+        )
+    return RunRecord(
+        labels=run.labels,
+        config=run.config,
+        outcome=result.outcome,
+        reason=result.reason,
+        energy=EnergyRecord(
+            x_mj=energy.x_mj,
+            roll_mj=energy.roll_mj,
+            pitch_mj=energy.pitch_mj,
+            by_phase_mj=energy.by_phase_mj,
+        ),
+        estimate=None if result.estimate is None else EstimateRecord.from_json(result.estimate),
+        classification=None
+        if result.classification is None
+        else Classification.from_json(result.classification),
+        mode=result.mode,
+        summary=RunSummary.from_json(result.summary()),
+        wall_s=result.wall_s,
+        plan_cost_mj=None if not result.plan else result.plan.get("predicted_cost_mj"),
+        series=series,
+    )
+
+
+def run_one(run: StudyRun, keep_series: bool) -> RunRecord:
+    """Simulate one run (in a worker process); a broken run is recorded as failed, never fatal
+    to the reproduction."""
+    from sim.run import simulate
+
+    try:
+        result = simulate(run.config)
+    except Exception as e:
+        return RunRecord(
+            labels=run.labels,
+            config=run.config,
+            outcome="failed",
+            reason=f"{type(e).__name__}: {e}",
+        )
+    return record_result(run, result, keep_series=keep_series)
+
+
+class Progress:
+    """A one-line progress bar on ``stream`` (a line per 10% when it is not a terminal)."""
+
+    WIDTH = 30
+
+    def __init__(self, total: int, stream: TextIO = sys.stderr):
+        self.total, self.done, self.stream = total, 0, stream
+        self.start = time.perf_counter()
+        self.tty = stream.isatty()
+        self.last_decile = -1
+
+    def step(self, label: str = "") -> None:
+        self.done += 1
+        elapsed = time.perf_counter() - self.start
+        eta = elapsed / self.done * (self.total - self.done)
+        filled = round(self.WIDTH * self.done / max(self.total, 1))
+        line = (
+            f"[{'#' * filled}{'.' * (self.WIDTH - filled)}] {self.done}/{self.total} runs "
+            f"{elapsed:5.1f} s elapsed, ETA {eta:4.0f} s {label}"
+        )
+        decile = 10 * self.done // max(self.total, 1)
+        if self.tty:
+            self.stream.write("\r" + line[:120].ljust(120))
+            if self.done == self.total:
+                self.stream.write("\n")
+        elif decile != self.last_decile:
+            self.stream.write(line + "\n")
+        self.last_decile = decile
+        self.stream.flush()
+
+
+def run_studies(
+    studies: Sequence[Study], *, workers: int, keep_series: frozenset[str] = frozenset()
+) -> dict[str, tuple[RunRecord, ...]]:
+    """Every run of ``studies`` across ``workers`` spawned processes; each study's records in its
+    run order. Runs of the studies named in ``keep_series`` keep their (decimated) series."""
+    jobs = [(study.name, i, run) for study in studies for i, run in enumerate(study.runs)]
+    slots: dict[tuple[str, int], RunRecord] = {}
+    progress = Progress(len(jobs))
+    if jobs:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+            futures = {
+                pool.submit(run_one, run, name in keep_series): (name, i, run)
+                for name, i, run in jobs
+            }
+            for future in as_completed(futures):
+                name, i, run = futures[future]
+                slots[name, i] = future.result()
+                progress.step(f"{name} {run.labels}")
+    return {
+        study.name: tuple(slots[study.name, i] for i in range(len(study.runs))) for study in studies
+    }

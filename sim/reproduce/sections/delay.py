@@ -1,0 +1,80 @@
+"""Figure 8 (paper section 3.4): force feedback's energy on stiff beams against the
+sensorimotor delay, by actuator and by phase; and, beyond the paper, the shortest delays the
+protocol allows."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import sim.reproduce.plots as plots
+from sim.reproduce.paper import PaperValues
+from sim.reproduce.records import Measurements
+from sim.reproduce.section import Section, image
+from sim.reproduce.text import and_list, fmt
+from sim.reproduce.verdicts import Claim, energy_rises_with_delay
+from sim.studies import FIG8_EXTRA_DELAYS_MS
+
+
+def fig8_claims(m: Measurements) -> list[Claim]:
+    return [energy_rises_with_delay(m.records("fig8"))] if m.has("fig8") else []
+
+
+def fig8_plots(m: Measurements, paper: PaperValues, directory: Path) -> list[str]:
+    if not m.has("fig8"):
+        return []
+    avoid = m.find("table4", strategy="avoid", beams="stiff")
+    return [
+        plots.fig8(
+            directory,
+            m.records("fig8"),
+            avoid_stiff_mj=None if avoid is None else avoid.energy_mj,
+            roll_floor_mj=1e3 * m.roll_floor.total,
+        )
+    ]
+
+
+def fig8_markdown(m: Measurements, paper: PaperValues, figures: str) -> list[str]:
+    if not m.has("fig8"):
+        return []
+    md = [
+        "## Figure 8: energy vs sensorimotor delay (stiff beams)",
+        "",
+        "| delay | total | X | roll | pitch | approach | sensing and delay | control "
+        "| outcome | mode |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in sorted(m.records("fig8"), key=lambda r: r.number("delay_ms")):
+        e = r.energy
+        cells = (
+            [None] * 7
+            if e is None
+            else [
+                e.total_mj,
+                e.x_mj,
+                e.roll_mj,
+                e.pitch_mj,
+                e.phase_mj("approach"),
+                e.phase_mj("sensing_and_delay"),
+                e.phase_mj("traversal"),
+            ]
+        )
+        total, *parts = (fmt(v, 1) for v in cells)
+        md.append(
+            f"| {r.label('delay_ms')} ms | {total} mJ | "
+            + " | ".join(parts)
+            + f" | {r.outcome} | {r.mode} |"
+        )
+    return md + [
+        "",
+        "The paper plots this (Figure 8) without printing numbers: energy rises with delay. "
+        f"The {and_list(FIG8_EXTRA_DELAYS_MS)} ms rows (T_s and 2 T_s, the shortest delays the "
+        "protocol allows) go beyond the paper. Until control starts the robot keeps pushing; the "
+        "X work of that phase winds up the beams' springs, which can return only part of it to "
+        "the roll.",
+        "",
+        image("Figure 8", plots.FIG8_PNG, figures),
+        "",
+    ]
+
+
+FIG8 = Section("fig8", fig8_markdown, claims=fig8_claims, plots=fig8_plots)

@@ -1,0 +1,247 @@
+"""Each qualitative claim of the paper's section 3 (and k0's, section 2.5), decided from our
+numbers. A claim function takes typed records or the analysis' rows and returns a
+:class:`Claim`: the claim as the paper makes it, our verdict and the numbers it rests on. The
+thresholds below are our reading of the paper's words; the paper's own numbers are never used.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from enum import StrEnum
+from typing import Any
+
+from planner.avoidance import RollFloor
+from sim.reproduce.analysis import (
+    ESTIMATE_TOLERANCE,
+    EstimationRow,
+    Table4Row,
+    delay_points,
+    estimates_within,
+)
+from sim.reproduce.records import K0Record, RunRecord
+from sim.reproduce.text import mj
+from sim.studies import FIG8_PAPER_DELAYS_MS, FLIMSY_K, STIFF_K
+
+FAR_HIGHER_RATIO = 5  # pushing's stiff-beam cost over its flimsy-beam cost, "much larger" (3.1.1)
+SAME_COST_TOLERANCE = 0.02  # avoidance's two costs, "the exact same way" (3.1.3)
+ABOUT_PUSHING_TOLERANCE = 0.25  # force feedback on flimsy beams, "almost the same" (3.3)
+ESTIMATE_SHARE = 0.9  # "e_k < 5% in 90% trials" (3.2.1)
+POSITION_ERROR_BOUND_PCT = 15.0  # "e_k < 15%" with position-sensing error (3.2.2)
+SENSING_KNEE_MS = 50  # "for a sufficiently long sensing time (>= 50 ms)" (3.2.3)
+SENSING_FLAT_MARGIN_PCT = 2.0  # beyond the knee, e1 + e2 may fall by less than this, in points
+
+
+class Verdict(StrEnum):
+    HOLDS = "holds"
+    DOES_NOT_HOLD = "does not hold"
+    UNDECIDED = "n/a"  # the numbers it needs are missing
+
+    @classmethod
+    def of(cls, ok: bool | None) -> Verdict:
+        return cls.UNDECIDED if ok is None else (cls.HOLDS if ok else cls.DOES_NOT_HOLD)
+
+
+@dataclass(frozen=True)
+class Claim:
+    claim: str
+    verdict: Verdict
+    evidence: str
+
+    def to_json(self) -> dict[str, str]:
+        return {"claim": self.claim, "verdict": str(self.verdict), "evidence": self.evidence}
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> Claim:
+        return cls(data["claim"], Verdict(data["verdict"]), data["evidence"])
+
+
+def _claim(text: str, ok: bool | None, evidence: str) -> Claim:
+    return Claim(text, Verdict.of(ok), evidence)
+
+
+def _close(a: float | None, b: float | None, *, rel: float) -> bool:
+    return a is not None and b is not None and abs(a - b) <= rel * max(abs(a), abs(b))
+
+
+# -- table 4 (sections 3.1, 3.3) -------------------------------------------------------------
+def push_limited_is_stuck(t4: Mapping[str, Table4Row]) -> Claim:
+    """Section 3.1.2: with force limits, pushing is stuck in front of stiff beams."""
+    row = t4["push_limited"]
+    return _claim(
+        "Pushing with force limits is stuck in front of stiff beams",
+        row.outcome("stiff") == "stuck",
+        f"push_limited on stiff beams: {row.outcome('stiff')} ({row.reason('stiff')})",
+    )
+
+
+def push_costs_far_more_on_stiff(t4: Mapping[str, Table4Row]) -> Claim:
+    """Section 3.1.1: pushing without limits gets through stiff beams, at far higher cost."""
+    row = t4["push"]
+    stiff, flimsy = row.energy("stiff"), row.energy("flimsy")
+    ratio = stiff / flimsy if stiff is not None and flimsy else math.nan
+    return _claim(
+        "Pushing without limits traverses stiff beams at a far higher cost than flimsy ones",
+        row.outcome("stiff") == "traversed" and ratio > FAR_HIGHER_RATIO,
+        f"push: {mj(stiff)} stiff vs {mj(flimsy)} flimsy",
+    )
+
+
+def avoidance_costs_the_same(t4: Mapping[str, Table4Row]) -> Claim:
+    """Section 3.1.3: avoidance moves the same way, so costs the same, on both beam types."""
+    row = t4["avoid"]
+    stiff, flimsy = row.energy("stiff"), row.energy("flimsy")
+    return _claim(
+        "Obstacle avoidance costs the same on both beam types",
+        _close(stiff, flimsy, rel=SAME_COST_TOLERANCE),
+        f"avoid: {mj(stiff)} stiff vs {mj(flimsy)} flimsy (within {SAME_COST_TOLERANCE:.0%})",
+    )
+
+
+def force_feedback_is_cheapest_on_stiff(
+    t4: Mapping[str, Table4Row], ff_stiff: RunRecord | None, floor: RollFloor
+) -> Claim:
+    """Section 3.3: on stiff beams force feedback costs less than every strategy without force
+    sensing that gets through. The evidence splits its energy by phase and gives the floor
+    below which no roll through the gap can go (:func:`planner.avoidance.roll_floor`)."""
+    ff, push, avoid = t4["force_feedback"], t4["push"], t4["avoid"]
+    others = [
+        t4[s].energy("stiff") for s in ("push", "avoid") if t4[s].outcome("stiff") == "traversed"
+    ]
+    ours = ff.energy("stiff")
+    cheapest = (
+        ff.outcome("stiff") == "traversed"
+        and ours is not None
+        and all(o is not None and ours < o for o in others)
+    )
+    energy = None if ff_stiff is None else ff_stiff.energy
+
+    def phase(name: str) -> float | None:
+        return None if energy is None else energy.phase_mj(name)
+
+    return _claim(
+        "Force feedback is the cheapest way through stiff beams",
+        cheapest,
+        f"force_feedback {mj(ours)} (mode {ff.mode('stiff')}; approach {mj(phase('approach'))} "
+        f"+ sensing and delay {mj(phase('sensing_and_delay'))} + control "
+        f"{mj(phase('traversal'))}) vs push {mj(push.energy('stiff'))}, avoid "
+        f"{mj(avoid.energy('stiff'))}; no roll through the gap costs less than "
+        f"{mj(1e3 * floor.total)}",
+    )
+
+
+def beams_help_the_roll(ff_stiff: RunRecord | None, avoid_stiff: RunRecord | None) -> Claim:
+    """Section 3.3: leaning on the beams helps force feedback roll, so its roll actuator spends
+    less than avoidance's, which rolls without touching them."""
+    ff_roll = None if ff_stiff is None or ff_stiff.energy is None else ff_stiff.energy.roll_mj
+    av_roll = (
+        None if avoid_stiff is None or avoid_stiff.energy is None else avoid_stiff.energy.roll_mj
+    )
+    return _claim(
+        "The beams help the force-feedback robot roll: its roll costs less than avoidance's",
+        None if ff_roll is None or av_roll is None else ff_roll < av_roll,
+        f"roll actuator on stiff beams: force_feedback {mj(ff_roll)}, avoid {mj(av_roll)}",
+    )
+
+
+def force_feedback_on_flimsy(t4: Mapping[str, Table4Row]) -> Claim:
+    """Section 3.3: on flimsy beams force feedback costs almost what pushing costs, and less
+    than avoidance."""
+    ff, push, avoid = (t4[s].energy("flimsy") for s in ("force_feedback", "push", "avoid"))
+    ok = _close(ff, push, rel=ABOUT_PUSHING_TOLERANCE) and (
+        ff is not None and avoid is not None and ff < avoid
+    )
+    return _claim(
+        "On flimsy beams force feedback costs about what pushing costs "
+        f"(within {ABOUT_PUSHING_TOLERANCE:.0%}) and less than avoidance",
+        ok,
+        f"force_feedback {mj(ff)} (mode {t4['force_feedback'].mode('flimsy')}) vs push "
+        f"{mj(push)}, avoid {mj(avoid)}",
+    )
+
+
+# -- estimation (section 3.2) ----------------------------------------------------------------
+def estimates_mostly_within(records: Sequence[RunRecord]) -> Claim:
+    """Section 3.2.1: under random oscillation, k estimates are within 5% in 90% of trials
+    (here: of the estimates, two per trial; an unobservable k is a miss)."""
+    share = estimates_within(records)
+    return _claim(
+        f"Estimation error < {ESTIMATE_TOLERANCE:.0%} in at least {ESTIMATE_SHARE:.0%} of "
+        "oscillation trials (tables 1-2)",
+        share.within >= ESTIMATE_SHARE,
+        f"{100 * share.within:.0f}% of {share.count} estimates (k1 and k2 of {share.runs} "
+        f"trials) below {ESTIMATE_TOLERANCE:.0%}",
+    )
+
+
+def position_error_stays_bounded(rows: Sequence[EstimationRow]) -> Claim:
+    """Section 3.2.2: with position-sensing error, the mean error stays below 15% at every
+    amplitude (figure 6)."""
+    worst = max(r.mean_err_pct for r in rows)
+    return _claim(
+        f"With position-sensing error the estimation error stays < {POSITION_ERROR_BOUND_PCT:g}%",
+        worst < POSITION_ERROR_BOUND_PCT,
+        "mean error by amplitude: "
+        + ", ".join(f"{r.value:g} mm {r.mean_err_pct:.1f}%" for r in rows),
+    )
+
+
+def position_error_grows(rows: Sequence[EstimationRow]) -> Claim:
+    """Section 3.2.2: the error grows with oscillation amplitude (largest against smallest).
+    ``rows`` by increasing amplitude, at least two."""
+    if len(rows) < 2:
+        raise ValueError(f"need rows at two amplitudes at least, got {len(rows)}")
+    first, last = rows[0], rows[-1]
+    return _claim(
+        "With position-sensing error the error grows with oscillation amplitude",
+        last.mean_err_pct > first.mean_err_pct,
+        f"{first.mean_err_pct:.1f}% at {first.value:g} mm, "
+        f"{last.mean_err_pct:.1f}% at {last.value:g} mm",
+    )
+
+
+def sensing_time_knee(rows: Sequence[EstimationRow]) -> Claim:
+    """Section 3.2.3: e1 + e2 falls as the sensing time grows to about 50 ms, and beyond it
+    falls by no more than ``SENSING_FLAT_MARGIN_PCT`` points. ``rows`` must include the knee
+    and times on both sides of it."""
+    s = {r.value: r.sum_err_pct for r in rows}
+    shorter = [t for t in s if t < SENSING_KNEE_MS]
+    longer = [t for t in s if t > SENSING_KNEE_MS]
+    if SENSING_KNEE_MS not in s or not shorter or not longer:
+        raise ValueError(f"need sensing times either side of {SENSING_KNEE_MS} ms, got {list(s)}")
+    knee = s[SENSING_KNEE_MS]
+    falls = all(s[t] > knee for t in shorter)
+    flat = min(s[t] for t in longer) > knee - SENSING_FLAT_MARGIN_PCT
+    return _claim(
+        f"Estimation error falls with sensing time until about {SENSING_KNEE_MS} ms, then no "
+        "longer much",
+        falls and flat,
+        "e1 + e2: " + ", ".join(f"{t} ms {v:.1f}%" for t, v in sorted(s.items())),
+    )
+
+
+# -- figure 8 (section 3.4) and k0 (section 2.5) ---------------------------------------------
+def energy_rises_with_delay(records: Sequence[RunRecord]) -> Claim:
+    """Section 3.4: at the paper's delays, every run traverses and the energy rises strictly
+    with the delay."""
+    points = delay_points(records, FIG8_PAPER_DELAYS_MS)
+    energies = [p.energy_mj for p in points]
+    return _claim(
+        "Energy cost rises with sensorimotor delay (and every run traverses)",
+        all(b > a for a, b in zip(energies, energies[1:], strict=False))
+        and all(p.outcome == "traversed" for p in points),
+        ", ".join(f"{p.delay_ms} ms {p.energy_mj:.1f} mJ ({p.outcome})" for p in points),
+    )
+
+
+def critical_stiffness_separates(k0: K0Record) -> Claim:
+    """Section 2.5: k0 lies between the flimsy and the stiff beams, so classifying against it
+    tells them apart. Decided on the landscape crossing."""
+    numeric = k0.numeric if math.isfinite(k0.numeric) else None
+    return _claim(
+        f"The critical stiffness separates flimsy ({FLIMSY_K:g}) from stiff ({STIFF_K:g}) beams",
+        None if numeric is None else FLIMSY_K < numeric < STIFF_K,
+        f"closed form {k0.closed_form:.4f}, landscape crossing "
+        f"{'n/a' if numeric is None else f'{numeric:.4f}'} N m/rad",
+    )
