@@ -169,17 +169,18 @@ def test_result_json_records_estimate_plan_and_energy_split(ff_runs):
     assert math.isfinite(data["extras"]["tracking_error"]["roll_rms_deg"])
 
 
-def test_warm_caches_holds_what_a_run_reads():
-    """The image build calls it, so that no first run pays ~20 s: afterwards a run finds the
-    geometry grid and both critical stiffnesses on disk (the cache directory is what
-    BEAMSENSE_CACHE_DIR names)."""
-    import os
+def test_warm_caches_holds_what_a_run_reads(planner_cache):
+    """The image build and the test session call it, so that no first run stalls on a cold cache:
+    into an empty cache directory it writes the geometry grid and both critical stiffnesses
+    (quasi-static and damping-aware), and a run then reads them instead of building them."""
+    from planner.cache import cached_critical_stiffness, critical_stiffness_path
+    from sim.strategies.force_feedback import plan_pace
 
-    from planner.cache import default_cache_dir
-    from sim.strategies.force_feedback import warm_caches
-
-    held = warm_caches()
-    assert held[0] == "geometry grid" and len(held) == 3
-    files = os.listdir(default_cache_dir())
-    assert sum(f.startswith("critical-") for f in files) >= 2
-    assert any(f.endswith(".npz") for f in files)
+    assert planner_cache.before == []
+    assert planner_cache.held[0] == "geometry grid" and len(planner_cache.held) == 3
+    assert sum(f.startswith("critical-") for f in planner_cache.after) == 2
+    assert sum(f.startswith("geometry-") and f.endswith(".npz") for f in planner_cache.after) == 1
+    path = critical_stiffness_path(pace=plan_pace(ControlConfig()))
+    written = path.stat().st_mtime_ns
+    assert cached_critical_stiffness(pace=plan_pace(ControlConfig())).numeric > 0
+    assert path.stat().st_mtime_ns == written  # read, not rebuilt
