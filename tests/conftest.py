@@ -54,9 +54,12 @@ def pytest_unconfigure(config: pytest.Config) -> None:
 _CACHE_KEY = pytest.StashKey[tuple[str, "str | None"]]()
 
 
-@pytest.fixture(scope="session", autouse=True)
+NEEDS_WARM_CACHE = ("sim", "app", "browser")  # test folders that run strategies or servers
+
+
+@pytest.fixture(scope="session")
 def planner_cache() -> CacheWarmUp:
-    """The session's cache directory, warmed before any test runs a strategy or a server."""
+    """The session's cache directory, warmed (module docstring)."""
     from sim.strategies.force_feedback import warm_caches
 
     folder = Path(os.environ[CACHE_ENV])
@@ -70,3 +73,13 @@ def planner_cache() -> CacheWarmUp:
         held=held,
         seconds=time.perf_counter() - t0,
     )
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _warm_before_strategies_and_servers(request: pytest.FixtureRequest) -> None:
+    """Warm the cache first in a session that runs strategies or servers (a cold cache would
+    stall a realtime run); a session of pure planner tests does not pay for it."""
+    here = Path(__file__).parent
+    folders = {Path(item.path).relative_to(here).parts[0] for item in request.session.items}
+    if folders & set(NEEDS_WARM_CACHE):
+        request.getfixturevalue("planner_cache")
