@@ -159,8 +159,8 @@ def cached_critical_stiffness(
     cache_dir: PathLike | None = None,
     pace: tuple[float, float] | None = None,
 ) -> CriticalStiffness:
-    """:func:`planner.critical.critical_stiffness` on the cached geometry grid (about 10 s the
-    first time), stored beside it (module docstring); ``pace`` selects the damping-aware cost."""
+    """:func:`planner.critical.critical_stiffness` on the cached geometry grid (many A* searches
+    the first time), stored beside it (module docstring); ``pace`` selects the damping-aware cost."""
     path = critical_stiffness_path(geometry, grid, cache_dir=cache_dir, pace=pace)
     if path.exists():
         try:

@@ -183,10 +183,9 @@ def build_problem(
     damper's power c omega^2 over the step), and each step back in X costs M v^2. That is the
     price of the two restarts (back, then forward again) a back-off needs, charged per grid step
     because the graph has no velocity in its state: a one-step back-off pays what it costs, a
-    longer one far more (75 mJ for 60 mm on the 2 mm grid), so back-offs are in effect ruled out.
-    That is deliberate: on the quasi-static landscape a back-off is free, and A* took 60 mm
-    detours that tied with rolling in place and cost ~10 mJ more when tracked. None: the paper's
-    cost, the rise in E alone. The heuristic stays admissible (it bounds the rises; the rest
+    longer one far more, so back-offs are in effect ruled out. That is deliberate: on the
+    quasi-static landscape a back-off is free, so A* may take long detours that tie with rolling
+    in place but cost more once tracked. None: the paper's cost, the rise in E alone. The heuristic stays admissible (it bounds the rises; the rest
     only adds)."""
     if mode not in (None, "pitch", "roll"):
         raise ValueError(f"mode must be None, 'pitch' or 'roll', got {mode!r}")
