@@ -81,7 +81,6 @@ POSITION_ERRORS: tuple[str, ...] = ("none", "y_zero")
 
 # Feature codes in ContactGeometry.feature.
 FACE, INNER_EDGE, OUTER_EDGE, TOP_EDGE = 0, 1, 2, 3
-FEATURE_NAMES: tuple[str, ...] = ("face", "inner_edge", "outer_edge", "top_edge")
 
 
 @dataclass(frozen=True)

@@ -81,11 +81,6 @@ class World:
         return data
 
 
-def body_pose(data: mujoco.MjData) -> np.ndarray:
-    """(5,) view: X, Y, Z of the geometric centre (m), roll, pitch (rad)."""
-    return data.qpos[BODY]
-
-
 def body_rates(data: mujoco.MjData) -> np.ndarray:
     """(5,) view: the rates of :func:`body_pose`."""
     return data.qvel[BODY]
@@ -94,11 +89,6 @@ def body_rates(data: mujoco.MjData) -> np.ndarray:
 def beam_angles(data: mujoco.MjData) -> np.ndarray:
     """(2,) view: theta1, theta2 (rad, >= 0 tips a beam forward)."""
     return data.qpos[BEAMS]
-
-
-def beam_rates(data: mujoco.MjData) -> np.ndarray:
-    """(2,) view: the beams' deflection rates (rad/s)."""
-    return data.qvel[BEAMS]
 
 
 def beam_params(config: RunConfig) -> BeamParams:
