@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-from typing import Any
 
 from sqlalchemy import inspect
 
@@ -13,6 +12,7 @@ from app.landscape_service import LandscapeService
 from app.results_source import DatabaseResultsSource
 from app.services import Services
 from app.settings import Settings
+from app.viewer.server import Viewer
 
 log = logging.getLogger("beamsense")
 
@@ -32,18 +32,11 @@ def open_database(settings: Settings) -> Database:
     return db
 
 
-def start_viewer(settings: Settings, db: Database) -> Any | None:
-    """The viser viewer on its own port, or None if disabled or not installed."""
+def start_viewer(settings: Settings, db: Database) -> Viewer | None:
+    """The viser viewer on its own port, or None if disabled or its port cannot be bound."""
     if not settings.viewer_enabled:
         return None
-    try:
-        from app.viewer import create_viewer
-    except ImportError as err:
-        log.warning("viewer unavailable (%s); continuing without it", err)
-        return None
-    viewer = create_viewer(
-        host=settings.host, port=settings.viewer_port, source=DatabaseResultsSource(db)
-    )
+    viewer = Viewer(host=settings.host, port=settings.viewer_port, source=DatabaseResultsSource(db))
     try:
         viewer.start()
     except OSError as err:  # e.g. the port is taken: the API and the queue still work
@@ -82,7 +75,7 @@ def start_services(settings: Settings) -> Services:
     viewer = None
     try:
         viewer = start_viewer(settings, db)
-        sink = getattr(viewer, "publish_frame", None)
+        sink = viewer.publish_frame if viewer is not None else None
         executor = make_executor(settings, db, sink)
         executor.start()
     except BaseException:

@@ -1,4 +1,4 @@
-"""The viewer's view of stored runs (the ``source`` handed to app.viewer.create_viewer)."""
+"""The viewer's view of stored runs (the ``source`` handed to app.viewer.Viewer)."""
 
 from __future__ import annotations
 

@@ -1,14 +1,14 @@
-"""What the lifespan builds and the routes use: settings, database, executor, viewer."""
+"""What the lifespan builds and the routes use: settings, database, executor, viewer, landscape."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 from app.db import Database
 from app.executors.base import Executor
 from app.landscape_service import LandscapeService
 from app.settings import Settings
+from app.viewer.server import Viewer
 
 
 @dataclass(frozen=True)
@@ -16,5 +16,5 @@ class Services:
     settings: Settings
     db: Database
     executor: Executor
-    viewer: Any | None  # app.viewer.Viewer when the viewer is enabled and available
-    landscape: LandscapeService | None = None
+    viewer: Viewer | None  # None when disabled or when its port could not be bound
+    landscape: LandscapeService

@@ -7,18 +7,17 @@ Every value is checked with the same schema as a single run, so an error names t
 from __future__ import annotations
 
 import copy
-import importlib
 import itertools
 import math
 from dataclasses import dataclass
 from typing import Any
 
-from fastapi import HTTPException
 from pydantic import ValidationError
 
 from app.errors import humane_errors
 from app.schemas.run_config import CONFIG_PATHS, InvalidField, RunConfigIn, to_run_config
 from app.schemas.sweeps import SweepCreate
+from sim import studies
 from sim.config import ConfigError, RunConfig
 
 
@@ -98,12 +97,6 @@ def _expand_grid(spec: SweepCreate, max_runs: int) -> Expanded:
 
 
 def _expand_study(name: str, max_runs: int) -> Expanded:
-    try:
-        studies = importlib.import_module("sim.studies")
-    except ImportError as err:
-        raise HTTPException(
-            501, "named studies are not available (sim.studies is missing)"
-        ) from err
     names = list(studies.study_names())
     if name not in names:
         raise InvalidField("study", f"unknown study {name!r}; valid: {names}")

@@ -14,7 +14,6 @@ from typing import Any
 
 import viser
 
-from app.viewer.landscape_source import LandscapeProvider
 from app.viewer.page_query import page_query
 from app.viewer.runs import RunHub, RunSource
 from app.viewer.session import Session
@@ -32,7 +31,6 @@ class Viewer:
         self.host = host
         self.port = port
         self.hub = RunHub(source)
-        self.landscapes = LandscapeProvider()
         self.tick_hz = tick_hz
         self._server: viser.ViserServer | None = None
         self._sessions: dict[int, Session] = {}
@@ -92,7 +90,7 @@ class Viewer:
 
     def _connect(self, client: viser.ClientHandle) -> None:
         assert self._executor is not None
-        session = Session(client, self.hub, self._executor, self.landscapes)
+        session = Session(client, self.hub, self._executor)
         with self._sessions_lock:
             self._sessions[client.client_id] = session
         run_id = page_query(client).get("run")
@@ -125,8 +123,3 @@ class Viewer:
             if delay < 0:  # running late: do not try to catch up in a burst
                 next_tick = time.monotonic()
             self._stop.wait(max(delay, 0.0))
-
-
-def create_viewer(*, host: str, port: int, source: RunSource) -> Viewer:
-    """The viewer the service starts beside the API (call ``start()``; ``stop()`` on shutdown)."""
-    return Viewer(host=host, port=port, source=source)

@@ -16,12 +16,7 @@ from typing import Any
 import viser
 
 from app.viewer.landscape_layer import LandscapeLayer
-from app.viewer.landscape_source import (
-    LandscapeCloud,
-    LandscapeProvider,
-    plan_path,
-    run_stiffness,
-)
+from app.viewer.landscape_source import LandscapeCloud, landscape_cloud, plan_path, run_stiffness
 from app.viewer.panel import FORCE_SCALE, Panel
 from app.viewer.robot_scene import RobotScene
 from app.viewer.runs import RunHub, StoredRun
@@ -42,11 +37,9 @@ class Session:
         client: viser.ClientHandle,
         hub: RunHub,
         executor: Executor,
-        landscapes: LandscapeProvider,
     ) -> None:
         self.client = client
         self.hub = hub
-        self._landscapes = landscapes
         self._executor = executor
         self._lock = threading.RLock()
         self.run_id: str | None = None
@@ -145,7 +138,7 @@ class Session:
                 self._cloud = None if future.exception() else future.result()
                 self._apply_landscape()
 
-        self._executor.submit(self._landscapes.cloud, *k, fraction).add_done_callback(done)
+        self._executor.submit(landscape_cloud, *k, fraction).add_done_callback(done)
 
     def _apply_landscape(self) -> None:
         self.landscape.root.visible = self.show_landscape

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import time
 from importlib import metadata
 
@@ -13,6 +12,7 @@ from pydantic import ValidationError
 
 from app.main import create_app
 from app.settings import Settings
+from sim.studies import study_configs, study_names
 
 TOKEN = "t" * 24
 
@@ -114,10 +114,7 @@ def test_listing_filters_and_pages(db_url):
         assert client.get(f"/api/runs/{run_id}/result").status_code == 409
 
 
-@pytest.mark.skipif(importlib.util.find_spec("sim.studies") is None, reason="sim.studies missing")
 def test_named_study_sweep(db_url):
-    from sim.studies import study_configs, study_names
-
     name = study_names()[0]
     with TestClient(create_app(_settings(db_url))) as client:
         r = client.post("/api/sweeps", json={"study": name})
@@ -132,9 +129,6 @@ def test_named_study_sweep(db_url):
         assert cancel["cancelled_queued"] == sweep["n_runs"]
 
 
-@pytest.mark.skipif(
-    importlib.util.find_spec("planner.landscape") is None, reason="planner.landscape missing"
-)
 def test_landscape(db_url):
     with TestClient(create_app(_settings(db_url))) as client:
         r = client.get("/api/landscape", params={"k1": 0.2, "k2": 0.3, "max_points": 500})
@@ -171,7 +165,6 @@ def test_viewer_redirect_unavailable_when_disabled(db_url):
         assert r.status_code == 503
 
 
-@pytest.mark.skipif(importlib.util.find_spec("viser") is None, reason="viser missing")
 def test_viewer_gets_live_frames_and_stored_runs(db_url):
     settings = _settings(
         db_url, workers=1, viewer_enabled=True, viewer_port=free_port(), heartbeat_s=0.25
@@ -179,8 +172,7 @@ def test_viewer_gets_live_frames_and_stored_runs(db_url):
     app = create_app(settings)
     with TestClient(app) as client:
         viewer = app.state.services.viewer
-        if viewer is None:
-            pytest.skip("app.viewer is not available")
+        assert viewer is not None
         run_id = client.post(
             "/api/runs", json={"strategy": "push", "time_limit_s": 1.5, "pace": "realtime"}
         ).json()["id"]

@@ -135,13 +135,13 @@ def test_stiffness_prefers_the_estimate_and_plan_paths_parse() -> None:
     assert run_stiffness(result) == (0.2, 0.3, "true")
     result["estimate"] = {"k1": 0.21, "k2": 0.29}
     assert run_stiffness(result) == (0.21, 0.29, "estimated")
-    rows = plan_path({"plan": {"path": [[-0.1, 0.0, 0.1], [0.0, 0.2, 0.0]]}})
-    assert rows is not None and rows.shape == (2, 3)
-    cols = plan_path(
-        {"plan": {"path": {"x_m": [0.0, 0.1], "alpha_rad": [0, 0], "beta_rad": [1, 0]}}}
-    )
-    assert cols is not None and cols[:, 2].tolist() == [1.0, 0.0]
+    planned = {"x_m": [-0.1, 0.0], "alpha_deg": [0.0, 90.0], "beta_deg": [-45.0, 0.0]}
+    rows = plan_path({"plan": {"path": planned}})
+    assert rows is not None
+    expected = [[-0.1, 0.0, -math.pi / 4], [0.0, math.pi / 2, 0.0]]
+    np.testing.assert_allclose(rows, expected, atol=1e-12)
     assert plan_path({"plan": None}) is None
+    assert plan_path({}) is None
 
 
 def test_summary_shows_the_energy_by_actuator_and_by_phase() -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, HTTPException, Query
+from fastapi import APIRouter, Query
 
 from app.api.deps import ServicesDep
 from app.schemas.common import ERROR_RESPONSES
@@ -26,10 +26,5 @@ def landscape(
     """Low-energy states (X, alpha, beta) with their energy, an (alpha, beta) slice at ``slice_x``
     and the critical stiffness (closed form and, when available, the landscape crossing)."""
     service = services.landscape
-    if service is None:
-        raise HTTPException(501, "the landscape planner is not available")
-    try:
-        summary = service.summary(k1=k1, k2=k2, max_points=max_points, slice_x=slice_x)
-    except ImportError as err:
-        raise HTTPException(501, f"the landscape planner is not available: {err}") from err
+    summary = service.summary(k1=k1, k2=k2, max_points=max_points, slice_x=slice_x)
     return {"k1": k1, "k2": k2, "critical_stiffness": service.critical_stiffness(), **summary}

@@ -39,7 +39,7 @@ def health(session: SessionDep, services: ServicesDep) -> dict[str, Any]:
         "database": services.db.engine.url.render_as_string(hide_password=True),
         "queue": count_by_status(session),
         "executor": services.executor.describe(),
-        "viewer": None if viewer is None else getattr(viewer, "url", None),
+        "viewer": None if viewer is None else viewer.url,
     }
 
 

@@ -23,7 +23,7 @@ def open_viewer(
     viewer = services.viewer
     if viewer is None:
         raise HTTPException(503, "the 3D viewer is not running (BEAMSENSE_VIEWER_ENABLED=false?)")
-    url = str(viewer.url)
+    url = viewer.url
     parts = urlsplit(url)
     if parts.hostname in ("0.0.0.0", "::") and request.url.hostname:
         # Bound to every interface: send the browser to the host it reached the API on.
