@@ -56,9 +56,12 @@ def critical_stiffness() -> K0Record:
 
 
 def environment() -> Environment:
+    """This machine, now."""
     from sim.versions import versions
 
-    return Environment(platform.processor() or platform.machine(), os.cpu_count(), versions())
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    processor = platform.processor() or platform.machine()
+    return Environment(processor, os.cpu_count(), versions(), load_average=load)
 
 
 def reproduce(studies: list[str], *, out: Path, workers: int | None, trials: int | None) -> int:
@@ -69,6 +72,7 @@ def reproduce(studies: list[str], *, out: Path, workers: int | None, trials: int
 
     names = expand(studies)
     workers = workers or os.cpu_count() or 1
+    here = environment()
     t0 = time.perf_counter()
     print(f"reproducing {', '.join(names)} on {workers} worker processes", file=sys.stderr)
     chosen = [
@@ -86,7 +90,7 @@ def reproduce(studies: list[str], *, out: Path, workers: int | None, trials: int
         claims=claims,
         wall_s=wall,
         workers=workers,
-        environment=environment(),
+        environment=here,
         paper=paper_values(),
     )
     path = write_report(rep, Path(out))

@@ -10,7 +10,6 @@ floor, which is everything the analysis, verdicts, plots and report read. ``to_j
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -312,8 +311,3 @@ class Measurements:
     def failed(self) -> list[tuple[str, RunRecord]]:
         """(study, record) of every run that failed (an exception, not a stuck robot)."""
         return [(n, r) for n, recs in self.results.items() for r in recs if r.outcome == "failed"]
-
-
-def finite(value: float | None) -> bool:
-    """A number that is there and not NaN or infinite."""
-    return value is not None and math.isfinite(value)

@@ -31,16 +31,19 @@ VERDICT_MARKS = {Verdict.HOLDS: "✅ holds", Verdict.DOES_NOT_HOLD: "❌ does no
 
 @dataclass(frozen=True)
 class Environment:
-    """Where a reproduction ran: the processor, its core count and the software versions."""
+    """Where a reproduction ran: the processor, its core count, the software versions and the
+    machine's 1-minute load average when it started (other jobs slow the wall time)."""
 
     processor: str
     cores: int | None
     versions: Mapping[str, str]
+    load_average: float | None = None
 
     def text(self) -> str:
         cores = "" if self.cores is None else f", {self.cores} cores"
+        load = "" if self.load_average is None else f", load {self.load_average:.1f} at the start"
         versions = ", ".join(f"{name} {v}" for name, v in self.versions.items())
-        return f"{self.processor}{cores}; {versions}"
+        return f"{self.processor}{cores}{load}; {versions}"
 
 
 @dataclass(frozen=True)
@@ -71,6 +74,7 @@ class Reproduction:
                 "processor": self.environment.processor,
                 "cores": self.environment.cores,
                 "versions": dict(self.environment.versions),
+                "load_average": self.environment.load_average,
             },
             "plots": plots,
             "paper": dict(self.paper.raw),
@@ -91,7 +95,9 @@ class Reproduction:
             claims=tuple(Claim.from_json(c) for c in data["claims"]),
             wall_s=data["wall_s"],
             workers=data["workers"],
-            environment=Environment(env["processor"], env["cores"], dict(env["versions"])),
+            environment=Environment(
+                env["processor"], env["cores"], dict(env["versions"]), env.get("load_average")
+            ),
             paper=PaperValues(data["paper"]),
         )
 

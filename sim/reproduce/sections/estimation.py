@@ -8,7 +8,7 @@ from pathlib import Path
 
 import sim.reproduce.plots as plots
 from sim.config import SensingConfig
-from sim.reproduce.analysis import estimation_table, window_comparison
+from sim.reproduce.analysis import ESTIMATE_TOLERANCE, estimation_table, window_comparison
 from sim.reproduce.paper import PaperValues
 from sim.reproduce.records import Measurements, RunRecord
 from sim.reproduce.section import Section, image
@@ -139,18 +139,19 @@ def adaptive_markdown(m: Measurements, paper: PaperValues, figures: str) -> list
     if not m.has("adaptive"):
         return []
     sensing_ms = 1e3 * SensingConfig().sensing_time_s
+    within = f"within {ESTIMATE_TOLERANCE:.0%}"
     md = [
         "## Beyond the paper: the adaptive sensing window",
         "",
         f"The force-feedback strategy's default keeps sensing past T_s = {sensing_ms:g} ms, "
         "sample by sample, until each beam has been pushed (in contact and visibly deflected; "
         "docs/strategies.md); the paper's studies (tables 1-2 above) use the fixed window. Per "
-        "condition, over k1 and k2 of every trial: estimates within 5%, estimates with the beam "
+        f"condition, over k1 and k2 of every trial: estimates {within}, estimates with the beam "
         "never pushed (k unobservable, counted as misses above), mean error of the others, mean "
         "sensing time used.",
         "",
-        "| condition | fixed: within 5% | fixed: unobservable | fixed: mean error | adaptive: "
-        "within 5% | adaptive: unobservable | adaptive: mean error | adaptive: sensing used |",
+        f"| condition | fixed: {within} | fixed: unobservable | fixed: mean error | adaptive: "
+        f"{within} | adaptive: unobservable | adaptive: mean error | adaptive: sensing used |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for row in window_comparison(oscillation_runs(m), m.records("adaptive")):

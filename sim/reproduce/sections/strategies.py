@@ -66,7 +66,7 @@ def table4_markdown(m: Measurements, paper: PaperValues, figures: str) -> list[s
             if mode:
                 ours += f", {mode} mode"
             theirs = paper.table4(row.strategy, beams)
-            cells += [ours, "failure" if theirs is None else f"{theirs:g} mJ"]
+            cells += [ours, "failure" if theirs is None else f"{theirs} mJ"]
         md.append(f"| {row.strategy} | " + " | ".join(cells) + " |")
     return md + [
         "",
@@ -113,8 +113,8 @@ def stiff_budget_markdown(m: Measurements, paper: PaperValues, figures: str) -> 
     p_ff = paper.table4("force_feedback", "stiff")
     if p_av and p_ff:
         md.append(
-            f"Against this floor: the paper's avoidance ({p_av:g} mJ) spends "
-            f"{p_av / floor_mj:.2f} times it and its force feedback ({p_ff:g} mJ) "
+            f"Against this floor: the paper's avoidance ({p_av} mJ) spends "
+            f"{p_av / floor_mj:.2f} times it and its force feedback ({p_ff} mJ) "
             f"{p_ff / floor_mj:.2f} times; ours spend {av.total_mj / floor_mj:.2f} (avoid) and "
             f"{ff.total_mj / floor_mj:.2f} (force feedback) times it."
         )
