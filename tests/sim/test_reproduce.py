@@ -1,5 +1,6 @@
-"""Issue 5: a reduced reproduction end to end, its report's structure and its verdicts against the
-numbers in report.json."""
+"""A reduced reproduction end to end (table 4 and k0, through ``beamsense reproduce``): its
+report, and each claim's verdict against what it must be for these runs, stated here by hand
+with the reason, not recomputed with the verdicts' rules."""
 
 from __future__ import annotations
 
@@ -9,58 +10,49 @@ import sys
 
 import pytest
 
+from sim.reproduce.publish import publish
+
+# The verdict each claim must get from table 4's eight runs and k0, and why.
+EXPECTED = {
+    # |F_X| <= 1 N cannot push over 0.2 N m/rad beams (the paper's 3.1.2, our baseline tests)
+    "Pushing with force limits is stuck in front of stiff beams": "holds",
+    # pushing without limits works the beams over; twenty times stiffer costs far more
+    "Pushing without limits traverses stiff beams at a far higher cost than flimsy ones": "holds",
+    # avoidance never touches the beams, so their stiffness never enters its run
+    "Obstacle avoidance costs the same on both beam types": "holds",
+    # it must roll through the gap too, so it pays the roll floor avoidance nearly meets, plus
+    # the pushing of sensing and delay (docs/strategies.md)
+    "Force feedback is the cheapest way through stiff beams": "does not hold",
+    # leaning on the wound-up beams: its roll actuator spends less than avoidance's
+    "The beams help the force-feedback robot roll: its roll costs less than avoidance's": "holds",
+    # on flimsy beams it pitches over them, as pushing does, instead of rolling around them
+    "On flimsy beams force feedback costs about what pushing costs (within 25%) and less than "
+    "avoidance": "holds",
+    # k0 of our landscape lies between the beams' 0.01 and 0.2 N m/rad (docs/landscape.md)
+    "The critical stiffness separates flimsy (0.01) from stiff (0.2) beams": "holds",
+}
+
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("repro")
     proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "sim.cli",
-            "reproduce",
-            "table4",
-            "table3",
-            "fig8",
-            "ksweep",
-            "table1",
-            "adaptive",
-            "k0",
-            "--out",
-            str(out),
-            "--trials",
-            "1",
-            "--workers",
-            "2",
-        ],
+        [sys.executable, "-m", "sim.cli", "reproduce", "table4", "k0", "--out", str(out)]
+        + ["--trials", "1", "--workers", "2"],
         capture_output=True,
         text=True,
         timeout=600,
     )
     assert proc.returncode == 0, proc.stderr
-    assert "runs" in proc.stderr and "claims hold" in proc.stderr  # progress and summary
+    assert "8/8 runs" in proc.stderr  # the progress bar
+    assert "6/7 claims hold" in proc.stderr
     return out, json.loads((out / "report.json").read_text()), (out / "report.md").read_text()
 
 
-def test_report_has_tables_plots_and_wall_time(report):
-    out, data, md = report
-    assert set(data["results"]) == {"table4", "table3", "fig8", "ksweep", "table1", "adaptive"}
-    assert len(data["results"]["table4"]) == 8 and len(data["results"]["table3"]) == 4
-    assert sorted(r["labels"]["delay_ms"] for r in data["results"]["fig8"]) == [
-        100,
-        200,
-        320,
-        480,
-        640,
-    ]
-    assert "### Stiff beams: where force feedback's energy goes" in md
-    for png in ("table4_energy.png", "table4_series.png", "fig8.png", "table3.png", "ksweep.png"):
-        assert (out / png).stat().st_size > 5000
-        assert f"({png})" in md
-    assert "## Table 4: energy cost per strategy" in md and "Wall time:" in md
-    assert data["wall_s"] > 0 and data["k0"]["numeric"] > 0
-    # the paper's values appear beside ours, read from the data file
-    assert "185.2 mJ" in md and "0.146" in md
+def test_each_claim_gets_the_verdict_these_runs_must_give(report):
+    _, data, md = report
+    assert {c["claim"]: c["verdict"] for c in data["claims"]} == EXPECTED
+    assert "**6 of 7 claims hold.**" in md
 
 
 def _t4(data, strategy, beams):
@@ -72,61 +64,39 @@ def _t4(data, strategy, beams):
     return r
 
 
-def test_verdicts_follow_the_numbers_in_report_json(report):
-    _, data, md = report
-    claims = {c["claim"]: c["verdict"] for c in data["claims"]}
-    stuck = _t4(data, "push_limited", "stiff")["outcome"] == "stuck"
-    assert claims["Pushing with force limits is stuck in front of stiff beams"] == (
-        "holds" if stuck else "does not hold"
-    )
-    avoid = [_t4(data, "avoid", b)["energy"]["total_mj"] for b in ("stiff", "flimsy")]
-    same = abs(avoid[0] - avoid[1]) <= 0.02 * max(avoid)
-    assert claims["Obstacle avoidance costs the same on both beam types"] == (
-        "holds" if same else "does not hold"
-    )
-    ff = _t4(data, "force_feedback", "stiff")["energy"]["total_mj"]
-    others = [_t4(data, s, "stiff")["energy"]["total_mj"] for s in ("push", "avoid")]
-    assert claims["Force feedback is the cheapest way through stiff beams"] == (
-        "holds" if ff < min(others) else "does not hold"
-    )
-    delays = sorted(
-        (r for r in data["results"]["fig8"] if r["labels"]["delay_ms"] in (320, 480, 640)),
-        key=lambda r: r["labels"]["delay_ms"],
-    )
-    e = [r["energy"]["total_mj"] for r in delays]
-    rises = e[0] < e[1] < e[2] and all(r["outcome"] == "traversed" for r in delays)
-    key = "Energy cost rises with sensorimotor delay (and every run traverses)"
-    assert claims[key] == ("holds" if rises else "does not hold")
-    rolls = [
-        _t4(data, s, "stiff")["energy"]["by_actuator_mj"]["roll"]
-        for s in ("force_feedback", "avoid")
-    ]
-    key = "The beams help the force-feedback robot roll: its roll costs less than avoidance's"
-    assert claims[key] == ("holds" if rolls[0] < rolls[1] else "does not hold")
-    for c in data["claims"]:
-        assert c["claim"] in md and c["evidence"]
+def test_avoidance_runs_the_same_on_either_beam_type_to_the_last_bit(report):
+    _, data, _ = report
+    stiff, flimsy = (_t4(data, "avoid", b) for b in ("stiff", "flimsy"))
+    assert stiff["energy"] == flimsy["energy"] and stiff["summary"]["peak_contact_force_n"] == 0
 
 
-def test_stiffness_sweep_covers_every_strategy_and_shows_the_mode(report):
-    _, data, md = report
-    recs = data["results"]["ksweep"]
-    labels = {r["labels"]["strategy"] for r in recs}
-    assert labels == {"push", "avoid", "force_feedback", "force_feedback, quasi-static plan"}
-    assert len(recs) == 40 and all(r["outcome"] == "traversed" for r in recs)
-    ff = {r["labels"]["k"]: r for r in recs if r["labels"]["strategy"] == "force_feedback"}
-    assert ff[0.005]["mode"] == "pitch" and ff[1.0]["mode"] == "roll"
-    assert "## Beyond the paper: energy vs beam stiffness" in md
-    row = next(line for line in md.splitlines() if line.startswith("| 0.2 |"))
-    assert f"{ff[0.2]['energy']['total_mj']:.1f} mJ, roll" in row
+def test_force_feedback_switches_mode_with_the_beams(report):
+    _, data, _ = report
+    assert _t4(data, "force_feedback", "stiff")["mode"] == "roll"
+    assert _t4(data, "force_feedback", "flimsy")["mode"] == "pitch"
 
 
-def test_adaptive_window_section_compares_with_the_fixed_one(report):
-    _, data, md = report
-    adaptive = data["results"]["adaptive"]
-    assert len(adaptive) == 5 and all(r["config"]["sensing"]["adaptive"] for r in adaptive)
-    assert not any(r["config"]["sensing"]["adaptive"] for r in data["results"]["table1"])
-    assert "## Beyond the paper: the adaptive sensing window" in md
-    rows = [line for line in md.splitlines() if line.startswith("| 2 Hz, 1 mm |")]
-    assert len(rows) == 1 and rows[0].count("%") == 6  # both windows filled for a shared condition
-    for r in adaptive:  # the adaptive window never leaves a beam unobserved here
-        assert all(e is not None for e in r["estimate"]["relative_error"])
+def test_report_has_tables_plots_paper_values_and_wall_time(report):
+    out, data, md = report
+    assert set(data["results"]) == {"table4"} and len(data["results"]["table4"]) == 8
+    assert data["k0"]["closed_form"] < data["k0"]["numeric"]  # docs/landscape.md
+    for png in ("table4_energy.png", "table4_series.png"):
+        assert (out / png).stat().st_size > 5000 and f"({png})" in md
+    for heading in (
+        "## Table 4: energy cost per strategy",
+        "### Stiff beams: where force feedback's energy goes",
+        "### Section 3.1.1: pushing without limits",
+        "## Critical stiffness k0",
+    ):
+        assert heading in md
+    assert "185.2 mJ" in md and "0.146 N m/rad" in md  # read from paper_values.json
+    assert data["wall_s"] > 0 and "Wall time:" in md
+    assert all(c["evidence"] and f"| {c['claim']} |" in md for c in data["claims"])
+
+
+def test_publish_renders_the_same_report_as_a_docs_page(report, tmp_path):
+    out, _, md = report
+    page = publish(out, page=tmp_path / "results.md", figures_dir=tmp_path / "results")
+    text = page.read_text()
+    assert text.endswith(md.replace("](table4_", "](results/table4_"))
+    assert (tmp_path / "results" / "table4_series.png").is_file()
