@@ -34,6 +34,7 @@ bench: install
 
 reproduce: install
 	$(VENV)/bin/beamsense reproduce all --out reports/latest
+	$(PY) -m sim.reproduce.publish reports/latest  # docs/results.md and docs/results/*.png
 
 clean:
 	rm -rf $(VENV) var .pytest_cache
