@@ -121,9 +121,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"wrote {args.json}")
         return 0 if result.outcome != "failed" else 1
     if args.command == "reproduce":
-        from sim.reproduce import main as reproduce_main
+        from sim.reproduce import reproduce
 
-        return reproduce_main(args)
+        return reproduce(args.studies, out=args.out, workers=args.workers, trials=args.trials)
     return 2
 
 
