@@ -163,12 +163,16 @@ def window_comparison(
 
 @dataclass(frozen=True)
 class Table4Cell:
-    """One strategy on one beam type: the energy (None if the run failed) and how it ended."""
+    """One strategy on one beam type: the energy (None if the run failed) and how it ended;
+    every field None where it was not run."""
 
-    energy_mj: float | None
-    outcome: str
-    mode: str | None
-    reason: str
+    energy_mj: float | None = None
+    outcome: str | None = None
+    mode: str | None = None
+    reason: str | None = None
+
+
+NOT_RUN = Table4Cell()
 
 
 @dataclass(frozen=True)
@@ -176,21 +180,8 @@ class Table4Row:
     strategy: str
     cells: Mapping[str, Table4Cell]  # by beam type, "stiff" / "flimsy"
 
-    def energy(self, beams: str) -> float | None:
-        cell = self.cells.get(beams)
-        return None if cell is None else cell.energy_mj
-
-    def outcome(self, beams: str) -> str | None:
-        cell = self.cells.get(beams)
-        return None if cell is None else cell.outcome
-
-    def mode(self, beams: str) -> str | None:
-        cell = self.cells.get(beams)
-        return None if cell is None else cell.mode
-
-    def reason(self, beams: str) -> str | None:
-        cell = self.cells.get(beams)
-        return None if cell is None else cell.reason
+    def cell(self, beams: str) -> Table4Cell:
+        return self.cells.get(beams, NOT_RUN)
 
 
 TABLE4_BEAM_TYPES = tuple(name for name, _ in TABLE4_BEAMS)

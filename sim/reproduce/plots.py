@@ -11,7 +11,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from sim.reproduce.analysis import estimation_table, table4_rows
-from sim.reproduce.records import K0Record, RunRecord
+from sim.reproduce.records import K0Record, RunRecord, phase_mj
 from sim.reproduce.text import and_list
 from sim.studies import FIG6_FREQUENCY_HZ, FIG8_EXTRA_DELAYS_MS, TABLE2_FREQUENCY_HZ
 
@@ -88,7 +88,7 @@ def fig8(
         "pitch": [nan if r.energy is None else r.energy.pitch_mj for r in recs],
     }
     by_phase = {
-        phase: [_or_nan(None if r.energy is None else r.energy.phase_mj(phase)) for r in recs]
+        phase: [_or_nan(phase_mj(r.energy, phase)) for r in recs]
         for phase in ("approach", "sensing_and_delay", "traversal")
     }
     fig = Figure(figsize=(10, 3.8))
@@ -183,7 +183,7 @@ def table4_energy(directory: Path, records: Sequence[RunRecord]) -> str:
     ax = fig.subplots()
     x = np.arange(len(rows))
     for j, (beams, hatch) in enumerate((("stiff", ""), ("flimsy", "//"))):
-        vals = [row.energy(beams) or 0.0 for row in rows]
+        vals = [row.cell(beams).energy_mj or 0.0 for row in rows]
         bars = ax.bar(
             x + (j - 0.5) * 0.38,
             vals,
@@ -194,9 +194,9 @@ def table4_energy(directory: Path, records: Sequence[RunRecord]) -> str:
             edgecolor="k",
         )
         for bar, row in zip(bars, rows, strict=True):
-            if row.outcome(beams) != "traversed":
+            if row.cell(beams).outcome != "traversed":
                 ax.annotate(
-                    row.outcome(beams) or "?",
+                    row.cell(beams).outcome or "?",
                     (bar.get_x() + bar.get_width() / 2, bar.get_height()),
                     ha="center",
                     va="bottom",

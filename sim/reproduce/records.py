@@ -17,49 +17,24 @@ from typing import Any
 from planner.avoidance import RollFloor
 from planner.critical import CriticalStiffness
 from sim.config import RunConfig
+from sim.result import Energy
 
 LabelValue = str | int | float  # what varies between a study's runs (sim.studies.StudyRun)
 SERIES_FOR_PLOTS = ("t_s", "contact_force_n", "pitch_rad", "roll_rad", "x_m")
-PHASES = ("approach", "sensing_and_delay", "traversal")  # sim.result.Energy.by_phase_mj
+PHASES = ("approach", "sensing_and_delay", "traversal")  # sim.result.Energy.by_phase_mj's keys
 
 
-@dataclass(frozen=True)
-class EnergyRecord:
-    """Eq 8 per actuator, mJ, and the total split at the protocol's marks (``PHASES``, only
-    those the run had; None when it recorded none)."""
+def phase_mj(energy: Energy | None, phase: str) -> float | None:
+    """The energy a run spent in ``phase`` (one of ``PHASES``); None if it had no such phase."""
+    if phase not in PHASES:
+        raise ValueError(f"unknown phase {phase!r}; valid: {list(PHASES)}")
+    return None if energy is None or energy.by_phase_mj is None else energy.by_phase_mj.get(phase)
 
-    x_mj: float
-    roll_mj: float
-    pitch_mj: float
-    by_phase_mj: Mapping[str, float] | None = None
 
-    @property
-    def total_mj(self) -> float:
-        return self.x_mj + self.roll_mj + self.pitch_mj
-
-    def phase_mj(self, phase: str) -> float | None:
-        """The energy spent in ``phase`` (one of ``PHASES``), None if the run had no such phase."""
-        if phase not in PHASES:
-            raise ValueError(f"unknown phase {phase!r}; valid: {list(PHASES)}")
-        return None if self.by_phase_mj is None else self.by_phase_mj.get(phase)
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "total_mj": self.total_mj,
-            "by_actuator_mj": {"x": self.x_mj, "roll": self.roll_mj, "pitch": self.pitch_mj},
-            "by_phase_mj": None if self.by_phase_mj is None else dict(self.by_phase_mj),
-        }
-
-    @classmethod
-    def from_json(cls, data: Mapping[str, Any]) -> EnergyRecord:
-        by = data["by_actuator_mj"]
-        phases = data["by_phase_mj"]
-        return cls(
-            x_mj=by["x"],
-            roll_mj=by["roll"],
-            pitch_mj=by["pitch"],
-            by_phase_mj=None if phases is None else {p: float(phases[p]) for p in phases},
-        )
+def energy_from_json(data: Mapping[str, Any]) -> Energy:
+    """:meth:`sim.result.Energy.to_dict`, read back."""
+    by = data["by_actuator_mj"]
+    return Energy(by["x"], by["roll"], by["pitch"], by_phase_mj=data["by_phase_mj"])
 
 
 @dataclass(frozen=True)
@@ -77,11 +52,6 @@ class EstimateRecord:
     estimated_at_s: float
     relative_error: tuple[float | None, float | None]
 
-    def to_json(self) -> dict[str, Any]:
-        data = dataclasses.asdict(self)
-        data["relative_error"] = list(self.relative_error)
-        return data
-
     @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> EstimateRecord:
         e1, e2 = data["relative_error"]
@@ -96,13 +66,6 @@ class Classification:
     beam1: str
     beam2: str
     critical_stiffness: float
-
-    def to_json(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_json(cls, data: Mapping[str, Any]) -> Classification:
-        return cls(**data)
 
 
 @dataclass(frozen=True)
@@ -126,13 +89,6 @@ class RunSummary:
     k1_hat: float | None
     k2_hat: float | None
 
-    def to_json(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_json(cls, data: Mapping[str, Any]) -> RunSummary:
-        return cls(**data)
-
 
 @dataclass(frozen=True)
 class Series:
@@ -143,9 +99,6 @@ class Series:
     pitch_rad: tuple[float, ...]
     roll_rad: tuple[float, ...]
     x_m: tuple[float, ...]
-
-    def to_json(self) -> dict[str, list[float]]:
-        return {name: list(getattr(self, name)) for name in SERIES_FOR_PLOTS}
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> Series:
@@ -161,7 +114,7 @@ class RunRecord:
     config: RunConfig
     outcome: str
     reason: str
-    energy: EnergyRecord | None = None
+    energy: Energy | None = None
     estimate: EstimateRecord | None = None
     classification: Classification | None = None
     mode: str | None = None
@@ -198,21 +151,22 @@ class RunRecord:
         return value
 
     def to_json(self) -> dict[str, Any]:
+        def plain(record: Any) -> Any:
+            return None if record is None else dataclasses.asdict(record)
+
         data: dict[str, Any] = {
             "outcome": self.outcome,
             "reason": self.reason,
-            "energy": None if self.energy is None else self.energy.to_json(),
-            "estimate": None if self.estimate is None else self.estimate.to_json(),
-            "classification": None
-            if self.classification is None
-            else self.classification.to_json(),
+            "energy": None if self.energy is None else self.energy.to_dict(),
+            "estimate": plain(self.estimate),
+            "classification": plain(self.classification),
             "mode": self.mode,
-            "summary": None if self.summary is None else self.summary.to_json(),
+            "summary": plain(self.summary),
             "wall_s": self.wall_s,
             "plan_cost_mj": self.plan_cost_mj,
         }
         if self.series is not None:  # kept for the runs whose series are plotted only
-            data["series"] = self.series.to_json()
+            data["series"] = plain(self.series)
         data["labels"] = dict(self.labels)
         data["config"] = self.config.to_dict()
         return data
@@ -228,11 +182,11 @@ class RunRecord:
             config=RunConfig.from_dict(data["config"]),
             outcome=data["outcome"],
             reason=data["reason"],
-            energy=part("energy", EnergyRecord.from_json),
+            energy=part("energy", energy_from_json),
             estimate=part("estimate", EstimateRecord.from_json),
-            classification=part("classification", Classification.from_json),
+            classification=part("classification", lambda d: Classification(**d)),
             mode=data.get("mode"),
-            summary=part("summary", RunSummary.from_json),
+            summary=part("summary", lambda d: RunSummary(**d)),
             wall_s=data.get("wall_s"),
             plan_cost_mj=data.get("plan_cost_mj"),
             series=part("series", Series.from_json),
@@ -270,22 +224,6 @@ class K0Record:
             search_s=quasi_static.solve_s + damping_aware.solve_s,
             wall_s=wall_s,
         )
-
-    def to_json(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_json(cls, data: Mapping[str, Any]) -> K0Record:
-        return cls(**data)
-
-
-def roll_floor_to_json(floor: RollFloor) -> dict[str, float]:
-    """:class:`planner.avoidance.RollFloor` as stored (SI: rad, J, m/s)."""
-    return dataclasses.asdict(floor)
-
-
-def roll_floor_from_json(data: Mapping[str, Any]) -> RollFloor:
-    return RollFloor(**data)
 
 
 @dataclass(frozen=True)

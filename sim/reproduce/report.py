@@ -4,6 +4,7 @@ was made from, from which the same page can be rendered again (docs/results.md).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 from collections.abc import Mapping
@@ -13,14 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from planner.avoidance import RollFloor
 from sim.reproduce.paper import PaperValues
-from sim.reproduce.records import (
-    K0Record,
-    Measurements,
-    RunRecord,
-    roll_floor_from_json,
-    roll_floor_to_json,
-)
+from sim.reproduce.records import K0Record, Measurements, RunRecord
 from sim.reproduce.sections import SECTIONS
 from sim.reproduce.verdicts import Claim, Verdict
 
@@ -65,8 +61,8 @@ class Reproduction:
         m = self.measurements
         return {
             "results": {name: [r.to_json() for r in recs] for name, recs in m.results.items()},
-            "k0": None if m.k0 is None else m.k0.to_json(),
-            "roll_floor": roll_floor_to_json(m.roll_floor),
+            "k0": None if m.k0 is None else dataclasses.asdict(m.k0),
+            "roll_floor": dataclasses.asdict(m.roll_floor),  # SI: rad, J, m/s
             "claims": [c.to_json() for c in self.claims],
             "wall_s": self.wall_s,
             "workers": self.workers,
@@ -89,8 +85,8 @@ class Reproduction:
                     name: tuple(RunRecord.from_json(r) for r in recs)
                     for name, recs in data["results"].items()
                 },
-                roll_floor=roll_floor_from_json(data["roll_floor"]),
-                k0=None if data["k0"] is None else K0Record.from_json(data["k0"]),
+                roll_floor=RollFloor(**data["roll_floor"]),
+                k0=None if data["k0"] is None else K0Record(**data["k0"]),
             ),
             claims=tuple(Claim.from_json(c) for c in data["claims"]),
             wall_s=data["wall_s"],

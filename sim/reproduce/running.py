@@ -8,12 +8,11 @@ import time
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
-from typing import TextIO
+from typing import Any, TextIO
 
 from sim.reproduce.records import (
     SERIES_FOR_PLOTS,
     Classification,
-    EnergyRecord,
     EstimateRecord,
     RunRecord,
     RunSummary,
@@ -27,7 +26,6 @@ MAX_PLOTTED_SAMPLES = 1000  # per kept series; the plots need no more
 
 def record_result(run: StudyRun, result: RunResult, *, keep_series: bool) -> RunRecord:
     """What the report needs of one run's result, with the study's labels and config."""
-    energy = result.energy
     series = None
     if keep_series:
         step = max(1, len(result.series["t_s"]) // MAX_PLOTTED_SAMPLES)
@@ -39,22 +37,21 @@ def record_result(run: StudyRun, result: RunResult, *, keep_series: bool) -> Run
         config=run.config,
         outcome=result.outcome,
         reason=result.reason,
-        energy=EnergyRecord(
-            x_mj=energy.x_mj,
-            roll_mj=energy.roll_mj,
-            pitch_mj=energy.pitch_mj,
-            by_phase_mj=energy.by_phase_mj,
-        ),
+        energy=result.energy,
         estimate=None if result.estimate is None else EstimateRecord.from_json(result.estimate),
-        classification=None
-        if result.classification is None
-        else Classification.from_json(result.classification),
+        classification=None if result.classification is None else _classification(result),
         mode=result.mode,
-        summary=RunSummary.from_json(result.summary()),
+        summary=RunSummary(**result.summary()),
         wall_s=result.wall_s,
         plan_cost_mj=None if not result.plan else result.plan.get("predicted_cost_mj"),
         series=series,
     )
+
+
+def _classification(result: RunResult) -> Classification:
+    # RunResult types classification as dict[str, str]; critical_stiffness is a float in it
+    c: dict[str, Any] = dict(result.classification or {})
+    return Classification(c["beam1"], c["beam2"], float(c["critical_stiffness"]))
 
 
 def run_one(run: StudyRun, keep_series: bool) -> RunRecord:

@@ -20,7 +20,7 @@ from sim.reproduce.analysis import (
     delay_points,
     estimates_within,
 )
-from sim.reproduce.records import K0Record, RunRecord
+from sim.reproduce.records import K0Record, RunRecord, phase_mj
 from sim.reproduce.text import mj
 from sim.studies import FIG8_PAPER_DELAYS_MS, FLIMSY_K, STIFF_K
 
@@ -71,19 +71,19 @@ def push_limited_is_stuck(t4: Mapping[str, Table4Row]) -> Claim:
     row = t4["push_limited"]
     return _claim(
         "Pushing with force limits is stuck in front of stiff beams",
-        row.outcome("stiff") == "stuck",
-        f"push_limited on stiff beams: {row.outcome('stiff')} ({row.reason('stiff')})",
+        row.cell("stiff").outcome == "stuck",
+        f"push_limited on stiff beams: {row.cell('stiff').outcome} ({row.cell('stiff').reason})",
     )
 
 
 def push_costs_far_more_on_stiff(t4: Mapping[str, Table4Row]) -> Claim:
     """Section 3.1.1: pushing without limits gets through stiff beams, at far higher cost."""
     row = t4["push"]
-    stiff, flimsy = row.energy("stiff"), row.energy("flimsy")
+    stiff, flimsy = row.cell("stiff").energy_mj, row.cell("flimsy").energy_mj
     ratio = stiff / flimsy if stiff is not None and flimsy else math.nan
     return _claim(
         "Pushing without limits traverses stiff beams at a far higher cost than flimsy ones",
-        row.outcome("stiff") == "traversed" and ratio > FAR_HIGHER_RATIO,
+        row.cell("stiff").outcome == "traversed" and ratio > FAR_HIGHER_RATIO,
         f"push: {mj(stiff)} stiff vs {mj(flimsy)} flimsy",
     )
 
@@ -91,7 +91,7 @@ def push_costs_far_more_on_stiff(t4: Mapping[str, Table4Row]) -> Claim:
 def avoidance_costs_the_same(t4: Mapping[str, Table4Row]) -> Claim:
     """Section 3.1.3: avoidance moves the same way, so costs the same, on both beam types."""
     row = t4["avoid"]
-    stiff, flimsy = row.energy("stiff"), row.energy("flimsy")
+    stiff, flimsy = row.cell("stiff").energy_mj, row.cell("flimsy").energy_mj
     return _claim(
         "Obstacle avoidance costs the same on both beam types",
         _close(stiff, flimsy, rel=SAME_COST_TOLERANCE),
@@ -107,26 +107,28 @@ def force_feedback_is_cheapest_on_stiff(
     below which no roll through the gap can go (:func:`planner.avoidance.roll_floor`)."""
     ff, push, avoid = t4["force_feedback"], t4["push"], t4["avoid"]
     others = [
-        t4[s].energy("stiff") for s in ("push", "avoid") if t4[s].outcome("stiff") == "traversed"
+        t4[s].cell("stiff").energy_mj
+        for s in ("push", "avoid")
+        if t4[s].cell("stiff").outcome == "traversed"
     ]
-    ours = ff.energy("stiff")
+    ours = ff.cell("stiff").energy_mj
     cheapest = (
-        ff.outcome("stiff") == "traversed"
+        ff.cell("stiff").outcome == "traversed"
         and ours is not None
         and all(o is not None and ours < o for o in others)
     )
     energy = None if ff_stiff is None else ff_stiff.energy
 
     def phase(name: str) -> float | None:
-        return None if energy is None else energy.phase_mj(name)
+        return phase_mj(energy, name)
 
     return _claim(
         "Force feedback is the cheapest way through stiff beams",
         cheapest,
-        f"force_feedback {mj(ours)} (mode {ff.mode('stiff')}; approach {mj(phase('approach'))} "
+        f"force_feedback {mj(ours)} (mode {ff.cell('stiff').mode}; approach {mj(phase('approach'))} "
         f"+ sensing and delay {mj(phase('sensing_and_delay'))} + control "
-        f"{mj(phase('traversal'))}) vs push {mj(push.energy('stiff'))}, avoid "
-        f"{mj(avoid.energy('stiff'))}; no roll through the gap costs less than "
+        f"{mj(phase('traversal'))}) vs push {mj(push.cell('stiff').energy_mj)}, avoid "
+        f"{mj(avoid.cell('stiff').energy_mj)}; no roll through the gap costs less than "
         f"{mj(1e3 * floor.total)}",
     )
 
@@ -148,7 +150,7 @@ def beams_help_the_roll(ff_stiff: RunRecord | None, avoid_stiff: RunRecord | Non
 def force_feedback_on_flimsy(t4: Mapping[str, Table4Row]) -> Claim:
     """Section 3.3: on flimsy beams force feedback costs almost what pushing costs, and less
     than avoidance."""
-    ff, push, avoid = (t4[s].energy("flimsy") for s in ("force_feedback", "push", "avoid"))
+    ff, push, avoid = (t4[s].cell("flimsy").energy_mj for s in ("force_feedback", "push", "avoid"))
     ok = _close(ff, push, rel=ABOUT_PUSHING_TOLERANCE) and (
         ff is not None and avoid is not None and ff < avoid
     )
@@ -156,7 +158,7 @@ def force_feedback_on_flimsy(t4: Mapping[str, Table4Row]) -> Claim:
         "On flimsy beams force feedback costs about what pushing costs "
         f"(within {ABOUT_PUSHING_TOLERANCE:.0%}) and less than avoidance",
         ok,
-        f"force_feedback {mj(ff)} (mode {t4['force_feedback'].mode('flimsy')}) vs push "
+        f"force_feedback {mj(ff)} (mode {t4['force_feedback'].cell('flimsy').mode}) vs push "
         f"{mj(push)}, avoid {mj(avoid)}",
     )
 

@@ -18,7 +18,6 @@ from sim.reproduce.compare import compare_files, diff, ulps_apart
 from sim.reproduce.paper import paper_values
 from sim.reproduce.records import (
     Classification,
-    EnergyRecord,
     EstimateRecord,
     LabelValue,
     Measurements,
@@ -36,6 +35,7 @@ from sim.reproduce.report import (
     write_report,
 )
 from sim.reproduce.sections import SECTIONS
+from sim.result import Energy
 from sim.studies import get_study, study_names
 from tests.sim.test_reproduce_verdicts import FLOOR, k0_record
 
@@ -50,7 +50,7 @@ def full_record(labels: dict[str, LabelValue], config, *, i: int, series: bool) 
         config=config,
         outcome="traversed",
         reason=f"passed the beams at t = {8 + i / 10:.2f} s",
-        energy=EnergyRecord(
+        energy=Energy(
             x_mj=5.0 + i,
             roll_mj=12.0 + 0.1 * i,
             pitch_mj=1.0 / (i + 3),  # not a short decimal: the JSON must keep it exactly

@@ -24,7 +24,6 @@ from sim.reproduce.analysis import (
     window_comparison,
 )
 from sim.reproduce.records import (
-    EnergyRecord,
     EstimateRecord,
     K0Record,
     LabelValue,
@@ -47,6 +46,7 @@ from sim.reproduce.verdicts import (
     push_limited_is_stuck,
     sensing_time_knee,
 )
+from sim.result import Energy
 
 HOLDS, FAILS, UNDECIDED = Verdict.HOLDS, Verdict.DOES_NOT_HOLD, Verdict.UNDECIDED
 FLOOR = RollFloor(clearance_roll=math.radians(33.0), lift=0.015, start=0.002, speed=0.05)
@@ -93,9 +93,7 @@ def run(
     energy = (
         None
         if energy_mj is None
-        else EnergyRecord(
-            x_mj=energy_mj - roll_mj, roll_mj=roll_mj, pitch_mj=0.0, by_phase_mj=phases
-        )
+        else Energy(x_mj=energy_mj - roll_mj, roll_mj=roll_mj, pitch_mj=0.0, by_phase_mj=phases)
     )
     return RunRecord(
         labels=labels,
@@ -234,8 +232,8 @@ def test_force_feedback_on_flimsy_beams(ff, push, avoid, verdict):
 def test_table4_rows_keep_the_papers_order_and_leave_unrun_cells_empty():
     rows = table4_rows(t4_runs(avoid_stiff=19.0, push_flimsy=18.0))
     assert [r.strategy for r in rows] == ["push", "push_limited", "avoid", "force_feedback"]
-    assert rows[0].energy("flimsy") == 18.0 and rows[0].energy("stiff") is None
-    assert rows[1].outcome("stiff") is None and rows[2].outcome("stiff") == "traversed"
+    assert rows[0].cell("flimsy").energy_mj == 18.0 and rows[0].cell("stiff").energy_mj is None
+    assert rows[1].cell("stiff").outcome is None and rows[2].cell("stiff").outcome == "traversed"
 
 
 # -- estimation ---------------------------------------------------------------------------------

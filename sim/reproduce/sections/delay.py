@@ -8,7 +8,7 @@ from pathlib import Path
 
 import sim.reproduce.plots as plots
 from sim.reproduce.paper import PaperValues
-from sim.reproduce.records import Measurements
+from sim.reproduce.records import Measurements, phase_mj
 from sim.reproduce.section import Section, image
 from sim.reproduce.text import and_list, fmt
 from sim.reproduce.verdicts import Claim, energy_rises_with_delay
@@ -53,9 +53,9 @@ def fig8_markdown(m: Measurements, paper: PaperValues, figures: str) -> list[str
                 e.x_mj,
                 e.roll_mj,
                 e.pitch_mj,
-                e.phase_mj("approach"),
-                e.phase_mj("sensing_and_delay"),
-                e.phase_mj("traversal"),
+                phase_mj(e, "approach"),
+                phase_mj(e, "sensing_and_delay"),
+                phase_mj(e, "traversal"),
             ]
         )
         total, *parts = (fmt(v, 1) for v in cells)

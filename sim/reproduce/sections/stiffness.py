@@ -8,7 +8,7 @@ from pathlib import Path
 import sim.reproduce.plots as plots
 from sim.reproduce.analysis import closed_form_height_for, sweep_grid
 from sim.reproduce.paper import PaperValues
-from sim.reproduce.records import Measurements
+from sim.reproduce.records import Measurements, phase_mj
 from sim.reproduce.section import Section, image
 from sim.reproduce.text import fmt
 from sim.reproduce.verdicts import Claim, critical_stiffness_separates
@@ -52,7 +52,7 @@ def ksweep_markdown(m: Measurements, paper: PaperValues, figures: str) -> list[s
             row.append(text)
         ff = grid.cell("force_feedback", k)
         planned = None if ff is None else ff.plan_cost_mj
-        spent = None if ff is None or ff.energy is None else ff.energy.phase_mj("traversal")
+        spent = None if ff is None else phase_mj(ff.energy, "traversal")
         row.append(f"{fmt(planned, 1)} / {fmt(spent, 1)} mJ")
         md.append(f"| {k:g} | " + " | ".join(row) + " |")
     return md + ["", image("Energy vs stiffness", plots.KSWEEP_PNG, figures), ""]

@@ -10,7 +10,7 @@ from pathlib import Path
 import sim.reproduce.plots as plots
 from sim.reproduce.analysis import TABLE4_BEAM_TYPES, table4, table4_rows
 from sim.reproduce.paper import PaperValues
-from sim.reproduce.records import Measurements
+from sim.reproduce.records import Measurements, phase_mj
 from sim.reproduce.section import Section, image
 from sim.reproduce.text import fmt
 from sim.reproduce.verdicts import (
@@ -59,8 +59,8 @@ def table4_markdown(m: Measurements, paper: PaperValues, figures: str) -> list[s
     for row in table4_rows(m.records("table4")):
         cells = []
         for beams in TABLE4_BEAM_TYPES:
-            outcome, mode = row.outcome(beams), row.mode(beams)
-            ours = f"{fmt(row.energy(beams), 1)} mJ" + (
+            outcome, mode = row.cell(beams).outcome, row.cell(beams).mode
+            ours = f"{fmt(row.cell(beams).energy_mj, 1)} mJ" + (
                 "" if outcome == "traversed" else f" ({outcome})"
             )
             if mode:
@@ -93,10 +93,10 @@ def stiff_budget_markdown(m: Measurements, paper: PaperValues, figures: str) -> 
         "",
         "| | force feedback | avoid |",
         "|---|---|---|",
-        f"| approach (to first contact) | {fmt(ff.phase_mj('approach'), 1)} mJ | "
+        f"| approach (to first contact) | {fmt(phase_mj(ff, 'approach'), 1)} mJ | "
         f"{fmt(av.total_mj, 1)} mJ (no contact) |",
-        f"| sensing and delay (pushing) | {fmt(ff.phase_mj('sensing_and_delay'), 1)} mJ | — |",
-        f"| control (plan tracking) | {fmt(ff.phase_mj('traversal'), 1)} mJ | — |",
+        f"| sensing and delay (pushing) | {fmt(phase_mj(ff, 'sensing_and_delay'), 1)} mJ | — |",
+        f"| control (plan tracking) | {fmt(phase_mj(ff, 'traversal'), 1)} mJ | — |",
         f"| roll actuator | {fmt(ff.roll_mj, 1)} mJ | {fmt(av.roll_mj, 1)} mJ |",
         f"| **total** | **{fmt(ff.total_mj, 1)} mJ** | **{fmt(av.total_mj, 1)} mJ** |",
         "",
