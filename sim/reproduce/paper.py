@@ -29,7 +29,8 @@ class PaperFigure:
     bound: str = ""
 
     def text(self, unit: str) -> str:
-        """E.g. "< 0.13 N", "-37 to 38 deg"; a dash where the paper gives none."""
+        """The bound, the value (a range as "low to high") and ``unit``; a dash where the paper
+        gives none."""
         if self.value is None:
             return "—"
         value = self.value

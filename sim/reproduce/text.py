@@ -21,7 +21,7 @@ def fmt(value: object, digits: int = 3) -> str:
 
 
 def mj(value: float | None) -> str:
-    """An energy in a sentence, e.g. "21.5 mJ"."""
+    """An energy in a sentence: one decimal and the unit."""
     return "n/a" if missing(value) else f"{value:.1f} mJ"
 
 

@@ -68,30 +68,29 @@ def _close(a: float | None, b: float | None, *, rel: float) -> bool:
 # -- table 4 (sections 3.1, 3.3) -------------------------------------------------------------
 def push_limited_is_stuck(t4: Mapping[str, Table4Row]) -> Claim:
     """Section 3.1.2: with force limits, pushing is stuck in front of stiff beams."""
-    row = t4["push_limited"]
+    stiff = t4["push_limited"].cell("stiff")
     return _claim(
         "Pushing with force limits is stuck in front of stiff beams",
-        row.cell("stiff").outcome == "stuck",
-        f"push_limited on stiff beams: {row.cell('stiff').outcome} ({row.cell('stiff').reason})",
+        stiff.outcome == "stuck",
+        f"push_limited on stiff beams: {stiff.outcome} ({stiff.reason})",
     )
 
 
 def push_costs_far_more_on_stiff(t4: Mapping[str, Table4Row]) -> Claim:
     """Section 3.1.1: pushing without limits gets through stiff beams, at far higher cost."""
-    row = t4["push"]
-    stiff, flimsy = row.cell("stiff").energy_mj, row.cell("flimsy").energy_mj
-    ratio = stiff / flimsy if stiff is not None and flimsy else math.nan
+    stiff, flimsy = t4["push"].cell("stiff"), t4["push"].cell("flimsy")
+    a, b = stiff.energy_mj, flimsy.energy_mj
+    ratio = a / b if a is not None and b else math.nan
     return _claim(
         "Pushing without limits traverses stiff beams at a far higher cost than flimsy ones",
-        row.cell("stiff").outcome == "traversed" and ratio > FAR_HIGHER_RATIO,
-        f"push: {mj(stiff)} stiff vs {mj(flimsy)} flimsy",
+        stiff.outcome == "traversed" and ratio > FAR_HIGHER_RATIO,
+        f"push: {mj(a)} stiff vs {mj(b)} flimsy",
     )
 
 
 def avoidance_costs_the_same(t4: Mapping[str, Table4Row]) -> Claim:
     """Section 3.1.3: avoidance moves the same way, so costs the same, on both beam types."""
-    row = t4["avoid"]
-    stiff, flimsy = row.cell("stiff").energy_mj, row.cell("flimsy").energy_mj
+    stiff, flimsy = (t4["avoid"].cell(beams).energy_mj for beams in ("stiff", "flimsy"))
     return _claim(
         "Obstacle avoidance costs the same on both beam types",
         _close(stiff, flimsy, rel=SAME_COST_TOLERANCE),
@@ -105,31 +104,24 @@ def force_feedback_is_cheapest_on_stiff(
     """Section 3.3: on stiff beams force feedback costs less than every strategy without force
     sensing that gets through. The evidence splits its energy by phase and gives the floor
     below which no roll through the gap can go (:func:`planner.avoidance.roll_floor`)."""
-    ff, push, avoid = t4["force_feedback"], t4["push"], t4["avoid"]
-    others = [
-        t4[s].cell("stiff").energy_mj
-        for s in ("push", "avoid")
-        if t4[s].cell("stiff").outcome == "traversed"
-    ]
-    ours = ff.cell("stiff").energy_mj
+    ff, push, avoid = (t4[s].cell("stiff") for s in ("force_feedback", "push", "avoid"))
+    others = [c.energy_mj for c in (push, avoid) if c.outcome == "traversed"]
+    ours = ff.energy_mj
     cheapest = (
-        ff.cell("stiff").outcome == "traversed"
+        ff.outcome == "traversed"
         and ours is not None
         and all(o is not None and ours < o for o in others)
     )
     energy = None if ff_stiff is None else ff_stiff.energy
-
-    def phase(name: str) -> float | None:
-        return phase_mj(energy, name)
-
+    approach, pushing, control = (
+        phase_mj(energy, p) for p in ("approach", "sensing_and_delay", "traversal")
+    )
     return _claim(
         "Force feedback is the cheapest way through stiff beams",
         cheapest,
-        f"force_feedback {mj(ours)} (mode {ff.cell('stiff').mode}; approach {mj(phase('approach'))} "
-        f"+ sensing and delay {mj(phase('sensing_and_delay'))} + control "
-        f"{mj(phase('traversal'))}) vs push {mj(push.cell('stiff').energy_mj)}, avoid "
-        f"{mj(avoid.cell('stiff').energy_mj)}; no roll through the gap costs less than "
-        f"{mj(1e3 * floor.total)}",
+        f"force_feedback {mj(ours)} (mode {ff.mode}; approach {mj(approach)} + sensing and "
+        f"delay {mj(pushing)} + control {mj(control)}) vs push {mj(push.energy_mj)}, avoid "
+        f"{mj(avoid.energy_mj)}; no roll through the gap costs less than {mj(1e3 * floor.total)}",
     )
 
 
@@ -150,6 +142,7 @@ def beams_help_the_roll(ff_stiff: RunRecord | None, avoid_stiff: RunRecord | Non
 def force_feedback_on_flimsy(t4: Mapping[str, Table4Row]) -> Claim:
     """Section 3.3: on flimsy beams force feedback costs almost what pushing costs, and less
     than avoidance."""
+    mode = t4["force_feedback"].cell("flimsy").mode
     ff, push, avoid = (t4[s].cell("flimsy").energy_mj for s in ("force_feedback", "push", "avoid"))
     ok = _close(ff, push, rel=ABOUT_PUSHING_TOLERANCE) and (
         ff is not None and avoid is not None and ff < avoid
@@ -158,8 +151,7 @@ def force_feedback_on_flimsy(t4: Mapping[str, Table4Row]) -> Claim:
         "On flimsy beams force feedback costs about what pushing costs "
         f"(within {ABOUT_PUSHING_TOLERANCE:.0%}) and less than avoidance",
         ok,
-        f"force_feedback {mj(ff)} (mode {t4['force_feedback'].cell('flimsy').mode}) vs push "
-        f"{mj(push)}, avoid {mj(avoid)}",
+        f"force_feedback {mj(ff)} (mode {mode}) vs push {mj(push)}, avoid {mj(avoid)}",
     )
 
 
