@@ -4,7 +4,8 @@ paper's section 3), report.json, PNG plots. docs/results.md is the same report, 
 run's report.json by :mod:`sim.reproduce.publish`.
 
 The modules, each with one job: :mod:`~sim.reproduce.running` (the process pool),
-:mod:`~sim.reproduce.records` (typed records), :mod:`~sim.reproduce.analysis` (tables from
+:mod:`~sim.reproduce.records` (typed records), :mod:`~sim.reproduce.computed` (the studies
+that are computations, k0), :mod:`~sim.reproduce.analysis` (tables from
 records), :mod:`~sim.reproduce.verdicts` (the claims), :mod:`~sim.reproduce.plots` (PNGs),
 :mod:`~sim.reproduce.sections` (what the report says per study, in order) and
 :mod:`~sim.reproduce.report` (markdown and JSON). See docs/architecture.md.
@@ -19,8 +20,9 @@ import sys
 import time
 from pathlib import Path
 
+from sim.reproduce.computed import COMPUTED
 from sim.reproduce.paper import paper_values
-from sim.reproduce.records import K0Record, Measurements
+from sim.reproduce.records import Measurements
 from sim.reproduce.report import Environment, Reproduction, decide, write_report
 from sim.reproduce.running import run_studies
 from sim.studies import COMPUTED_STUDIES, get_study, study_names
@@ -40,19 +42,6 @@ def expand(names: list[str]) -> list[str]:
             if n not in out:
                 out.append(n)
     return out
-
-
-def critical_stiffness() -> K0Record:
-    """k0 on the paper's quasi-static cost and on force feedback's damping-aware one, for the
-    paper's geometry (cached on disk, :func:`planner.cache.cached_critical_stiffness`)."""
-    from planner.cache import cached_critical_stiffness
-    from sim.config import ControlConfig
-    from sim.strategies.force_feedback import plan_pace
-
-    t0 = time.perf_counter()
-    quasi_static = cached_critical_stiffness()
-    damping_aware = cached_critical_stiffness(pace=plan_pace(ControlConfig()))
-    return K0Record.from_critical(quasi_static, damping_aware, wall_s=time.perf_counter() - t0)
 
 
 def environment() -> Environment:
@@ -81,8 +70,8 @@ def reproduce(studies: list[str], *, out: Path, workers: int | None, trials: int
         if n not in COMPUTED_STUDIES
     ]
     results = run_studies(chosen, workers=workers, keep_series=KEEP_SERIES)
-    k0 = critical_stiffness() if "k0" in names else None
-    measurements = Measurements(results=results, roll_floor=roll_floor(), k0=k0)
+    computed = {study.name: study.compute() for study in COMPUTED if study.name in names}
+    measurements = Measurements(results=results, roll_floor=roll_floor(), computed=computed)
     claims = decide(measurements)
     wall = time.perf_counter() - t0
     rep = Reproduction(

@@ -10,9 +10,9 @@ floor, which is everything the analysis, verdicts, plots and report read. ``to_j
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Generic, TypeVar
 
 from planner.avoidance import RollFloor
 from planner.critical import CriticalStiffness
@@ -226,14 +226,34 @@ class K0Record:
         )
 
 
+T = TypeVar("T")
+
+
+@dataclass(frozen=True)
+class ComputedStudy(Generic[T]):
+    """A study that is a computation rather than a set of runs (k0): how to compute its record
+    and its JSON form (``report.json`` keeps it under ``name``). The registry is
+    :data:`sim.reproduce.computed.COMPUTED`."""
+
+    name: str
+    compute: Callable[[], T]
+    to_json: Callable[[T], dict[str, Any]]
+    from_json: Callable[[Mapping[str, Any]], T]
+
+
 @dataclass(frozen=True)
 class Measurements:
-    """Everything a reproduction measured: each study's records in the study's run order, k0 if
-    it was computed, and the roll floor the energy of the stiff-beam runs is read against."""
+    """Everything a reproduction measured: each study's records in the study's run order, the
+    computed studies' records by name, and the roll floor the energy of the stiff-beam runs is
+    read against."""
 
     results: Mapping[str, tuple[RunRecord, ...]]
     roll_floor: RollFloor
-    k0: K0Record | None = None
+    computed: Mapping[str, Any] = field(default_factory=dict)
+
+    def value(self, study: ComputedStudy[T]) -> T | None:
+        """What ``study`` computed; None if it was not asked for."""
+        return self.computed.get(study.name)
 
     def has(self, study: str) -> bool:
         return study in self.results

@@ -15,8 +15,9 @@ from typing import Any
 import numpy as np
 
 from planner.avoidance import RollFloor
+from sim.reproduce.computed import COMPUTED
 from sim.reproduce.paper import PaperValues
-from sim.reproduce.records import K0Record, Measurements, RunRecord
+from sim.reproduce.records import ComputedStudy, Measurements, RunRecord
 from sim.reproduce.sections import SECTIONS
 from sim.reproduce.verdicts import Claim, Verdict
 
@@ -61,7 +62,7 @@ class Reproduction:
         m = self.measurements
         return {
             "results": {name: [r.to_json() for r in recs] for name, recs in m.results.items()},
-            "k0": None if m.k0 is None else dataclasses.asdict(m.k0),
+            **{s.name: _computed_json(s, m.value(s)) for s in COMPUTED},
             "roll_floor": dataclasses.asdict(m.roll_floor),  # SI: rad, J, m/s
             "claims": [c.to_json() for c in self.claims],
             "wall_s": self.wall_s,
@@ -86,7 +87,11 @@ class Reproduction:
                     for name, recs in data["results"].items()
                 },
                 roll_floor=RollFloor(**data["roll_floor"]),
-                k0=None if data["k0"] is None else K0Record(**data["k0"]),
+                computed={
+                    s.name: s.from_json(data[s.name])
+                    for s in COMPUTED
+                    if data.get(s.name) is not None
+                },
             ),
             claims=tuple(Claim.from_json(c) for c in data["claims"]),
             wall_s=data["wall_s"],
@@ -174,6 +179,10 @@ def write_page(rep: Reproduction, page: Path, *, figures_dir: Path) -> Path:
     page.parent.mkdir(parents=True, exist_ok=True)
     page.write_text(preamble + markdown(rep, figures="" if prefix == "." else prefix + "/"))
     return page
+
+
+def _computed_json(study: ComputedStudy[Any], value: Any) -> dict[str, Any] | None:
+    return None if value is None else study.to_json(value)
 
 
 def _json_default(o: object) -> object:

@@ -440,7 +440,7 @@ def test_decide_lists_each_sections_claims_in_order():
             "fig8": tuple(_delays(d320=21.5, d480=23.6, d640=27.7)),
         },
         roll_floor=FLOOR,
-        k0=k0_record(0.0185),
+        computed={"k0": k0_record(0.0185)},
     )
     claims = decide(m)
     assert [c.verdict for c in claims] == [

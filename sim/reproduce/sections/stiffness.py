@@ -7,6 +7,7 @@ from pathlib import Path
 
 import sim.reproduce.plots as plots
 from sim.reproduce.analysis import closed_form_height_for, sweep_grid
+from sim.reproduce.computed import CRITICAL_STIFFNESS
 from sim.reproduce.paper import PaperValues
 from sim.reproduce.records import Measurements, phase_mj
 from sim.reproduce.section import Section, image
@@ -15,7 +16,11 @@ from sim.reproduce.verdicts import Claim, critical_stiffness_separates
 
 
 def ksweep_plots(m: Measurements, paper: PaperValues, directory: Path) -> list[str]:
-    return [plots.ksweep(directory, m.records("ksweep"), m.k0)] if m.has("ksweep") else []
+    return (
+        [plots.ksweep(directory, m.records("ksweep"), m.value(CRITICAL_STIFFNESS))]
+        if m.has("ksweep")
+        else []
+    )
 
 
 def ksweep_markdown(m: Measurements, paper: PaperValues, figures: str) -> list[str]:
@@ -59,11 +64,12 @@ def ksweep_markdown(m: Measurements, paper: PaperValues, figures: str) -> list[s
 
 
 def k0_claims(m: Measurements) -> list[Claim]:
-    return [] if m.k0 is None else [critical_stiffness_separates(m.k0)]
+    k0 = m.value(CRITICAL_STIFFNESS)
+    return [] if k0 is None else [critical_stiffness_separates(k0)]
 
 
 def k0_markdown(m: Measurements, paper: PaperValues, figures: str) -> list[str]:
-    k0 = m.k0
+    k0 = m.value(CRITICAL_STIFFNESS)
     if k0 is None:
         return []
     md = [
