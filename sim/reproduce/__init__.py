@@ -20,6 +20,7 @@ import sys
 import time
 from pathlib import Path
 
+from planner.avoidance import roll_floor
 from sim.reproduce.computed import COMPUTED
 from sim.reproduce.paper import paper_values
 from sim.reproduce.records import Measurements
@@ -57,8 +58,6 @@ def reproduce(studies: list[str], *, out: Path, workers: int | None, trials: int
     """Run ``studies`` (names, or ``all``) on ``workers`` processes (default: one per core),
     ``trials`` per condition (default: the studies' own), and write the report into ``out``.
     Returns the exit status."""
-    from planner.avoidance import roll_floor
-
     names = expand(studies)
     workers = workers or os.cpu_count() or 1
     here = environment()
