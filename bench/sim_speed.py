@@ -15,7 +15,8 @@ import mujoco
 import numpy as np
 
 from sim.config import BeamsConfig, RunConfig
-from sim.run import SUBSTEPS, simulate
+from sim.loop import SUBSTEPS
+from sim.run import simulate
 from sim.world import YZ_KP, YZ_KV, build_world, servo_ctrl
 
 

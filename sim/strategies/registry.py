@@ -1,0 +1,47 @@
+"""The registry of strategies by name (docs/strategies.md); each factory takes (config, world)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from planner.avoidance import avoidance_plan
+from planner.params import Geometry
+from sim.config import STRATEGIES, RunConfig
+from sim.strategies.avoid import Avoid
+from sim.strategies.base import Strategy
+from sim.strategies.force_feedback import ForceFeedback
+from sim.strategies.push import Push
+from sim.world import World
+
+
+def _push(config: RunConfig, world: World) -> Strategy:
+    return Push(name=config.strategy)
+
+
+def _avoid(config: RunConfig, world: World) -> Strategy:
+    plan = avoidance_plan(geometry=Geometry(body=world.body, beams=world.beams))
+    return Avoid(plan=plan, body=world.body, kp=config.control.kp)
+
+
+def _force_feedback(config: RunConfig, world: World) -> Strategy:
+    return ForceFeedback(config=config, body=world.body, beams=world.beams)
+
+
+FACTORIES: dict[str, Callable[[RunConfig, World], Strategy]] = {
+    "push": _push,
+    "push_limited": _push,
+    "avoid": _avoid,
+    "force_feedback": _force_feedback,
+}
+if set(FACTORIES) != set(STRATEGIES):
+    raise RuntimeError(f"strategies {sorted(STRATEGIES)} and factories {sorted(FACTORIES)} differ")
+
+
+def make_strategy(config: RunConfig, world: World) -> Strategy:
+    try:
+        factory = FACTORIES[config.strategy]
+    except KeyError:
+        raise ValueError(
+            f"unknown strategy {config.strategy!r}; valid: {sorted(FACTORIES)}"
+        ) from None
+    return factory(config, world)
