@@ -9,15 +9,18 @@ slider without seeking.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeVar
 
 import viser
 
+from app.viewer.playback import Playback
 from app.viewer.plots import PlotPanel
+
+T = TypeVar("T")
 
 SPEEDS = ("0.25x", "0.5x", "1x", "2x", "4x")
 NO_RUNS = "(no runs yet)"
-FORCE_SCALE = 0.05  # m/N: 1 N draws 5 cm (push runs reach ~8 N, force feedback ~1 N)
+FORCE_SCALE = 0.05  # m/N: 1 N draws 5 cm
 
 
 class Controls(Protocol):
@@ -29,6 +32,12 @@ class Controls(Protocol):
     def set_follow(self, follow: bool) -> None: ...
     def set_force_scale(self, scale_m_per_n: float) -> None: ...
     def set_layers(self, *, landscape: bool, fraction: float, trail: bool) -> None: ...
+
+
+def set_value(handle: viser.GuiInputHandle[T], value: T) -> None:
+    """``handle.value = value`` (sent to the tab only if it changed)."""
+    # viser declares the value setter apart from its getter, which mypy reads as read-only.
+    handle.value = value  # type: ignore[misc]
 
 
 def _user(fn: Callable[[Any], None]) -> Callable[[viser.GuiEvent], None]:
@@ -63,6 +72,7 @@ class Panel:
             self.speed = gui.add_button_group("Speed", options=SPEEDS)
             self.speed_value = gui.add_markdown("Speed: **1x**")
             self.follow = gui.add_checkbox("Follow latest", initial_value=True)
+            self._follow_shown = self.follow.value
         with gui.add_folder("Layers"):
             self.force_scale = gui.add_slider(
                 "Force scale (m/N)", min=0.005, max=0.5, step=0.005, initial_value=FORCE_SCALE
@@ -127,16 +137,30 @@ class Panel:
         self.picker.options = options
         chosen = next((lab for lab, rid in labels.items() if rid == current), None)
         if chosen is not None:
-            self.picker.value = chosen
+            set_value(self.picker, chosen)
 
-    def set_playing(self, playing: bool) -> None:
-        self.play.label = "Pause" if playing else "Play"
-        self.play.icon = viser.Icon.PLAYER_PAUSE if playing else viser.Icon.PLAYER_PLAY
+    def set_run_id(self, run_id: str) -> None:
+        set_value(self.run_id, run_id)
 
-    def set_duration(self, duration_s: float) -> None:
+    def show_playback(self, playback: Playback) -> None:
+        """The play button (Pause while the clock runs) and the follow box, as ``playback`` has
+        them; each widget is sent only when it changes (each assignment is a message)."""
+        label = "Pause" if playback.running else "Play"
+        if self.play.label != label:
+            self.play.label = label
+            self.play.icon = viser.Icon.PLAYER_PAUSE if playback.running else viser.Icon.PLAYER_PLAY
+        # Compared with what was last sent, not with the box: a click moves the box before its
+        # callback reaches the playback, and sending the old state back would undo the click.
+        if playback.follow != self._follow_shown:
+            self._follow_shown = playback.follow
+            set_value(self.follow, playback.follow)
+
+    def show_time(self, t_s: float, duration_s: float) -> None:
+        """The time slider at ``t_s`` over a run of ``duration_s``."""
         top = round(max(duration_s, 0.01), 2)
-        if self.time.max != top:  # each assignment is a message to the tab
+        if self.time.max != top:
             self.time.max = top
+        set_value(self.time, round(t_s, 2))
 
 
 def _force_legend(scale_m_per_n: float) -> str:
