@@ -15,7 +15,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from playwright.sync_api import Page, expect
+from playwright.sync_api import Locator, Page, expect
 from playwright.sync_api import TimeoutError as PlaywrightTimeoutError
 
 SCENE_JS = """
@@ -117,7 +117,7 @@ def dismiss_notifications(page: Page) -> None:
     time.sleep(0.3)
 
 
-def number_input(page: Page, label: str):  # type: ignore[no-untyped-def]
+def number_input(page: Page, label: str) -> Locator:
     """The number box of the panel's slider called ``label``."""
     boxes = page.locator("input.mantine-NumberInput-input")
     row = page.locator("div").filter(has=page.get_by_text(label, exact=True)).filter(has=boxes)

@@ -11,6 +11,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
+from playwright.sync_api import BrowserContext, Page, Playwright, sync_playwright
 
 from tests.live_service import REPO, LiveService, free_port
 
@@ -53,15 +54,13 @@ def service(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveService]:
 
 
 @pytest.fixture(scope="session")
-def playwright_instance() -> Iterator[object]:
-    from playwright.sync_api import sync_playwright
-
+def playwright_instance() -> Iterator[Playwright]:
     with sync_playwright() as p:
         yield p
 
 
 @pytest.fixture
-def context(playwright_instance, tmp_path: Path):  # type: ignore[no-untyped-def]
+def context(playwright_instance: Playwright, tmp_path: Path) -> Iterator[BrowserContext]:
     """A fresh Chromium profile per test (its own user-data dir)."""
     ctx = playwright_instance.chromium.launch_persistent_context(
         str(tmp_path / "profile"),
@@ -77,7 +76,7 @@ def context(playwright_instance, tmp_path: Path):  # type: ignore[no-untyped-def
 
 
 @pytest.fixture
-def page(context):  # type: ignore[no-untyped-def]
+def page(context: BrowserContext) -> Page:
     return context.pages[0] if context.pages else context.new_page()
 
 
@@ -86,7 +85,7 @@ def screenshot(request: pytest.FixtureRequest, tmp_path: Path) -> Callable[..., 
     """``screenshot(page, suffix="")`` saves a PNG named after the test; returns its path."""
     OUTPUT.mkdir(parents=True, exist_ok=True)
 
-    def take(page, suffix: str = "", full_page: bool = False) -> Path:  # type: ignore[no-untyped-def]
+    def take(page: Page, suffix: str = "", full_page: bool = False) -> Path:
         name = request.node.name + (f"-{suffix}" if suffix else "") + ".png"
         path = tmp_path / name
         page.screenshot(path=str(path), full_page=full_page)

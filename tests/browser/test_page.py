@@ -5,11 +5,14 @@ from __future__ import annotations
 
 import json
 import re
+from collections.abc import Callable
 from pathlib import Path
 
 import httpx
 import pytest
 from playwright.sync_api import Page, expect
+
+from tests.live_service import LiveService
 
 pytestmark = pytest.mark.browser
 
@@ -37,7 +40,9 @@ def submit_run(page: Page, **fields: str) -> str:
     return run_id
 
 
-def test_submit_run_see_it_complete_and_download_json(page: Page, service, screenshot) -> None:
+def test_submit_run_see_it_complete_and_download_json(
+    page: Page, service: LiveService, screenshot: Callable[..., Path]
+) -> None:
     open_page(page, service.url)
     run_id = submit_run(page, strategy="push", time_limit_s="12")
     row = page.locator(f'#runs-table tr[data-run-id="{run_id}"]')
@@ -62,7 +67,9 @@ def test_submit_run_see_it_complete_and_download_json(page: Page, service, scree
     screenshot(page, full_page=True)
 
 
-def test_bad_value_in_the_form_shows_the_apis_message(page: Page, service, screenshot) -> None:
+def test_bad_value_in_the_form_shows_the_apis_message(
+    page: Page, service: LiveService, screenshot: Callable[..., Path]
+) -> None:
     open_page(page, service.url)
     page.fill("#f-beams-k1", "7.5")
     page.fill("#f-sensing-rate_hz", "fast")
@@ -97,7 +104,9 @@ def test_bad_value_in_the_form_shows_the_apis_message(page: Page, service, scree
     expect(page.locator("label.field.invalid")).to_have_count(0)
 
 
-def test_sweep_table_and_plot(page: Page, service, screenshot) -> None:
+def test_sweep_table_and_plot(
+    page: Page, service: LiveService, screenshot: Callable[..., Path]
+) -> None:
     open_page(page, service.url)
     page.select_option("#f-strategy", "push")
     page.fill("#f-time_limit_s", "10")

@@ -4,9 +4,13 @@ server's Python state."""
 
 from __future__ import annotations
 
+import bisect
 import math
 import re
 import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import pytest
 from browser_scene import (
@@ -20,23 +24,25 @@ from browser_scene import (
 )
 from playwright.sync_api import BrowserContext, Page, expect
 
-from tests.live_service import wait_for
+from tests.live_service import LiveService, wait_for
 
 pytestmark = pytest.mark.browser
 
 BODY_SEMI_AXES = (0.11, 0.08, 0.03)
 BEAM_PLATE = (0.01, 0.04, 0.155)  # h (along X), w (along Y), L
 RUN_DONE_S = 120
+Series = dict[str, list[Any]]  # a result's time series by name
+Screenshot = Callable[..., Path]
 
 
-def submit(service, **config) -> str:  # type: ignore[no-untyped-def]
+def submit(service: LiveService, **config: Any) -> str:
     with service.client() as api:
         reply = api.post("/api/runs", json=config)
     assert reply.status_code == 202, reply.text
     return reply.json()["id"]
 
 
-def finished_run(service, **config) -> str:  # type: ignore[no-untyped-def]
+def finished_run(service: LiveService, **config: Any) -> str:
     """Submit a run and wait until it has succeeded; returns its id."""
     run_id = submit(service, **config)
     wait_for(
@@ -87,6 +93,30 @@ def settled_x(viewer: Page, timeout_s: float = 30, *, front: bool = False) -> fl
     return last[0]
 
 
+def wait_body_at(viewer: Page, series: Series, t_s: float, *, front: bool = False) -> float:
+    """Wait until the page draws the body where the run has it at ``t_s`` (the sample there, or
+    a neighbour: the panel's time has 10 ms steps); returns the body's x. What the page drew
+    before a seek reached it never passes for the seek's pose."""
+    i = max(bisect.bisect_right(series["t_s"], t_s + 1e-9) - 1, 0)
+    near = series["x_m"][max(i - 1, 0) : i + 2]
+    seen: list[float] = []
+
+    def there() -> bool:
+        seen.append(scene_now(viewer, front=front).body[0])
+        return any(abs(seen[-1] - x) < 1e-4 for x in near)
+
+    wait_for(there, 30, what=f"the body at x = {series['x_m'][i]:.4f} m (t = {t_s} s)")
+    return seen[-1]
+
+
+def hold(viewer: Page) -> None:
+    """Pause the tab and wait until its body stands still. Play and Pause are one button, and a
+    busy page relabels it late: pressed just as playback ends on its own, "Pause" plays the run
+    again from its start, and the body then stands still only at the end, paused all the same."""
+    pause(viewer)
+    settled_x(viewer, front=True)
+
+
 def settled_scene(viewer: Page) -> Scene:
     settled_x(viewer)
     return scene_now(viewer)
@@ -105,7 +135,7 @@ def assert_true_geometry(scene: Scene) -> None:
         assert plate == pytest.approx(BEAM_PLATE, rel=1e-3)
 
 
-def stored_result(service, run_id: str) -> dict:  # type: ignore[no-untyped-def]
+def stored_result(service: LiveService, run_id: str) -> dict[str, Any]:
     """The run's result JSON, as the page's JSON link downloads it."""
     with service.client() as api:
         reply = api.get(f"/api/runs/{run_id}/result")
@@ -113,7 +143,7 @@ def stored_result(service, run_id: str) -> dict:  # type: ignore[no-untyped-def]
     return reply.json()
 
 
-def contact_instant(result: dict) -> tuple[int, int]:  # type: ignore[type-arg]
+def contact_instant(result: dict[str, Any]) -> tuple[int, int]:
     """(sample index, beam) where a beam pushes hardest on the body."""
     best = (0.0, 0, 1)
     for beam in (1, 2):
@@ -125,7 +155,7 @@ def contact_instant(result: dict) -> tuple[int, int]:  # type: ignore[type-arg]
 
 
 def test_3d_view_shows_body_beams_arrows_and_playback_moves_the_body(
-    context: BrowserContext, page: Page, service, screenshot
+    context: BrowserContext, page: Page, service: LiveService, screenshot: Screenshot
 ) -> None:
     run_id = finished_run(service, strategy="push", time_limit_s=12)
     # A newer run, so that showing ``run_id`` proves the tab read ?run= (and did not fall back
@@ -135,11 +165,15 @@ def test_3d_view_shows_body_beams_arrows_and_playback_moves_the_body(
     result = stored_result(service, run_id)
     viewer = open_3d_view(context, page, service.url, run_id)
     expect(viewer.locator("code", has_text=newer)).to_have_count(0)
-    first = wait_scene(viewer)
-    assert_true_geometry(first)
+    assert_true_geometry(wait_scene(viewer))
 
-    # Playback starts on open: the body moves forward.
-    wait_for(lambda: scene_now(viewer).body[0] > first.body[0] + 0.02, 60, what="playback to move")
+    # Playback starts on open: with no input, the body moves forward past a point 2 cm ahead of
+    # both where the run starts and where its frame is created (x = 0), so only playback can
+    # have put it there. Judged against the run, not against the page's first reading: a busy
+    # machine can take longer than the whole playback to draw the tab's first frame, which then
+    # already shows the run's end.
+    ahead = max(result["series"]["x_m"][0], 0.0) + 0.02
+    wait_for(lambda: scene_now(viewer).body[0] > ahead, 60, what="playback to move")
     pause(viewer)
     held = settled_x(viewer)
     time.sleep(1.5)
@@ -151,12 +185,7 @@ def test_3d_view_shows_body_beams_arrows_and_playback_moves_the_body(
     i, beam = contact_instant(result)
     series = result["series"]
     seek(viewer, series["t_s"][i])
-    near = [series["x_m"][j] for j in range(max(i - 1, 0), min(i + 2, len(series["x_m"])))]
-    wait_for(
-        lambda: any(abs(scene_now(viewer).body[0] - x) < 1e-4 for x in near),
-        30,
-        what=f"the body at x = {series['x_m'][i]:.4f} m",
-    )
+    wait_body_at(viewer, series, series["t_s"][i])
     scene = settled_scene(viewer)
     assert scene.visible_arrows >= 1
     arrow = scene.arrows[beam - 1]
@@ -179,25 +208,26 @@ def test_3d_view_shows_body_beams_arrows_and_playback_moves_the_body(
 
 
 def test_each_tab_has_its_own_playback(
-    context: BrowserContext, page: Page, service, screenshot
+    context: BrowserContext, page: Page, service: LiveService, screenshot: Screenshot
 ) -> None:
     run_id = finished_run(service, strategy="push", time_limit_s=12)
+    series = stored_result(service, run_id)["series"]
     one = open_3d_view(context, page, service.url, run_id)
     wait_scene(one)
     two = context.new_page()
     two.goto(one.url)
     wait_scene(two)
     # Tab one: hold at 2 s.
-    pause(one)
+    hold(one)
     seek(one, 2.0)
-    held = settled_x(one, front=True)
+    held = wait_body_at(one, series, 2.0, front=True)
     # Tab two: from the start at a quarter speed, playing while tab one holds.
     two.bring_to_front()
-    pause(two)
+    hold(two)
     two.get_by_role("button", name="0.25x").click()
     seek(two, 0.0)
+    x2 = wait_body_at(two, series, 0.0, front=True)
     two.get_by_role("button", name="Play").click()
-    x2 = scene_now(two, front=True).body[0]
     wait_for(lambda: scene_now(two, front=True).body[0] > x2 + 0.01, 60, what="tab two to play")
     assert scene_now(one, front=True).body[0] == held, "tab one moved while paused"
     two.bring_to_front()
@@ -206,30 +236,33 @@ def test_each_tab_has_its_own_playback(
 
 
 def test_realtime_run_is_seen_moving_before_it_finishes(
-    context: BrowserContext, page: Page, service, screenshot
+    context: BrowserContext, page: Page, service: LiveService, screenshot: Screenshot
 ) -> None:
     page.goto(service.url + "/")
     page.wait_for_selector("body[data-ready=true]")
-    # force_feedback: about 10 s of simulated time (sense, estimate, plan, roll through).
+    # force_feedback: it senses, estimates, plans and rolls through, long enough to watch live.
     page.select_option("#f-strategy", "force_feedback")
     page.select_option("#f-pace", "realtime")
     page.click("#run-submit")
     expect(page.locator("#run-message")).to_have_class(re.compile(r"\bok\b"))
     run_id = page.locator("#run-message").get_attribute("data-run-id")
+    assert run_id
     row = page.locator(f'#runs-table tr[data-run-id="{run_id}"]')
     expect(row).to_be_visible()
     with context.expect_page() as new_tab:
         row.locator("a.view-link").click()
     viewer = new_tab.value
 
+    # Watched at once: the run is live for seconds only (toasts are closed for the screenshot).
     wait_scene(viewer)
-    dismiss_notifications(viewer)
     seen: list[float] = []
 
     def moved_while_running() -> bool:
         x = scene_now(viewer).body[0]
-        running = row.get_attribute("data-status") == "running"  # the page's live status
-        if not running:
+        # The page lists the run as running, and the API still has it running after the pose
+        # was read: the pose was drawn while the run went on.
+        running = row.get_attribute("data-status") == "running"
+        if not running or service.run_status(run_id)["status"] != "running":
             seen.clear()
             return False
         seen.append(x)
@@ -238,8 +271,6 @@ def test_realtime_run_is_seen_moving_before_it_finishes(
     wait_for(moved_while_running, 60, interval_s=0.3, what="live motion while running")
     dismiss_notifications(viewer)
     screenshot(viewer, "live")
-    status = service.run_status(run_id)
-    assert status["status"] == "running", "the run finished before the motion was seen"
 
     expect(row).to_have_attribute("data-status", "succeeded", timeout=RUN_DONE_S * 1000)
     # Once stored, the tab switches to the full result (the panel says so).
