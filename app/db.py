@@ -20,9 +20,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-from sqlalchemy import Engine, create_engine, event
+from sqlalchemy import Connection, Engine, create_engine, event
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session, sessionmaker
+from sqlalchemy.pool import ConnectionPoolEntry
 
 Synchronous = Literal["FULL", "NORMAL"]
 BUSY_TIMEOUT_MS = 10_000
@@ -48,7 +49,7 @@ def make_engine(
     engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 10})
 
     @event.listens_for(engine, "connect")
-    def _on_connect(dbapi_connection, _record) -> None:  # type: ignore[no-untyped-def]
+    def _on_connect(dbapi_connection: sqlite3.Connection, _record: ConnectionPoolEntry) -> None:
         # Take transaction control from the sqlite3 module so BEGIN is ours (see _on_begin).
         dbapi_connection.isolation_level = None
         cursor = dbapi_connection.cursor()
@@ -60,9 +61,11 @@ def make_engine(
         cursor.close()
 
     @event.listens_for(engine, "begin")
-    def _on_begin(conn) -> None:  # type: ignore[no-untyped-def]
+    def _on_begin(conn: Connection) -> None:
         if conn.get_execution_options().get("sqlite_begin") == "IMMEDIATE":
-            begin_immediate(conn.connection.dbapi_connection)
+            dbapi_connection = conn.connection.dbapi_connection
+            assert isinstance(dbapi_connection, sqlite3.Connection)  # an SQLite engine's
+            begin_immediate(dbapi_connection)
         else:
             conn.exec_driver_sql("BEGIN")
 
@@ -73,8 +76,8 @@ def begin_immediate(dbapi_connection: sqlite3.Connection) -> None:
     """BEGIN IMMEDIATE, waiting for the write lock in short, fine steps.
 
     SQLite's own busy handler backs off in coarse steps (1, 2, 5, 10, 15, 20, 25 ... 100 ms), so a
-    writer that finds the lock held for 1 ms may sleep 50 ms. Writes here are short (a few ms), so
-    we poll in sub-millisecond to 2 ms steps instead, with the same overall timeout."""
+    writer that finds the lock held for 1 ms may sleep 50 ms. Writes here are short, so we poll
+    in sub-millisecond to 2 ms steps instead, with the same overall timeout."""
     deadline = time.monotonic() + BUSY_TIMEOUT_MS / 1000
     delay = 0.0002
     dbapi_connection.execute("PRAGMA busy_timeout=0")

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import json
 import logging
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Awaitable, Callable, Sequence
+from typing import Any, TypeVar
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -21,6 +21,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from app.schemas.run_config import InvalidField, unit_for
 
 log = logging.getLogger(__name__)
+E = TypeVar("E", bound=Exception)
 
 
 def field_path(loc: Sequence[Any]) -> str | None:
@@ -130,12 +131,20 @@ async def _on_unexpected(_request: Request, exc: Exception) -> JSONResponse:
     return JSONResponse(status_code=500, content=error_body("internal error; see the server log"))
 
 
+def _handle(
+    app: FastAPI, exc_class: type[E], handler: Callable[[Request, E], Awaitable[JSONResponse]]
+) -> None:
+    """Register ``handler`` for ``exc_class`` (their pairing is checked here)."""
+    # Starlette types every handler as taking any Exception, not the class it is registered for.
+    app.add_exception_handler(exc_class, handler)  # type: ignore[arg-type]
+
+
 def install_error_handlers(app: FastAPI) -> None:
-    app.add_exception_handler(RequestValidationError, _on_validation)  # type: ignore[arg-type]
-    app.add_exception_handler(InvalidField, _on_invalid_field)  # type: ignore[arg-type]
-    app.add_exception_handler(StarletteHTTPException, _on_http)  # type: ignore[arg-type]
-    app.add_exception_handler(IntegrityError, _on_integrity)  # type: ignore[arg-type]
-    app.add_exception_handler(Exception, _on_unexpected)
+    _handle(app, RequestValidationError, _on_validation)
+    _handle(app, InvalidField, _on_invalid_field)
+    _handle(app, StarletteHTTPException, _on_http)
+    _handle(app, IntegrityError, _on_integrity)
+    _handle(app, Exception, _on_unexpected)
 
 
 class BodySizeLimit:

@@ -24,8 +24,9 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import Float, bindparam, func, insert, select, update
+from sqlalchemy import Float, Insert, Update, bindparam, func, insert, select, update
 from sqlalchemy.orm import Session
+from sqlalchemy.sql.dml import ReturningUpdate
 
 from app.models import Attempt, AttemptOutcome, Job, JobStatus, Result
 
@@ -54,9 +55,9 @@ class Completion:
     result_size: int = 0
 
 
-JOBS = Job.__table__
-ATTEMPTS = Attempt.__table__
-RESULTS = Result.__table__
+JOBS = Job.metadata.tables[Job.__tablename__]
+ATTEMPTS = Attempt.metadata.tables[Attempt.__tablename__]
+RESULTS = Result.metadata.tables[Result.__tablename__]
 
 
 def enqueue(
@@ -98,7 +99,7 @@ def enqueue(
 # built once with bind parameters: the ORM unit of work and statement construction would
 # otherwise cost more than SQLite itself. The statements are immutable, so caching them is safe.
 @functools.cache
-def _claim_statement():  # type: ignore[no-untyped-def]
+def _claim_statement() -> ReturningUpdate[Any]:
     oldest = (
         select(JOBS.c.id)
         .where(JOBS.c.status == JobStatus.queued)
@@ -121,7 +122,7 @@ def _claim_statement():  # type: ignore[no-untyped-def]
 
 
 @functools.cache
-def _new_attempt_statement():  # type: ignore[no-untyped-def]
+def _new_attempt_statement() -> Insert:
     number = (
         select(func.count() + 1)
         .select_from(ATTEMPTS)
@@ -139,7 +140,7 @@ def _new_attempt_statement():  # type: ignore[no-untyped-def]
     )
 
 
-def _fenced(job_id: Any = None, token: Any = None):  # type: ignore[no-untyped-def]
+def _fenced(job_id: str | None = None, token: str | None = None) -> Update:
     """UPDATE jobs ... WHERE the given attempt still holds the lease (bind params by default)."""
     return update(JOBS).where(
         JOBS.c.id == (bindparam("job_id") if job_id is None else job_id),
@@ -149,7 +150,7 @@ def _fenced(job_id: Any = None, token: Any = None):  # type: ignore[no-untyped-d
 
 
 @functools.cache
-def _heartbeat_statements():  # type: ignore[no-untyped-def]
+def _heartbeat_statements() -> tuple[Update, Update]:
     job = _fenced().values(
         lease_expires_at=bindparam("expires"),
         progress_s=func.coalesce(bindparam("progress", type_=Float), JOBS.c.progress_s),
@@ -159,7 +160,7 @@ def _heartbeat_statements():  # type: ignore[no-untyped-def]
 
 
 @functools.cache
-def _complete_statement():  # type: ignore[no-untyped-def]
+def _complete_statement() -> Update:
     columns = ("outcome", "energy_mj", "sim_time_s", "wall_s", "mode", "summary_json", "error")
     return _fenced().values(
         status=bindparam("status"),
@@ -171,7 +172,7 @@ def _complete_statement():  # type: ignore[no-untyped-def]
 
 
 @functools.cache
-def _end_attempt_statement():  # type: ignore[no-untyped-def]
+def _end_attempt_statement() -> Update:
     return (
         update(ATTEMPTS)
         .where(ATTEMPTS.c.id == bindparam("token"), ATTEMPTS.c.outcome == AttemptOutcome.running)

@@ -1,4 +1,4 @@
-"""The one settings object (DESIGN section 6). Environment variables use the prefix BEAMSENSE_."""
+"""The one settings object (docs/deployment.md). Environment variables use the prefix BEAMSENSE_."""
 
 from __future__ import annotations
 
@@ -34,11 +34,11 @@ class Settings(BaseSettings):
     )
 
     host: str = "127.0.0.1"
-    port: int = Field(8000, ge=1, le=65535)
-    viewer_port: int = Field(8080, ge=1, le=65535)
+    port: int = Field(default=8000, ge=1, le=65535)
+    viewer_port: int = Field(default=8080, ge=1, le=65535)
     viewer_enabled: bool = True
     database_url: str = Field(
-        "sqlite:///./var/beamsense.db",
+        default="sqlite:///./var/beamsense.db",
         validation_alias=AliasChoices("BEAMSENSE_DATABASE_URL", "DATABASE_URL", "database_url"),
     )
     workers: int = Field(default_factory=_cores, ge=0, le=64)  # 0: accept and queue only
@@ -47,13 +47,13 @@ class Settings(BaseSettings):
     api_token: str | None = None
 
     # Queue tuning: a lease must outlive several heartbeats, or a live worker loses its job.
-    lease_s: float = Field(15.0, gt=0, le=3600)
-    heartbeat_s: float = Field(1.0, gt=0, le=600)
-    max_attempts: int = Field(3, ge=1, le=20)
-    poll_s: float = Field(0.5, gt=0, le=60)
-    worker_nice: int = Field(10, ge=0, le=19)  # batch simulations yield the CPU to the API
-    max_sweep_runs: int = Field(2000, ge=1, le=100_000)
-    max_body_bytes: int = Field(1024 * 1024, ge=1024, le=64 * 1024 * 1024)
+    lease_s: float = Field(default=15.0, gt=0, le=3600)
+    heartbeat_s: float = Field(default=1.0, gt=0, le=600)
+    max_attempts: int = Field(default=3, ge=1, le=20)
+    poll_s: float = Field(default=0.5, gt=0, le=60)
+    worker_nice: int = Field(default=10, ge=0, le=19)  # batch simulations yield the CPU to the API
+    max_sweep_runs: int = Field(default=2000, ge=1, le=100_000)
+    max_body_bytes: int = Field(default=1024 * 1024, ge=1024, le=64 * 1024 * 1024)
 
     @field_validator("api_token")
     @classmethod

@@ -11,13 +11,12 @@ from app.schemas.runs import AttemptPublic, Progress, RunPublic
 
 def run_public(job: Job, *, attempts: list[Attempt] | None = None) -> RunPublic:
     limit = job.time_limit_s or 1.0
-    detail = attempts is not None
     return RunPublic(
         id=job.id,
         status=job.status,
         strategy=job.strategy,
         pace=job.pace,
-        created_at=iso(job.created_at),  # type: ignore[arg-type]
+        created_at=iso(job.created_at),
         started_at=iso(job.started_at),
         finished_at=iso(job.finished_at),
         attempts=job.attempts,
@@ -32,8 +31,8 @@ def run_public(job: Job, *, attempts: list[Attempt] | None = None) -> RunPublic:
         summary=runs_repo.summary(job),
         sweep_id=job.sweep_id,
         links=run_links(job.id),
-        config=runs_repo.config(job) if detail else None,
-        attempt_history=[attempt_public(a) for a in attempts] if detail else None,
+        config=None if attempts is None else runs_repo.config(job),
+        attempt_history=None if attempts is None else [attempt_public(a) for a in attempts],
     )
 
 
@@ -41,8 +40,8 @@ def attempt_public(a: Attempt) -> AttemptPublic:
     return AttemptPublic(
         number=a.number,
         worker=a.worker,
-        started_at=iso(a.started_at),  # type: ignore[arg-type]
-        heartbeat_at=iso(a.heartbeat_at),  # type: ignore[arg-type]
+        started_at=iso(a.started_at),
+        heartbeat_at=iso(a.heartbeat_at),
         finished_at=iso(a.finished_at),
         outcome=a.outcome,
         error=a.error,

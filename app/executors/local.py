@@ -15,6 +15,7 @@ import queue
 import threading
 import time
 from dataclasses import dataclass
+from multiprocessing import synchronize
 from typing import Any
 
 from app.db import Database
@@ -58,7 +59,7 @@ class LocalExecutor:
         self.frame_sink = frame_sink
         self.nice = nice
         self.ctx = mp.get_context("spawn")
-        self.stop_event = self.ctx.Event()
+        self.stop_event: synchronize.Event | None = self.ctx.Event()
         self.wake = self.ctx.RawValue("Q", 0)  # lock-free: a killed worker cannot wedge it
         self._wake_lock = threading.Lock()
         self._slots: list[_Slot] = []
@@ -84,7 +85,8 @@ class LocalExecutor:
         if self._stopping.is_set():
             return
         self._stopping.set()
-        self.stop_event.set()  # workers release their jobs at the next cancel poll and exit
+        if self.stop_event is not None:  # workers release their jobs at the next poll and exit
+            self.stop_event.set()
         self.reaper.stop()
         deadline = time.monotonic() + timeout_s
         for slot in self._slots:
@@ -106,7 +108,7 @@ class LocalExecutor:
         # than reported as leaked by the resource tracker at exit.
         with self._slots_lock:
             self._slots = []
-        self.stop_event = None  # type: ignore[assignment]
+        self.stop_event = None
         gc.collect()
 
     def notify(self) -> None:

@@ -5,12 +5,14 @@ from __future__ import annotations
 import gzip
 import json
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
-from sqlalchemy import func, select
+from sqlalchemy import Select, func, select
 from sqlalchemy.orm import Session
 
 from app.models import Attempt, Job, JobStatus, Result
+
+S = TypeVar("S", bound=Select[Any])
 
 
 @dataclass(frozen=True)
@@ -21,7 +23,7 @@ class RunFilter:
     sweep_id: str | None = None
 
 
-def _filtered(stmt, f: RunFilter):  # type: ignore[no-untyped-def]
+def _filtered(stmt: S, f: RunFilter) -> S:
     if f.status is not None:
         stmt = stmt.where(Job.status == f.status)
     if f.strategy is not None:
@@ -69,4 +71,4 @@ def summary(job: Job) -> dict[str, Any] | None:
 
 
 def config(job: Job) -> dict[str, Any]:
-    return json.loads(job.config_json)  # type: ignore[no-any-return]
+    return json.loads(job.config_json)

@@ -99,18 +99,17 @@ def table(session: Session, sweep: Sweep) -> list[dict[str, Any]]:
 def cancel_queued(session: Session, sweep_id: str) -> int:
     """Cancel the sweep's queued runs at once and flag its running ones."""
     now = time.time()
-    n = session.execute(
+    conn = session.connection()  # Core statements: no ORM objects to keep in step
+    cancelled = conn.execute(
         update(Job)
         .where(Job.sweep_id == sweep_id, Job.status == JobStatus.queued)
         .values(
             status=JobStatus.cancelled, cancel_requested=True, finished_at=now, error="cancelled"
         )
-        .execution_options(synchronize_session=False)
-    ).rowcount
-    session.execute(
+    )
+    conn.execute(
         update(Job)
         .where(Job.sweep_id == sweep_id, Job.status == JobStatus.running)
         .values(cancel_requested=True)
-        .execution_options(synchronize_session=False)
     )
-    return int(n)
+    return cancelled.rowcount

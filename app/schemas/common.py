@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from datetime import UTC, datetime
+from typing import Any, overload
 
 from pydantic import BaseModel
 
@@ -16,11 +17,18 @@ class ErrorBody(BaseModel):
     detail: list[ErrorItem]
 
 
+@overload
+def iso(ts: float) -> datetime: ...
+@overload
+def iso(ts: None) -> None: ...
+@overload
+def iso(ts: float | None) -> datetime | None: ...
 def iso(ts: float | None) -> datetime | None:
+    """A stored Unix time as a UTC datetime (None stays None)."""
     return None if ts is None else datetime.fromtimestamp(ts, UTC)
 
 
-ERROR_RESPONSES = {
+ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
     401: {"model": ErrorBody, "description": "Missing or wrong bearer token"},
     404: {"model": ErrorBody, "description": "No such resource"},
     409: {"model": ErrorBody, "description": "Not possible in the current state"},

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, create_model
 
@@ -33,7 +33,7 @@ def _reject_non_finite(value: Any) -> Any:
 
 def _field_type(path: str, default: Any) -> Any:
     if path in CHOICES:
-        return Literal[CHOICES[path]]  # type: ignore[valid-type]
+        return Literal[CHOICES[path]]
     if isinstance(default, bool):
         return Annotated[bool, Field(strict=True)]
     low_high = BOUNDS.get(path)
@@ -76,12 +76,15 @@ def _model_for(cls: type, prefix: str) -> type[BaseModel]:
             )
     name = cls.__name__ + "In"
     doc = f"The {prefix.rstrip('.') or 'run'} part of a run config (sim.config.{cls.__name__})."
-    return create_model(  # type: ignore[call-overload, no-any-return]
-        name, __config__=ConfigDict(extra="forbid"), __doc__=doc, **fields
-    )
+    return create_model(name, __config__=ConfigDict(extra="forbid"), __doc__=doc, **fields)
 
 
-RunConfigIn: type[BaseModel] = _model_for(RunConfig, "")
+# The model is generated when this module is imported, so a type checker cannot see its fields:
+# to it, the model is the BaseModel it derives from (FastAPI reads the generated one).
+if TYPE_CHECKING:
+    RunConfigIn = BaseModel
+else:
+    RunConfigIn = _model_for(RunConfig, "")
 
 
 def _leaf_paths(cls: type, prefix: str = "") -> list[str]:

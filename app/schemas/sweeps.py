@@ -38,7 +38,7 @@ class SweepCreate(BaseModel):
     )
 
     name: Annotated[str, Field(max_length=200)] | None = None
-    base: RunConfigIn | None = None  # type: ignore[valid-type]
+    base: RunConfigIn | None = None
     grid: (
         dict[
             Annotated[str, Field(max_length=100)],
@@ -46,7 +46,7 @@ class SweepCreate(BaseModel):
         ]
         | None
     ) = Field(None, description="dotted config path -> values; the runs are the product")
-    configs: Annotated[list[RunConfigIn], Field(min_length=1, max_length=HARD_MAX_RUNS)] | None = (  # type: ignore[valid-type]
+    configs: Annotated[list[RunConfigIn], Field(min_length=1, max_length=HARD_MAX_RUNS)] | None = (
         None
     )
     study: Annotated[str, Field(max_length=100)] | None = None

@@ -176,5 +176,6 @@ class LandscapeLayer:
             if self.now.visible:
                 self.now.visible = False
             return
-        self.now.position = tuple(float(v) for v in self.frame.to_scene(np.array(q))[0])
+        x, y, z = (float(v) for v in self.frame.to_scene(np.array(q))[0])
+        self.now.position = (x, y, z)
         self.now.visible = True

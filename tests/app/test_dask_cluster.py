@@ -17,6 +17,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 from live_server import REPO, ServerProcess, free_port, terminate, wait_for
@@ -130,7 +131,7 @@ def test_sweep_runs_on_a_separate_scheduler_and_worker(cluster, tmp_path):
         dask_scheduler=addr,
     )
 
-    def _worker_view(dask_worker):  # type: ignore[no-untyped-def]
+    def _worker_view(dask_worker: distributed.Worker) -> dict[str, Any]:
         """On the worker: its pid and how often it began executing each beamsense task.
         (Defined in the test, so cloudpickle ships it by value: the worker cannot import tests.)"""
         executions: dict[str, int] = {}
@@ -156,7 +157,7 @@ def test_sweep_runs_on_a_separate_scheduler_and_worker(cluster, tmp_path):
             assert accepted.status_code == 202, accepted.text
             sweep_id, run_ids = accepted.json()["id"], accepted.json()["run_ids"]
 
-            def sweep_done():  # type: ignore[no-untyped-def]
+            def sweep_done() -> dict[str, Any] | None:
                 body = client.get(f"/api/sweeps/{sweep_id}").json()
                 return body if body["progress"]["done"] == body["n_runs"] else None
 

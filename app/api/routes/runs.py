@@ -6,6 +6,7 @@ import gzip
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, HTTPException, Query, Request, Response
+from sqlalchemy.orm import Session
 
 from app.api.deps import (
     ExecutorDep,
@@ -18,12 +19,12 @@ from app.api.deps import (
 from app.api.links import run_links
 from app.api.present import run_public
 from app.jobqueue import enqueue, request_cancel
-from app.models import JobStatus
+from app.models import Job, JobStatus
 from app.repository import idempotency
 from app.repository import runs as runs_repo
 from app.schemas.common import ERROR_RESPONSES
 from app.schemas.run_config import to_run_config
-from app.schemas.runs import RunAccepted, RunCreate, RunPublic, RunsPublic
+from app.schemas.runs import PageLinks, RunAccepted, RunCreate, RunPublic, RunsPublic
 from sim.config import STRATEGIES
 from sim.result import OUTCOMES
 
@@ -32,7 +33,7 @@ router = APIRouter(prefix="/runs", tags=["runs"], responses=ERROR_RESPONSES)
 
 @router.post("", status_code=202, dependencies=[WriterDep])
 def submit_run(
-    body: RunCreate,  # type: ignore[valid-type]
+    body: RunCreate,
     session: WriteSessionDep,
     settings: SettingsDep,
     executor: ExecutorDep,
@@ -64,6 +65,8 @@ def list_runs(
     session: SessionDep,
     request: Request,
     status: JobStatus | None = None,
+    # Literals over the tuples of sim: FastAPI validates and documents their values, which a
+    # type checker cannot read from a variable.
     strategy: Literal[STRATEGIES] | None = None,  # type: ignore[valid-type]
     outcome: Literal[OUTCOMES] | None = None,  # type: ignore[valid-type]
     sweep_id: Annotated[str | None, Query(max_length=32)] = None,
@@ -82,14 +85,14 @@ def list_runs(
         count=count,
         limit=limit,
         offset=offset,
-        links={
-            "next": at(offset + limit) if offset + limit < count else None,
-            "prev": at(max(0, offset - limit)) if offset > 0 else None,
-        },
+        links=PageLinks(
+            next=at(offset + limit) if offset + limit < count else None,
+            prev=at(max(0, offset - limit)) if offset > 0 else None,
+        ),
     )
 
 
-def _get_or_404(session, run_id: str):  # type: ignore[no-untyped-def]
+def _get_or_404(session: Session, run_id: str) -> Job:
     job = runs_repo.get(session, run_id)
     if job is None:
         raise HTTPException(404, f"no run with id {run_id!r}")

@@ -101,7 +101,7 @@ def get_sweep(
         id=sweep.id,
         name=sweep.name,
         kind=sweep.kind,
-        created_at=iso(sweep.created_at),  # type: ignore[arg-type]
+        created_at=iso(sweep.created_at),
         n_runs=sweep.n_runs,
         varied=json.loads(sweep.varied_json),
         progress=SweepProgress(
@@ -124,6 +124,8 @@ def get_sweep(
 def plot_sweep(
     sweep_id: str,
     session: SessionDep,
+    # A Literal over sweep_plot's tuple: FastAPI validates and documents its values, which a
+    # type checker cannot read from a variable.
     y: Literal[NUMERIC_Y] = "energy_mj",  # type: ignore[valid-type]
     x: Annotated[str | None, Query(max_length=100)] = None,
     group: Annotated[str, Query(max_length=100)] = "strategy",
