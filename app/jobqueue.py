@@ -2,6 +2,7 @@
 
 Each function runs inside the caller's transaction and does not commit (the caller owns it; on
 SQLite use ``Database.write`` so the transaction holds the write lock from its first statement).
+The whole queue, with its executors, is in docs/queue.md.
 
 Guarantees:
 - claim is one ``UPDATE ... WHERE id = (SELECT ... LIMIT 1) AND status = 'queued' RETURNING``, so two

@@ -1,4 +1,4 @@
-"""Service figures, side by side in one bounded run (stops by itself, about two minutes):
+"""Service figures, side by side in one bounded run (it stops by itself):
 
 1. submission latency of POST /api/runs at 50 requests/s for 20 s against a real server on
    127.0.0.1 (goal p99 < 50 ms): once with no local workers (the submission path alone) and once
@@ -38,7 +38,7 @@ from sim.config import RunConfig  # noqa: E402
 
 RUN = {"strategy": "push", "time_limit_s": 2}
 CLIENTS = 8  # concurrent keep-alive connections
-SIM_JOB = {"strategy": "force_feedback", "time_limit_s": 20}  # under a second of wall time each
+SIM_JOB = {"strategy": "force_feedback", "time_limit_s": 20}  # a whole run of the paper's strategy
 
 
 def load() -> str:

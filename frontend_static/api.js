@@ -1,4 +1,4 @@
-// The service's REST API (DESIGN section 6) and how its errors are shown.
+// The service's REST API (docs/api.md) and how its errors are shown.
 //
 // Errors come back as 4xx JSON: {"detail": [{"field": "beams.k1", "message": "must be <= 5.0 ..."}]}
 // (a plain string detail is accepted too). ApiError keeps them as {field, message} items.

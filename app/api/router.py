@@ -1,4 +1,4 @@
-"""Every router, collected in one place."""
+"""Every router, collected in one place (the API: docs/api.md)."""
 
 from __future__ import annotations
 

@@ -7,7 +7,7 @@ viser itself uses to ship plotly.js) and a round-trip read of the client's local
 (``ClientHandle.local_storage``, keys namespaced by viser). So we ask the page to copy
 ``location.search`` into a namespaced key and read it back. ``RunJavascriptMessage`` is viser
 internal API; if it is missing or the page does not answer in time, ``page_query`` returns an
-empty dict and the viewer opens the latest run instead (documented in the README).
+empty dict and the viewer opens the latest run instead (docs/viewer.md).
 """
 
 from __future__ import annotations
