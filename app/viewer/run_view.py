@@ -12,6 +12,7 @@ import viser
 
 from app.viewer.landscape_layer import LandscapeLayer
 from app.viewer.panel import FORCE_SCALE, Controls, Panel
+from app.viewer.periodic import Periodic
 from app.viewer.playback import Playback
 from app.viewer.robot_scene import RobotScene
 from app.viewer.track import Track
@@ -26,7 +27,7 @@ class RunView:
     def __init__(self, client: viser.ClientHandle, controls: Controls) -> None:
         self.client = client
         self.show_trail = True
-        self._due = {"trail": 0.0, "slider": 0.0, "plot": 0.0}
+        self._periodic = Periodic("trail", "slider", "plot")
         self._shown = -1  # sample index of the body's pose
         self._trail_shown = -1
         self._plotted: tuple[Track | None, int] = (None, -1)  # track and version in the plots
@@ -41,7 +42,7 @@ class RunView:
         self._shown = self._trail_shown = -1
         self._plotted = (None, -1)
         self._cursor = -1.0
-        self._due = dict.fromkeys(self._due, 0.0)
+        self._periodic.reset()
 
     def set_force_scale(self, scale_m_per_n: float) -> None:
         self.robot.scale_m_per_n = scale_m_per_n
@@ -68,15 +69,15 @@ class RunView:
                     self.robot.update(sample)
                     self.landscape.set_now((sample.position[0], sample.roll, sample.pitch))
                     self._shown = i
-            if i != self._trail_shown and self._every("trail", now, TRAIL_PERIOD_S):
+            if i != self._trail_shown and self._periodic.due("trail", now, TRAIL_PERIOD_S):
                 if self.show_trail:
                     self.robot.set_trail(track.path(i, PATH_POINTS))
                 self.landscape.set_executed(track.configuration_path(i, PATH_POINTS))
                 self._trail_shown = i
-        if self._every("slider", now, SLIDER_PERIOD_S):
+        if self._periodic.due("slider", now, SLIDER_PERIOD_S):
             self.panel.show_time(t_s, track.duration_s)
         plotted = (track, track.version)
-        if (plotted != self._plotted or t_s != self._cursor) and self._every(
+        if (plotted != self._plotted or t_s != self._cursor) and self._periodic.due(
             "plot", now, PLOT_PERIOD_S
         ):
             if plotted != self._plotted:
@@ -84,9 +85,3 @@ class RunView:
                 self._plotted = plotted
             self.panel.plots.set_time(t_s)
             self._cursor = t_s
-
-    def _every(self, key: str, now: float, period_s: float) -> bool:
-        if now < self._due[key]:
-            return False
-        self._due[key] = now + period_s
-        return True

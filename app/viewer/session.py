@@ -18,6 +18,7 @@ from typing import Any, TypeVar
 import viser
 
 from app.viewer.landscape_source import LandscapeCloud, landscape_cloud, plan_path, run_stiffness
+from app.viewer.periodic import Periodic
 from app.viewer.playback import Playback
 from app.viewer.run_view import PLOT_PERIOD_S, RunView
 from app.viewer.runs import RunHub, StoredRun
@@ -42,7 +43,7 @@ class Session:
         self.fraction = 0.1  # of the landscape's states shown, lowest energy first
         self.show_landscape = True
         self._cloud: LandscapeCloud | None = None
-        self._due = {"poll": 0.0, "list": 0.0, "row": 0.0}
+        self._periodic = Periodic("poll", "list", "row")
         self._summary_state = (-1, -1.0)  # live track version and time of the last summary
         self._pending: dict[str, Future[Any]] = {}
         self.view = RunView(client, self)
@@ -178,11 +179,11 @@ class Session:
 
     def _poll(self, now: float) -> None:
         """The run list now and then; for a live run, its stored result and its newest track."""
-        if self._every("list", now, LIST_PERIOD_S):
+        if self._periodic.due("list", now, LIST_PERIOD_S):
             self.refresh_runs()
         if self.run_id is None or not self.live:
             return
-        if self._every("poll", now, POLL_PERIOD_S):
+        if self._periodic.due("poll", now, POLL_PERIOD_S):
             self._submit("poll", lambda: self.hub.stored(self.run_id or ""), self._got_stored)
         latest = self.hub.live(self.run_id)
         if latest is not None and latest is not self.track:
@@ -191,7 +192,7 @@ class Session:
 
     def _refresh_live_summary(self, track: Track, now: float) -> None:
         state = (track.version, self.playback.t_s)
-        if state == self._summary_state or not self._every("row", now, PLOT_PERIOD_S):
+        if state == self._summary_state or not self._periodic.due("row", now, PLOT_PERIOD_S):
             return
         self._summary_state = state
         run_id, t_s = self.run_id or "", self.playback.t_s
@@ -215,12 +216,6 @@ class Session:
                 self.refresh_runs()  # its status in the picker changed too
 
     # -- helpers ----------------------------------------------------------------------------
-
-    def _every(self, key: str, now: float, period_s: float) -> bool:
-        if now < self._due[key]:
-            return False
-        self._due[key] = now + period_s
-        return True
 
     def _submit(self, key: str, fn: Callable[[], R], then: Callable[[R], None]) -> None:
         """Run ``fn`` on the executor unless a ``key`` job is pending; ``then(result)`` after."""

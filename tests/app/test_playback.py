@@ -6,6 +6,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from app.viewer.periodic import Periodic
 from app.viewer.playback import Playback
 
 DURATION = 7.6  # s, a stored run
@@ -149,3 +150,12 @@ def test_the_clock_stays_within_the_run_and_only_moves_forward_when_running(
             playback.follow = bool(value)
         elif playback.live:  # frames arrive
             duration += value
+
+
+def test_a_period_is_due_once_per_period_until_reset() -> None:
+    periodic = Periodic("trail", "plot")
+    assert periodic.due("trail", 10.0, 0.2) and periodic.due("plot", 10.0, 0.5)
+    assert not periodic.due("trail", 10.1, 0.2)
+    assert periodic.due("trail", 10.2, 0.2)
+    periodic.reset()
+    assert periodic.due("plot", 10.3, 0.5)
