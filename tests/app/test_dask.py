@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
+import distributed
 import pytest
 from live_server import ServerProcess, free_port, wait_for
-
-distributed = pytest.importorskip("distributed")
 
 
 @pytest.fixture(scope="module")
@@ -151,9 +150,8 @@ def _scheduler_queues(cluster) -> dict:
     return dict(cluster.scheduler.extensions["queues"].queues)
 
 
-def _status(db, job_id):
+def _status(db, job_id) -> str:
     from app.models import Job
 
     with db.read() as session:
-        status = session.get(Job, job_id).status
-    return getattr(status, "value", status)
+        return session.get(Job, job_id).status.value

@@ -19,13 +19,12 @@ import time
 from pathlib import Path
 from typing import Any
 
+import distributed
+import psutil
 import pytest
 from live_server import REPO, ServerProcess, free_port, terminate, wait_for
 
-DASK = Path(sys.executable).with_name("dask")
-pytestmark = pytest.mark.skipif(not DASK.exists(), reason=f"no dask CLI at {DASK}")
-distributed = pytest.importorskip("distributed")
-psutil = pytest.importorskip("psutil")  # a dependency of distributed
+DASK = Path(sys.executable).with_name("dask")  # the CLI that dask[distributed] installs
 
 
 class Proc:
