@@ -167,3 +167,22 @@ def roll_floor(*, geometry: Geometry = DEFAULT_GEOMETRY, speed: float = FORWARD_
     return RollFloor(
         clearance_roll=clearance, lift=lift, start=0.5 * body.mass * speed**2, speed=speed
     )
+
+
+def slice_clearance_roll(x: np.ndarray, *, geometry: Geometry = DEFAULT_GEOMETRY) -> np.ndarray:
+    """The least roll (rad) at which the level-pitch body's cross-section at the plates clears
+    both inner edges, with the body's centre at X = ``x`` (m, any shape): the clearance roll as
+    the body passes, zero where its section is narrower than the gap.
+
+    The plates occupy X in hinge +- h/2, so the section taken is the ellipsoid's at body-frame
+    |x| = max(0, |X - hinge| - h/2), an ellipse of semi-axes b s, c s with s = sqrt(1 - (x/a)^2)
+    in (y, z); rolled by alpha, its half-width at the edges' height clears d/2 when
+    sin^2 alpha >= (b'^2 - (d/2)^2) / (b'^2 - c'^2) (the closed form of the module docstring for
+    that section; tall plates assumed, as the peak value at X = 0 is :func:`clearance_roll`'s)."""
+    body, beams = geometry.body, geometry.beams
+    u = np.maximum(0.0, np.abs(np.asarray(x, dtype=float) - beams.hinge_x) - beams.thickness / 2)
+    s2 = np.clip(1.0 - (u / body.a) ** 2, 0.0, 1.0)
+    b2, c2, h2 = body.b**2 * s2, body.c**2 * s2, (beams.gap / 2) ** 2
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sin2 = np.where(b2 > h2, (b2 - h2) / (b2 - c2), 0.0)
+    return np.arcsin(np.sqrt(np.clip(sin2, 0.0, 1.0)))

@@ -16,10 +16,12 @@ from typing import Any
 
 from sim.protocol import CONTROL_RATE_HZ
 
-STRATEGIES = ("push", "push_limited", "avoid", "force_feedback")
+STRATEGIES = ("push", "push_limited", "avoid", "force_feedback", "optimal")
 ESTIMATORS = ("direct", "nelder_mead")
 POSITION_ERRORS = ("none", "y_zero")
 PACES = ("fast", "realtime")
+OPTIMAL_PROBLEMS = ("free", "after_sensing")
+TRACKERS = ("eq7", "refined")
 
 
 def param(default: Any, help: str, *, flag: str | None = None) -> Any:
@@ -75,6 +77,14 @@ class ControlConfig:
     turn_rate_deg_s: float = param(
         30.0, "force_feedback: rate of the reference's in-place turns", flag="turn-rate"
     )
+    tracker: str = param(
+        "refined",
+        "force_feedback: from control start, eq7 tracks the A* plan (the paper's controller); "
+        "refined first searches, in a model with the estimated k, for a cheaper way through",
+    )
+    refine_budget: int = param(
+        24, "force_feedback: simulated traversals the refinement may spend at control start"
+    )
     plan_damping: bool = param(
         True,
         "force_feedback: plan with the beams' damping at the reference's pace and a price on "
@@ -96,6 +106,21 @@ class ContactConfig:
 
 
 @dataclass(frozen=True)
+class OptimalConfig:
+    """The trajectory optimiser behind the ``optimal`` strategy (sim.optimal, docs/optimal.md)."""
+
+    problem: str = param(
+        "free",
+        "free: known k from rest, the least any strategy could spend; after_sensing: force "
+        "feedback's protocol (push until first contact + Delta_t), free from control start",
+        flag="optimal-problem",
+    )
+    budget: int = param(
+        240, "the optimiser's budget, in simulated traversals", flag="optimal-budget"
+    )
+
+
+@dataclass(frozen=True)
 class RunConfig:
     strategy: str = param("force_feedback", "the strategy to run")
     beams: BeamsConfig = field(default_factory=BeamsConfig)
@@ -103,6 +128,7 @@ class RunConfig:
     sensing: SensingConfig = field(default_factory=SensingConfig)
     control: ControlConfig = field(default_factory=ControlConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)
+    optimal: OptimalConfig = field(default_factory=OptimalConfig)
     estimator: str = param("direct", "eq 5's solver: direct (convex) or nelder_mead (the paper's)")
     seed: int = param(0, "seed of the oscillation and of the estimator's random starts")
     pace: str = param("fast", "fast, or realtime (wall-clock pace, streamed to the viewer)")
@@ -161,6 +187,8 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "control.turn_rate_deg_s": (1.0, 720.0),
     "contact.stiffness_n_per_m": (500.0, 1.0e5),
     "contact.damping_ratio": (0.0, 5.0),
+    "optimal.budget": (16, 20000),
+    "control.refine_budget": (0, 2000),
     "seed": (0, 2**31 - 1),
     "time_limit_s": (1.0, 60.0),
     "record_hz": (10.0, 500.0),
@@ -170,6 +198,8 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "estimator": ESTIMATORS,
     "sensing.position_error": POSITION_ERRORS,
     "pace": PACES,
+    "optimal.problem": OPTIMAL_PROBLEMS,
+    "control.tracker": TRACKERS,
 }
 UNITS: dict[str, str] = {
     "beams.k1": "N m/rad",
@@ -185,6 +215,8 @@ UNITS: dict[str, str] = {
     "control.turn_rate_deg_s": "deg/s",
     "contact.stiffness_n_per_m": "N/m",
     "contact.damping_ratio": "1",
+    "optimal.budget": "runs",
+    "control.refine_budget": "runs",
     "time_limit_s": "s",
     "record_hz": "Hz",
 }

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 from typing import Any
 
 import mujoco
@@ -54,6 +55,7 @@ MAX_PENETRATION = 0.005  # m; deeper means the contact solver has failed
 MAX_SPEED = 50.0  # m/s or rad/s; faster means the integration has diverged
 CHECK_EVERY = 25  # ticks between end-of-run checks (0.05 s)
 HOOK_EVERY = 50  # ticks between progress/cancel hooks (0.1 s)
+SETTLE_S = 3.0  # s a coasting run leaves pushed-over beams to come back upright (``settle``)
 MAX_REALTIME_LAG = 0.5  # s a realtime run may fall behind the wall clock before it re-anchors
 
 
@@ -76,6 +78,19 @@ class _Recorder:
         return out
 
 
+@dataclass(frozen=True)
+class LoopStart:
+    """A state to start the loop from instead of the protocol's start: time (s), the joint
+    positions and velocities (7,) in the order of ``sim.world.JOINTS``, and the first contact
+    (s) if it happened. For a strategy's internal model, which predicts from what it senses;
+    the energy then counts from this state on."""
+
+    t: float
+    qpos: np.ndarray
+    qvel: np.ndarray
+    first_contact_t: float | None
+
+
 class Loop:
     def __init__(
         self,
@@ -84,8 +99,12 @@ class Loop:
         strategy: Strategy,
         oscillation: Oscillation,
         hooks: RunHooks,
+        start: LoopStart | None = None,
+        settle: bool = False,
     ):
         self.world, self.config, self.strategy = world, config, strategy
+        self.settle = settle
+        self.idle = False  # the last command applied no force and no torque
         self.oscillation, self.hooks = oscillation, hooks
         self.model = world.model
         self.data = world.new_data()
@@ -117,6 +136,14 @@ class Loop:
         d.ctrl[world.act_z] = servo_ctrl(
             world.body.centre_height, 0.0, YZ_KP, YZ_KV, self.z_feedforward
         )
+        if start is not None:
+            d.time = start.t
+            d.qpos[:] = start.qpos
+            d.qvel[:] = start.qvel
+            mujoco.mj_forward(self.model, d)
+            self.x_servo.x_ref = float(d.qpos[X])
+            self.first_contact_t = start.first_contact_t
+            self.max_ticks = max(0, ticks - round(start.t / CONTROL_DT))
 
     # -- one tick -------------------------------------------------------------------------------
     def observe(self) -> Observation:
@@ -220,6 +247,8 @@ class Loop:
         theta = d.qpos[BEAMS]
         if x >= TRAVERSED_X and d.ncon == 0 and np.all(np.abs(theta) < UPRIGHT):
             return "traversed", f"passed the beams at t = {t:.2f} s"
+        if self.settle and self.idle and self.coasting_clear():
+            return "traversed", f"coasting clear of the beams at t = {t:.2f} s (settled)"
         if self.strategy.deliberate_pause(t):
             self.x_history.clear()  # a planned in-place manoeuvre is not being stuck
         self.x_history.append((t, x))
@@ -232,6 +261,22 @@ class Loop:
                 f"at X = {x:.3f} m, t = {t:.2f} s"
             )
         return None
+
+    def coasting_clear(self) -> bool:
+        """Whether, with no force and no torque from here on, the run must traverse at no
+        further cost: the body out of contact, its rear ahead of both beams' front, moving
+        forward fast enough to pass the line in time, the beams not swinging toward it and
+        (unless already upright) given time to settle. For searches that only need the
+        energy (``settle``); their best is then run in full."""
+        d, beams, body = self.data, self.world.beams, self.world.body
+        x, vx = float(d.qpos[X]), float(d.qvel[X])
+        theta, omega = d.qpos[BEAMS], d.qvel[BEAMS]
+        front = beams.hinge_x + beams.length * math.sin(float(np.max(theta))) + beams.thickness
+        if d.ncon or vx <= 0.0 or x - body.a <= front or np.any(omega > 1e-9):
+            return False
+        arrival = d.time + max(0.0, TRAVERSED_X - x) / vx
+        settle_s = 0.0 if np.all(np.abs(theta) < UPRIGHT) else SETTLE_S
+        return arrival + settle_s <= self.config.time_limit_s and vx * STUCK_WINDOW > STUCK_ADVANCE
 
     def energy_by_phase(self) -> dict[str, float]:
         """Total eq 8 energy (mJ) per protocol phase; see :class:`sim.result.Energy`."""
@@ -297,6 +342,12 @@ class Loop:
             if tick == self.max_ticks:
                 break
             cmd = self.strategy.control(self.observe())
+            self.idle = (
+                cmd.x_velocity is None
+                and cmd.x_force == 0.0
+                and cmd.roll_torque == 0.0
+                and cmd.pitch_torque == 0.0
+            )
             self.actuate(cmd, t)
             mujoco.mj_step(m, d, SUBSTEPS)
             power = self.account()
@@ -311,9 +362,14 @@ def run_strategy(
     world: World,
     hooks: RunHooks | None = None,
     wall_start: float | None = None,
+    start: LoopStart | None = None,
+    settle: bool = False,
 ) -> RunResult:
     """Run ``strategy`` through the loop on ``world`` (built from ``config``) and return the
     result; its ``wall_s`` counts from ``wall_start`` (a ``time.perf_counter()``, default now).
+    ``start`` starts from a sensed state instead of the protocol's (:class:`LoopStart`);
+    ``settle`` ends a run as traversed once it coasts clear of the beams with nothing left to
+    pay (:meth:`Loop.coasting_clear`), for searches that need only the energy.
     Raises :class:`RunCancelled` when ``hooks.cancelled()`` turns true; a diverging simulation
     does not raise but ends with outcome ``failed`` and the reason."""
     validate(config)
@@ -321,7 +377,7 @@ def run_strategy(
     wall_start = time.perf_counter() if wall_start is None else wall_start
     rng = np.random.default_rng(config.seed)
     oscillation = Oscillation.from_config(config.oscillation, rng)
-    loop = Loop(world, config, strategy, oscillation, hooks)
+    loop = Loop(world, config, strategy, oscillation, hooks, start, settle)
     outcome, reason = loop.run()
     report = strategy.report()
     return RunResult(

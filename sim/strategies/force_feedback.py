@@ -11,8 +11,10 @@ Phases, measured from the first contact t_c:
    in-place turns at ``control.turn_rate_deg_s`` (``planner.reference``). With
    ``control.plan_damping`` the edge costs add the beams' damping at the reference's pace and a
    price on backing off (``planner.graph.build_problem``);
-5. tracking with eq 7 (``sim.strategies.plan_tracking``). After the path's end the reference
-   holds level and v_X until the run ends.
+5. control: with ``control.tracker = "eq7"``, the paper's tracking of the plan with eq 7
+   (``sim.strategies.plan_tracking``; after the path's end the reference holds level and v_X);
+   with ``"refined"`` (default), first a dynamics-aware refinement in a model with k-hat
+   (``sim.strategies.refinement``), which keeps eq 7 tracking unless it finds a cheaper way.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from sim.config import ControlConfig, RunConfig
 from sim.sensing import Observation
 from sim.strategies.base import PUSH, Command, Strategy, StrategyReport
 from sim.strategies.plan_tracking import PlanTracker
+from sim.strategies.refinement import Refinement, TrackerStrategy, executed_mode, refine
 from sim.strategies.stiffness_sensing import StiffnessSensing
 
 ENGAGED_THETA = math.radians(1.0)  # a beam deflected more than this counts as engaged at t_s
@@ -109,6 +112,8 @@ class ForceFeedback(Strategy):
     plan: Plan | None = None
     plan_wall_s: float | None = None
     tracker: PlanTracker | None = None
+    executor: Strategy | None = None  # what runs from control start: eq 7 tracking or refined
+    refinement: Refinement | None = None
     control_start_t: float | None = None
 
     def __post_init__(self) -> None:
@@ -121,11 +126,11 @@ class ForceFeedback(Strategy):
         self.sensing.update(obs.sensor, obs.t, final=False)
         if obs.t < t_c + self.config.control.sensorimotor_delay_s - 1e-9:
             return PUSH
-        if self.tracker is None:
+        if self.executor is None:
             self.sensing.update(obs.sensor, obs.t, final=True)
             self._start_control(obs)
-        assert self.tracker is not None
-        return self.tracker.command(obs)
+        assert self.executor is not None
+        return self.executor.control(obs)
 
     def _start_control(self, obs: Observation) -> None:
         t0 = time.perf_counter()
@@ -133,22 +138,41 @@ class ForceFeedback(Strategy):
         self.plan, reference = plan_traversal(
             obs, k_hat=k_hat, body=self.body, beams=self.beams, control=self.config.control
         )
-        self.tracker = PlanTracker(
-            reference=reference,
-            model=self.sensing.model,
-            k_hat=k_hat,
-            body=self.body,
-            kp=self.config.control.kp,
-        )
-        self.control_start_t = obs.t
         self.plan_wall_s = time.perf_counter() - t0
+
+        def make_tracker() -> PlanTracker:
+            return PlanTracker(
+                reference=reference,
+                model=self.sensing.model,
+                k_hat=k_hat,
+                body=self.body,
+                kp=self.config.control.kp,
+            )
+
+        control = self.config.control
+        if control.tracker == "refined" and control.refine_budget > 0 and not math.isnan(k_hat[0]):
+            self.refinement, self.executor = refine(
+                obs,
+                config=self.config,
+                body=self.body,
+                beams=self.beams,
+                k_hat=k_hat,
+                make_tracker=make_tracker,
+                budget=control.refine_budget,
+                mode=self.plan.mode,
+            )
+        else:
+            self.executor = TrackerStrategy(make_tracker())
+        if isinstance(self.executor, TrackerStrategy):
+            self.tracker = self.executor.tracker
+        self.control_start_t = obs.t
 
     def control_start(self) -> float | None:
         return self.control_start_t
 
     def deliberate_pause(self, t: float) -> bool:
         """True during the reference's in-place turns (X_d holds)."""
-        return self.tracker is not None and self.tracker.turning_in_place(t)
+        return self.executor is not None and self.executor.deliberate_pause(t)
 
     # -- result --------------------------------------------------------------------------------
     def _critical_stiffness(self) -> float | None:
@@ -190,8 +214,11 @@ class ForceFeedback(Strategy):
         error = None if self.tracker is None else self.tracker.tracking_error()
         if error is not None:
             extras["tracking_error"] = error
+        if self.refinement is not None:
+            extras["refinement"] = self.refinement.to_dict()
+        plan_mode = None if self.plan is None else self.plan.mode
         return StrategyReport(
-            mode=None if self.plan is None else self.plan.mode,
+            mode=plan_mode if self.executor is None else executed_mode(self.executor, plan_mode),
             estimate=est,
             classification=classification,
             plan=None if self.plan is None else self.plan.to_dict(),

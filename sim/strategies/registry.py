@@ -7,9 +7,12 @@ from collections.abc import Callable
 from planner.avoidance import avoidance_plan
 from planner.params import Geometry
 from sim.config import STRATEGIES, RunConfig
+from sim.optimal.search import family_controller, optimise
+from sim.optimal.store import load_optimum, store_optimum
 from sim.strategies.avoid import Avoid
 from sim.strategies.base import Strategy
 from sim.strategies.force_feedback import ForceFeedback
+from sim.strategies.optimal import Optimal
 from sim.strategies.push import Push
 from sim.world import World
 
@@ -27,11 +30,28 @@ def _force_feedback(config: RunConfig, world: World) -> Strategy:
     return ForceFeedback(config=config, body=world.body, beams=world.beams)
 
 
+def _optimal(config: RunConfig, world: World) -> Strategy:
+    """The optimum of ``config`` (computed on first use, then read from disk) and its player."""
+    optimum = load_optimum(config)
+    if optimum is None:
+        optimum = optimise(config, make_strategy=make_strategy)
+        store_optimum(config, optimum)
+    best = optimum.best
+    if best.strategy is not None:
+        settings = {} if best.tracker is None else {"control.tracker": best.tracker}
+        inner = make_strategy(config.replace(strategy=best.strategy, **settings), world)
+    else:
+        assert best.family is not None
+        inner = family_controller(config, world, best.family, best.theta, optimum.problem)
+    return Optimal(optimum=optimum, inner=inner)
+
+
 FACTORIES: dict[str, Callable[[RunConfig, World], Strategy]] = {
     "push": _push,
     "push_limited": _push,
     "avoid": _avoid,
     "force_feedback": _force_feedback,
+    "optimal": _optimal,
 }
 if set(FACTORIES) != set(STRATEGIES):
     raise RuntimeError(f"strategies {sorted(STRATEGIES)} and factories {sorted(FACTORIES)} differ")

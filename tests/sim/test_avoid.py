@@ -1,4 +1,4 @@
-"""Issue 3: obstacle avoidance passes flimsy and stiff beams the same way, without contact."""
+"""Obstacle avoidance (docs/strategies.md) passes flimsy and stiff beams the same way, without contact."""
 
 from __future__ import annotations
 

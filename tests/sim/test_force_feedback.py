@@ -1,4 +1,4 @@
-"""Issue 4: the force-feedback strategy in MuJoCo, and the estimator on MuJoCo's sensed data."""
+"""The force-feedback strategy (docs/strategies.md) in MuJoCo, and the estimator on MuJoCo's sensed data."""
 
 from __future__ import annotations
 
@@ -15,11 +15,13 @@ from sim.probe import sensed_window
 from sim.run import simulate
 from tests.sim.conftest import FLIMSY, STIFF, beams
 
+EQ7 = ControlConfig(tracker="eq7")  # these tests are of the paper's controller (eq 7)
+
 
 @pytest.fixture(scope="module")
 def ff_runs():
     return {
-        name: simulate(RunConfig(strategy="force_feedback", beams=beams(k)))
+        name: simulate(RunConfig(strategy="force_feedback", beams=beams(k), control=EQ7))
         for name, k in (("flimsy", FLIMSY), ("stiff", STIFF))
     }
 
@@ -123,7 +125,7 @@ def test_near_the_critical_stiffness_force_feedback_still_takes_the_cheap_way():
             RunConfig(
                 strategy="force_feedback",
                 beams=beams(0.02),
-                control=ControlConfig(plan_damping=damping),
+                control=ControlConfig(plan_damping=damping, tracker="eq7"),
             )
         )
         for damping in (True, False)
@@ -147,7 +149,7 @@ def test_energy_rises_with_sensorimotor_delay():
             RunConfig(
                 strategy="force_feedback",
                 beams=beams(STIFF),
-                control=ControlConfig(sensorimotor_delay_s=delay),
+                control=ControlConfig(sensorimotor_delay_s=delay, tracker="eq7"),
             )
         )
         assert run.outcome == "traversed"
