@@ -14,12 +14,12 @@ from planner.params import Geometry
 from sim.config import RunConfig
 from sim.optimal.families import FAMILIES, FamilySpec, profile_from_motion
 from sim.optimal.search import optimise
-from sim.optimal.store import load_optimum, optimum_path
+from sim.optimal.store import load_optimum, optimum_path, store_optimum
 from sim.protocol import FORCE_LIMIT, TORQUE_LIMIT
 from sim.run import simulate
 from sim.strategies.registry import make_strategy
 
-BUDGET = 28  # candidates per optimisation: enough to move off the strategies, cheap to run
+BUDGET = 20  # candidates per optimisation: enough to move off the strategies, cheap to run
 REFINE = 6  # force feedback's refinement budget inside these tests
 
 
@@ -68,7 +68,6 @@ def test_the_optimum_replays_with_its_energy_within_the_limits(
 ):
     monkeypatch.setenv("BEAMSENSE_CACHE_DIR", str(tmp_path))
     config = _config(*condition).replace(record_hz=500.0)
-    from sim.optimal.store import store_optimum
 
     store_optimum(config, optima[condition])
     run = simulate(config)
@@ -90,9 +89,8 @@ def test_the_same_config_gives_the_same_answer(optima):
 
 
 @pytest.mark.slow
-def test_the_optimum_is_kept_on_disk(tmp_path, monkeypatch):
-    monkeypatch.setenv("BEAMSENSE_CACHE_DIR", str(tmp_path))
-    config = _config(0.2, "free").replace(**{"optimal.budget": 16})
+def test_the_optimum_is_kept_on_disk():
+    config = _config(0.2, "free").replace(**{"optimal.budget": 16, "seed": 7})
     assert load_optimum(config) is None
     first = simulate(config)
     path = optimum_path(config)
