@@ -15,7 +15,16 @@ Where the paper is silent the choice is ours and stated here:
   adaptive window (sensing goes on past T_s until each beam has been pushed);
 - ksweep (beyond the paper) runs push, avoid and force feedback (with the damping-aware plan and
   with the paper's quasi-static one) over beam stiffness from 0.005 to 1 N m/rad, no oscillation:
-  where each strategy wins, and where force feedback switches mode.
+  where each strategy wins, and where force feedback switches mode;
+- every force-feedback run of the studies above uses the paper's controller, eq 7 tracking of
+  the A* plan (``control.tracker = "eq7"``, sections 2.6-2.7): they reproduce it, and the
+  estimation studies need not pay for a refinement;
+- optimal (beyond the paper, docs/optimal.md) runs every strategy, force feedback with either
+  tracker and the trajectory optimiser's two optima (``free`` and ``after_sensing``) over
+  stiffness, gap, sensorimotor delay and unequal beams, no oscillation: how far each strategy
+  is from the least energy of a traversal, and what the sensing protocol itself costs. The free
+  problem does not depend on the delay, so the delay conditions run the after-sensing optimum
+  only.
 """
 
 from __future__ import annotations
@@ -25,6 +34,7 @@ from dataclasses import dataclass
 from sim.config import (
     BeamsConfig,
     ControlConfig,
+    OptimalConfig,
     OscillationConfig,
     RunConfig,
     SensingConfig,
@@ -48,6 +58,27 @@ KSWEEP_STRATEGIES = (  # (label, strategy, plan_damping)
     ("avoid", "avoid", True),
     ("force_feedback", "force_feedback", True),
     ("force_feedback, quasi-static plan", "force_feedback", False),
+)
+PAPER_TRACKER = "eq7"  # force feedback's controller in the paper's studies (section 2.7)
+PAPER_CONTROL = ControlConfig(tracker=PAPER_TRACKER)
+
+# The optimal study: conditions (k1, k2, gap m, delay s) and, per condition, its runs.
+OPTIMAL_BUDGET = 160  # optimal.budget, simulated traversals per optimum
+PAPER_GAP_M = BeamsConfig().gap  # the paper's gap d
+PAPER_DELAY_S = ControlConfig().sensorimotor_delay_s  # the paper's shortest Delta_t (2.9)
+OPTIMAL_STIFFNESS_K = (0.005, 0.01, 0.02, 0.05, 0.2, 1.0)  # k1 = k2, at the paper's gap and delay
+OPTIMAL_GAPS_M = (0.10, 0.15, 0.20)  # at each of OPTIMAL_GAP_K, the paper's delay
+OPTIMAL_GAP_K = (FLIMSY_K, STIFF_K)
+OPTIMAL_DELAYS_S = (0.1, 0.64)  # at each of OPTIMAL_GAP_K, the paper's gap: after sensing only
+OPTIMAL_UNEQUAL_K = (0.02, 0.4)  # (k1, k2) at the paper's gap and delay
+OPTIMAL_STRATEGIES = (  # (label, strategy, force feedback's tracker or the optimum's problem)
+    ("push", "push", None),
+    ("push_limited", "push_limited", None),
+    ("avoid", "avoid", None),
+    ("force_feedback (eq7)", "force_feedback", "eq7"),
+    ("force_feedback (refined)", "force_feedback", "refined"),
+    ("optimal (free)", "optimal", "free"),
+    ("optimal (after_sensing)", "optimal", "after_sensing"),
 )
 
 
@@ -83,6 +114,7 @@ def _estimation(
         sensing=SensingConfig(
             sensing_time_s=sensing_time_s, position_error=position_error, adaptive=adaptive
         ),
+        control=PAPER_CONTROL,
         seed=trial,
         time_limit_s=12.0,
     )
@@ -143,7 +175,11 @@ def _table4(trials: int) -> tuple[StudyRun, ...]:
     return tuple(
         StudyRun(
             {"strategy": s, "beams": name},
-            RunConfig(strategy=s, beams=BeamsConfig(k1=k, k2=k)),
+            RunConfig(
+                strategy=s,
+                beams=BeamsConfig(k1=k, k2=k),
+                control=PAPER_CONTROL if s == "force_feedback" else ControlConfig(),
+            ),
         )
         for s in TABLE4_STRATEGIES
         for name, k in TABLE4_BEAMS
@@ -157,7 +193,7 @@ def _fig8(trials: int) -> tuple[StudyRun, ...]:
             RunConfig(
                 strategy="force_feedback",
                 beams=BeamsConfig(k1=STIFF_K, k2=STIFF_K),
-                control=ControlConfig(sensorimotor_delay_s=ms / 1000),
+                control=ControlConfig(sensorimotor_delay_s=ms / 1000, tracker=PAPER_TRACKER),
             ),
         )
         for ms in FIG8_DELAYS_MS
@@ -186,11 +222,82 @@ def _ksweep(trials: int) -> tuple[StudyRun, ...]:
             RunConfig(
                 strategy=strategy,
                 beams=BeamsConfig(k1=k, k2=k),
-                control=ControlConfig(plan_damping=damping),
+                control=ControlConfig(plan_damping=damping, tracker=PAPER_TRACKER),
             ),
         )
         for label, strategy, damping in KSWEEP_STRATEGIES
         for k in KSWEEP_K
+    )
+
+
+@dataclass(frozen=True)
+class OptimalCondition:
+    """One condition of the optimal study; ``kind`` names what it varies (stiffness, gap, delay,
+    unequal), and ``free`` whether the free optimum is run (it does not depend on the delay)."""
+
+    kind: str
+    k1: float
+    k2: float
+    gap_m: float
+    delay_s: float
+
+    @property
+    def free(self) -> bool:
+        return self.kind != "delay"
+
+    def labels(self) -> dict[str, str | int | float]:
+        return {
+            "condition": self.kind,
+            "k1": self.k1,
+            "k2": self.k2,
+            "gap_m": self.gap_m,
+            "delay_ms": round(1000 * self.delay_s),
+        }
+
+
+def optimal_conditions() -> tuple[OptimalCondition, ...]:
+    """The optimal study's conditions, in the report's order."""
+    return (
+        *(
+            OptimalCondition("stiffness", k, k, PAPER_GAP_M, PAPER_DELAY_S)
+            for k in OPTIMAL_STIFFNESS_K
+        ),
+        *(
+            OptimalCondition("gap", k, k, gap, PAPER_DELAY_S)
+            for k in OPTIMAL_GAP_K
+            for gap in OPTIMAL_GAPS_M
+        ),
+        *(
+            OptimalCondition("delay", k, k, PAPER_GAP_M, delay)
+            for k in OPTIMAL_GAP_K
+            for delay in OPTIMAL_DELAYS_S
+        ),
+        OptimalCondition("unequal", *OPTIMAL_UNEQUAL_K, PAPER_GAP_M, PAPER_DELAY_S),
+    )
+
+
+def _optimal_run(condition: OptimalCondition, strategy: str, setting: str | None) -> RunConfig:
+    """One strategy on ``condition``: ``setting`` is force feedback's tracker or the optimum's
+    problem (None: the defaults)."""
+    tracker = setting if strategy == "force_feedback" and setting else ControlConfig().tracker
+    problem = setting if strategy == "optimal" and setting else OptimalConfig().problem
+    return RunConfig(
+        strategy=strategy,
+        beams=BeamsConfig(k1=condition.k1, k2=condition.k2, gap=condition.gap_m),
+        control=ControlConfig(sensorimotor_delay_s=condition.delay_s, tracker=tracker),
+        optimal=OptimalConfig(problem=problem, budget=OPTIMAL_BUDGET),
+    )
+
+
+def _optimal(trials: int) -> tuple[StudyRun, ...]:
+    return tuple(
+        StudyRun(
+            {**condition.labels(), "strategy": label},
+            _optimal_run(condition, strategy, setting),
+        )
+        for condition in optimal_conditions()
+        for label, strategy, setting in OPTIMAL_STRATEGIES
+        if condition.free or setting != "free"
     )
 
 
@@ -206,6 +313,11 @@ _BUILDERS = {
         "Estimation with the adaptive sensing window (tables 1-2's conditions)",
         "beyond the paper",
         _adaptive,
+    ),
+    "optimal": (
+        "Every strategy against the least energy of a traversal (the optimiser's two optima)",
+        "beyond the paper",
+        _optimal,
     ),
 }
 # k0 (critical stiffness) is a computation on the landscape, not a set of runs (sim.reproduce).
