@@ -2,7 +2,8 @@
 (``report.json``, docs/results.md).
 
 A :class:`RunRecord` holds what the report needs of one :class:`sim.result.RunResult` plus the
-study's labels and config; :class:`Measurements` holds every study's records, k0 and the roll
+study's labels and config (for an ``optimal`` run, the optimum it replays; for force feedback's
+refined control, what the refinement chose); :class:`Measurements` holds every study's records, k0 and the roll
 floor, which is everything the analysis, verdicts, plots and report read. ``to_json`` /
 ``from_json`` round-trip exactly, so the docs page can be rendered again from a stored report.
 """
@@ -106,6 +107,89 @@ class Series:
 
 
 @dataclass(frozen=True)
+class CandidateRecord:
+    """A candidate of the trajectory optimiser (docs/optimal.md): a strategy of the registry
+    (``strategy``, with force feedback's ``tracker``) or a family controller (``family``); its
+    energy and outcome, and its cost to the search (energy plus the infeasibility penalty)."""
+
+    source: str
+    family: str | None
+    strategy: str | None
+    tracker: str | None
+    energy_mj: float
+    cost_mj: float
+    outcome: str
+
+    @property
+    def traversed(self) -> bool:
+        return self.outcome == "traversed"
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> CandidateRecord:
+        return cls(
+            source=data["source"],
+            family=data["family"],
+            strategy=data["strategy"],
+            tracker=data.get("tracker"),
+            energy_mj=data["energy_mj"],
+            cost_mj=data["cost_mj"],
+            outcome=data["outcome"],
+        )
+
+
+@dataclass(frozen=True)
+class OptimumRecord:
+    """The optimum an ``optimal`` run replays (``sim.optimal.search.Optimum``): its problem
+    (``free`` or ``after_sensing``), the best candidate, every incumbent strategy as run, and
+    each family search's convergence as (evaluations so far, best cost so far in mJ)."""
+
+    problem: str
+    energy_mj: float
+    best: CandidateRecord
+    incumbents: tuple[CandidateRecord, ...]
+    convergence: Mapping[str, tuple[tuple[int, float], ...]]
+    evaluations: int
+    wall_s: float
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> OptimumRecord:
+        return cls(
+            problem=data["problem"],
+            energy_mj=data["energy_mj"],
+            best=CandidateRecord.from_json(data["best"]),
+            incumbents=tuple(CandidateRecord.from_json(c) for c in data["incumbents"]),
+            convergence={
+                family: tuple((int(n), float(cost)) for n, cost in trail)
+                for family, trail in data["convergence"].items()
+            },
+            evaluations=data["evaluations"],
+            wall_s=data["wall_s"],
+        )
+
+    def to_json(self) -> dict[str, Any]:
+        data = dataclasses.asdict(self)
+        data["convergence"] = {f: [list(p) for p in t] for f, t in self.convergence.items()}
+        return data
+
+
+@dataclass(frozen=True)
+class RefinementRecord:
+    """Force feedback's refined control at control start (``sim.strategies.refinement``): what
+    it chose and predicted, in its internal model with k-hat, from control start (mJ)."""
+
+    chosen: str
+    predicted_mj: float
+    eq7_predicted_mj: float
+    eq7_outcome: str
+    evaluations: int
+    wall_s: float
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> RefinementRecord:
+        return cls(**{f.name: data[f.name] for f in dataclasses.fields(cls)})
+
+
+@dataclass(frozen=True)
 class RunRecord:
     """One run of a study: its labels and config, and what it produced (None where a failed
     run produced nothing)."""
@@ -122,6 +206,8 @@ class RunRecord:
     wall_s: float | None = None
     plan_cost_mj: float | None = None  # the force-feedback plan's predicted cost
     series: Series | None = None
+    optimum: OptimumRecord | None = None  # an optimal run's
+    refinement: RefinementRecord | None = None  # force feedback's refined control's
 
     @property
     def traversed(self) -> bool:
@@ -167,6 +253,10 @@ class RunRecord:
         }
         if self.series is not None:  # kept for the runs whose series are plotted only
             data["series"] = plain(self.series)
+        if self.optimum is not None:  # written where present only, as the series
+            data["optimum"] = self.optimum.to_json()
+        if self.refinement is not None:
+            data["refinement"] = plain(self.refinement)
         data["labels"] = dict(self.labels)
         data["config"] = self.config.to_dict()
         return data
@@ -190,6 +280,8 @@ class RunRecord:
             wall_s=data.get("wall_s"),
             plan_cost_mj=data.get("plan_cost_mj"),
             series=part("series", Series.from_json),
+            optimum=part("optimum", OptimumRecord.from_json),
+            refinement=part("refinement", RefinementRecord.from_json),
         )
 
 

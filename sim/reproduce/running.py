@@ -5,15 +5,17 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
-from typing import Any, TextIO
+from typing import Any, TextIO, TypeVar
 
 from sim.reproduce.records import (
     SERIES_FOR_PLOTS,
     Classification,
     EstimateRecord,
+    OptimumRecord,
+    RefinementRecord,
     RunRecord,
     RunSummary,
     Series,
@@ -22,6 +24,7 @@ from sim.result import RunResult
 from sim.studies import Study, StudyRun
 
 MAX_PLOTTED_SAMPLES = 1000  # per kept series; the plots need no more
+T = TypeVar("T")
 
 
 def record_result(run: StudyRun, result: RunResult, *, keep_series: bool) -> RunRecord:
@@ -45,7 +48,15 @@ def record_result(run: StudyRun, result: RunResult, *, keep_series: bool) -> Run
         wall_s=result.wall_s,
         plan_cost_mj=None if not result.plan else result.plan.get("predicted_cost_mj"),
         series=series,
+        optimum=_extra(result, "optimal", OptimumRecord.from_json),
+        refinement=_extra(result, "refinement", RefinementRecord.from_json),
     )
+
+
+def _extra(result: RunResult, key: str, read: Callable[[Mapping[str, Any]], T]) -> T | None:
+    """A strategy's extra figures (``RunResult.extras[key]``) as a record, if it has them."""
+    value = result.extras.get(key)
+    return None if value is None else read(value)
 
 
 def _classification(result: RunResult) -> Classification:
@@ -102,12 +113,24 @@ class Progress:
         self.stream.flush()
 
 
+def expected_cost(run: StudyRun) -> int:
+    """A rank of how long ``run`` takes: 2 for an optimal run (it may compute its optimum, many
+    simulated traversals), 1 for force feedback's refined control (a short search at control
+    start), 0 for a single simulation."""
+    config = run.config
+    if config.strategy == "optimal":
+        return 2
+    return int(config.strategy == "force_feedback" and config.control.tracker == "refined")
+
+
 def run_studies(
     studies: Sequence[Study], *, workers: int, keep_series: frozenset[str] = frozenset()
 ) -> dict[str, tuple[RunRecord, ...]]:
     """Every run of ``studies`` across ``workers`` spawned processes; each study's records in its
-    run order. Runs of the studies named in ``keep_series`` keep their (decimated) series."""
+    run order. Runs of the studies named in ``keep_series`` keep their (decimated) series. The
+    longest runs are submitted first, so that none is left running alone at the end."""
     jobs = [(study.name, i, run) for study in studies for i, run in enumerate(study.runs)]
+    jobs.sort(key=lambda job: -expected_cost(job[2]))  # stable: study order within a rank
     slots: dict[tuple[str, int], RunRecord] = {}
     progress = Progress(len(jobs))
     if jobs:
