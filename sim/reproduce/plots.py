@@ -4,7 +4,8 @@ analysis' rows), writes ``directory / <its file name>`` and returns that name.""
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +31,7 @@ STRATEGY_COLORS = {
 }
 
 
-def _save(fig: Figure, path: Path, *, dpi: int = 120) -> str:
+def save_figure(fig: Figure, path: Path, *, dpi: int = 120) -> str:
     """Lay out and write a figure; its file name. Figures are built without pyplot, so no
     backend or global figure list is involved."""
     fig.tight_layout()
@@ -67,7 +68,16 @@ def fig6(
     ax.set_ylabel("mean relative error (e1 + e2)/2 (%)")
     ax.set_title("Figure 6: estimation with position-sensing error")
     ax.legend(fontsize=8)
-    return _save(fig, directory / FIG6_PNG)
+    return save_figure(fig, directory / FIG6_PNG)
+
+
+@dataclass(frozen=True)
+class DelayOptima:
+    """The optimiser's optima on figure 8's beams (docs/optimal.md): after sensing by delay (ms),
+    and free (which does not depend on the delay)."""
+
+    after_sensing_mj: Mapping[int, float]
+    free_mj: float | None
 
 
 def fig8(
@@ -75,10 +85,10 @@ def fig8(
     records: Sequence[RunRecord],
     *,
     avoid_stiff_mj: float | None,
-    roll_floor_mj: float,
+    optima: DelayOptima | None = None,
 ) -> str:
     """Figure 8: force feedback's energy on stiff beams against delay, stacked by actuator and by
-    phase, with avoidance's cost and the roll floor for reference."""
+    phase, with avoidance's cost and, where the optimal study ran these beams, the optima."""
     recs = sorted(records, key=lambda r: r.number("delay_ms"))
     d = [str(r.label("delay_ms")) for r in recs]
     nan = math.nan
@@ -88,7 +98,7 @@ def fig8(
         "pitch": [nan if r.energy is None else r.energy.pitch_mj for r in recs],
     }
     by_phase = {
-        phase: [_or_nan(phase_mj(r.energy, phase)) for r in recs]
+        phase: [or_nan(phase_mj(r.energy, phase)) for r in recs]
         for phase in ("approach", "sensing_and_delay", "traversal")
     }
     fig = Figure(figsize=(10, 3.8))
@@ -105,16 +115,26 @@ def fig8(
         ax.set_xlabel("sensorimotor delay (ms)")
     if avoid_stiff_mj is not None:
         axes[1].axhline(avoid_stiff_mj, color=STRATEGY_COLORS["avoid"], lw=1.5, label="avoid")
-    axes[1].axhline(roll_floor_mj, color="k", ls=":", lw=1, label="roll floor")
+    if optima is not None:
+        at = [i for i, r in enumerate(recs) if r.number("delay_ms") in optima.after_sensing_mj]
+        axes[1].plot(
+            at,
+            [optima.after_sensing_mj[int(recs[i].number("delay_ms"))] for i in at],
+            "k*",
+            ms=10,
+            label="after-sensing optimum",
+        )
+        if optima.free_mj is not None:
+            axes[1].axhline(optima.free_mj, color="k", ls=":", lw=1, label="free optimum")
     axes[0].set_ylabel("energy cost (mJ)")
     axes[0].set_title("Figure 8: by actuator (stiff beams)")
     axes[1].set_title(f"by phase; {and_list(FIG8_EXTRA_DELAYS_MS)} ms beyond the paper")
     for ax in axes:
         ax.legend(fontsize=7, loc="upper left")
-    return _save(fig, directory / FIG8_PNG)
+    return save_figure(fig, directory / FIG8_PNG)
 
 
-def _or_nan(value: float | None) -> float:
+def or_nan(value: float | None) -> float:
     return math.nan if value is None else value
 
 
@@ -159,7 +179,7 @@ def ksweep(directory: Path, records: Sequence[RunRecord], k0: K0Record | None) -
     ax.set_ylabel("energy cost (mJ)")
     ax.set_title("Energy vs stiffness (force feedback: ^ pitch, o roll)")
     ax.legend(fontsize=7)
-    return _save(fig, directory / KSWEEP_PNG)
+    return save_figure(fig, directory / KSWEEP_PNG)
 
 
 def table3(directory: Path, records: Sequence[RunRecord]) -> str:
@@ -172,7 +192,7 @@ def table3(directory: Path, records: Sequence[RunRecord]) -> str:
     ax.set_xlabel("sensing time T_s (ms)")
     ax.set_ylabel("e1 + e2 (%)")
     ax.set_title("Table 3: estimation error vs sensing time")
-    return _save(fig, directory / TABLE3_PNG)
+    return save_figure(fig, directory / TABLE3_PNG)
 
 
 def table4_energy(directory: Path, records: Sequence[RunRecord]) -> str:
@@ -207,7 +227,7 @@ def table4_energy(directory: Path, records: Sequence[RunRecord]) -> str:
     ax.set_ylabel("energy cost (mJ)")
     ax.set_yscale("symlog", linthresh=10)
     ax.set_title("Table 4: energy per strategy (solid stiff, hatched flimsy)")
-    return _save(fig, directory / TABLE4_ENERGY_PNG)
+    return save_figure(fig, directory / TABLE4_ENERGY_PNG)
 
 
 def table4_series(directory: Path, records: Sequence[RunRecord]) -> str:
@@ -229,4 +249,4 @@ def table4_series(directory: Path, records: Sequence[RunRecord]) -> str:
     axes[1, 0].set_ylabel("pitch (deg, <0 nose up)")
     axes[2, 0].set_ylabel("roll (deg)")
     axes[0, 0].legend(fontsize=7)
-    return _save(fig, directory / TABLE4_SERIES_PNG, dpi=110)
+    return save_figure(fig, directory / TABLE4_SERIES_PNG, dpi=110)

@@ -12,13 +12,20 @@ from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any
 
-from planner.avoidance import RollFloor
 from sim.reproduce.analysis import (
     ESTIMATE_TOLERANCE,
     EstimationRow,
     Table4Row,
     delay_points,
     estimates_within,
+)
+from sim.reproduce.optima import (
+    FORCE_FEEDBACK,
+    OPTIMUM,
+    TRACKERS,
+    OptimalRow,
+    avoidance_is_best,
+    condition_text,
 )
 from sim.reproduce.records import K0Record, RunRecord, phase_mj
 from sim.reproduce.text import mj
@@ -99,11 +106,12 @@ def avoidance_costs_the_same(t4: Mapping[str, Table4Row]) -> Claim:
 
 
 def force_feedback_is_cheapest_on_stiff(
-    t4: Mapping[str, Table4Row], ff_stiff: RunRecord | None, floor: RollFloor
+    t4: Mapping[str, Table4Row], ff_stiff: RunRecord | None, after_sensing_mj: float | None
 ) -> Claim:
     """Section 3.3: on stiff beams force feedback costs less than every strategy without force
-    sensing that gets through. The evidence splits its energy by phase and gives the floor
-    below which no roll through the gap can go (:func:`planner.avoidance.roll_floor`)."""
+    sensing that gets through. The evidence splits its energy by phase and, where the optimal
+    study ran these beams, gives the after-sensing optimum: the least the search found for
+    force feedback's protocol (docs/optimal.md)."""
     ff, push, avoid = (t4[s].cell("stiff") for s in ("force_feedback", "push", "avoid"))
     others = [c.energy_mj for c in (push, avoid) if c.outcome == "traversed"]
     ours = ff.energy_mj
@@ -116,12 +124,15 @@ def force_feedback_is_cheapest_on_stiff(
     approach, pushing, control = (
         phase_mj(energy, p) for p in ("approach", "sensing_and_delay", "traversal")
     )
+    optimum = (
+        "" if after_sensing_mj is None else f"; the after-sensing optimum {mj(after_sensing_mj)}"
+    )
     return _claim(
         "Force feedback is the cheapest way through stiff beams",
         cheapest,
         f"force_feedback {mj(ours)} (mode {ff.mode}; approach {mj(approach)} + sensing and "
         f"delay {mj(pushing)} + control {mj(control)}) vs push {mj(push.energy_mj)}, avoid "
-        f"{mj(avoid.energy_mj)}; no roll through the gap costs less than {mj(1e3 * floor.total)}",
+        f"{mj(avoid.energy_mj)}{optimum}",
     )
 
 
@@ -238,4 +249,133 @@ def critical_stiffness_separates(k0: K0Record) -> Claim:
         None if numeric is None else FLIMSY_K < numeric < STIFF_K,
         f"closed form {k0.closed_form:.4f}, landscape crossing "
         f"{'n/a' if numeric is None else f'{numeric:.4f}'} N m/rad",
+    )
+
+
+# -- the optimal study (beyond the paper; docs/optimal.md) -----------------------------------
+NO_MORE_TOLERANCE = 1e-3  # "costs no more": within this fraction (the same run, replayed)
+NEAR_OPTIMUM_RATIO = 1.05  # force feedback "within 5%" of the least its protocol allows
+LIMITED_STRATEGIES = ("push_limited", "avoid", *FORCE_FEEDBACK.values())  # under the limits
+
+
+def _no_more(a: float, b: float) -> bool:
+    return a <= b * (1 + NO_MORE_TOLERANCE)
+
+
+def _where(rows: Sequence[OptimalRow]) -> str:
+    return f"{len(rows)} condition{'s' if len(rows) != 1 else ''}"
+
+
+def free_optimum_is_least(rows: Sequence[OptimalRow]) -> Claim:
+    """The free optimum is the least energy of a traversal: it costs no more than any strategy
+    run under the same limits that traverses, on every condition that ran it."""
+    own = [r for r in rows if r.free is not None and not r.free_shared]
+    misses = []
+    for row in own:
+        free = row.optimum_mj("free")
+        for label in LIMITED_STRATEGIES:
+            e = row.energy(label)
+            if e is not None and (free is None or not _no_more(free, e)):
+                misses.append(f"{condition_text(row.condition)}: {label} {mj(e)} < {mj(free)}")
+    return _claim(
+        "The free optimum costs no more than any strategy under the same limits",
+        None if not own else not misses,
+        "; ".join(misses) if misses else f"on all {_where(own)} that ran it",
+    )
+
+
+def sensing_price_is_never_negative(rows: Sequence[OptimalRow]) -> Claim:
+    """The after-sensing problem is the free one with the protocol's pushing imposed, so its
+    optimum can cost no less; a negative price would be a free search that missed."""
+    prices = [(r, p) for r in rows if (p := r.sensing_price_mj) is not None]
+    negative = [f"{condition_text(r.condition)}: {mj(p)}" for r, p in prices if p < 0]
+    values = [p for _, p in prices]
+    evidence = (
+        "; ".join(negative)
+        if negative
+        else "no condition ran both optima"
+        if not values
+        else f"the price of the protocol from {mj(min(values))} to {mj(max(values))} over "
+        f"{_where([r for r, _ in prices])}"
+    )
+    return _claim(
+        "The after-sensing optimum costs no less than the free optimum (sensing is never free)",
+        None if not prices else not negative,
+        evidence,
+    )
+
+
+def after_sensing_optimum_bounds_force_feedback(rows: Sequence[OptimalRow]) -> Claim:
+    """The after-sensing optimum is the least force feedback could spend: it costs no more than
+    force feedback with either tracker, on every condition."""
+    checked, misses = 0, []
+    for row in rows:
+        after = row.optimum_mj("after_sensing")
+        for tracker in TRACKERS:
+            ff = row.force_feedback_mj(tracker)
+            if ff is None:
+                continue
+            checked += 1
+            if after is None or not _no_more(after, ff):
+                misses.append(f"{condition_text(row.condition)}: {tracker} {mj(ff)} < {mj(after)}")
+    return _claim(
+        "The after-sensing optimum costs no more than force feedback (either tracker)",
+        None if not checked else not misses,
+        "; ".join(misses) if misses else f"{checked} force-feedback runs on {_where(rows)}",
+    )
+
+
+def force_feedback_near_optimum(
+    rows: Sequence[OptimalRow], *, tracker: str, kind: str | None = None
+) -> Claim:
+    """Force feedback with ``tracker`` spends at most ``NEAR_OPTIMUM_RATIO`` times the
+    after-sensing optimum on every condition of class ``kind`` (None: every condition); a run
+    that does not traverse misses."""
+    chosen = [r for r in rows if kind is None or r.condition.kind == kind]
+    ratios = [(r, r.force_feedback_over_optimum(tracker)) for r in chosen]
+    return _claim(
+        f"Force feedback ({tracker}) spends within {NEAR_OPTIMUM_RATIO:g}x the after-sensing "
+        f"optimum on every {'' if kind is None else f'{kind} '}condition",
+        None if not chosen else all(q is not None and q <= NEAR_OPTIMUM_RATIO for _, q in ratios),
+        ", ".join(
+            f"{condition_text(r.condition)}: {'n/a' if q is None else f'{q:.3f}'}"
+            for r, q in ratios
+        ),
+    )
+
+
+def force_feedback_beats_avoidance(rows: Sequence[OptimalRow], *, tracker: str) -> Claim:
+    """Section 3.3, over the optimal study: wherever avoidance is the best fixed choice (the
+    paper's stiff beams), force feedback with ``tracker`` costs less than it."""
+    chosen = avoidance_is_best(rows)
+    label = FORCE_FEEDBACK[tracker]
+    return _claim(
+        f"Force feedback ({tracker}) costs less than avoidance wherever avoidance is the best "
+        "fixed choice",
+        None if not chosen else all(r.beats(label, "avoid") for r in chosen),
+        "; ".join(
+            f"{condition_text(r.condition)}: {mj(r.force_feedback_mj(tracker))} vs "
+            f"{mj(r.energy('avoid'))}"
+            for r in chosen
+        )
+        or "avoidance is never the best fixed choice",
+    )
+
+
+def protocol_allows_beating_avoidance(rows: Sequence[OptimalRow]) -> Claim:
+    """Wherever avoidance is the best fixed choice, the after-sensing optimum costs less than
+    it: some force-feedback controller could beat avoidance under the paper's protocol. Where
+    it does not, none can."""
+    chosen = avoidance_is_best(rows)
+    label = OPTIMUM["after_sensing"]
+    return _claim(
+        "Under the paper's protocol force feedback could beat avoidance wherever avoidance is "
+        "the best fixed choice (the after-sensing optimum costs less)",
+        None if not chosen else all(r.beats(label, "avoid") for r in chosen),
+        "; ".join(
+            f"{condition_text(r.condition)}: {mj(r.optimum_mj('after_sensing'))} vs "
+            f"{mj(r.energy('avoid'))}"
+            for r in chosen
+        )
+        or "avoidance is never the best fixed choice",
     )

@@ -22,6 +22,7 @@ from sim.reproduce.records import (
     EstimateRecord,
     LabelValue,
     Measurements,
+    RefinementRecord,
     RunRecord,
     RunSummary,
     Series,
@@ -38,6 +39,7 @@ from sim.reproduce.report import (
 from sim.reproduce.sections import SECTIONS
 from sim.result import Energy
 from sim.studies import COMPUTED_STUDIES, get_study, study_names
+from tests.sim.test_reproduce_optimal import optimum
 from tests.sim.test_reproduce_verdicts import FLOOR, k0_record
 
 ENV = Environment("x86_64", 2, {"beamsense": "0", "python": "3.11"}, load_average=3.0)
@@ -94,6 +96,10 @@ def full_record(labels: dict[str, LabelValue], config, *, i: int, series: bool) 
         plan_cost_mj=8.4 if estimated else None,
         series=Series(*(tuple(float(t + n) for t in range(50)) for n in range(5)))
         if series
+        else None,
+        optimum=optimum(config.optimal.problem, 18.0 + i) if config.strategy == "optimal" else None,
+        refinement=RefinementRecord("roll: cma", 12.0, 14.0, "traversed", 24, 21.0)
+        if estimated and config.control.tracker == "refined"
         else None,
     )
 
@@ -154,6 +160,8 @@ def test_every_section_renders_and_every_figure_is_linked(every_study, written):
         "## Beyond the paper: the adaptive sensing window",
         "## Beyond the paper: energy vs beam stiffness",
         "## Critical stiffness k0",
+        "## Beyond the paper: every strategy against the optimum",
+        "## Force feedback versus avoidance",
         "## Failed runs",
     ):
         assert heading in md
@@ -164,11 +172,11 @@ def test_every_section_renders_and_every_figure_is_linked(every_study, written):
     stored = json.loads((written / "report" / "report.json").read_text())
     linked = re.findall(r"\]\(([^)]+\.png)\)", md)
     assert sorted(linked) == sorted(stored["plots"])
-    assert len(linked) == 6
+    assert len(linked) == 10
     for name in linked:
         assert (written / "report" / name).stat().st_size > 5000
     # every claim is in the table, with its verdict
-    assert len(every_study.claims) == 12
+    assert len(every_study.claims) == 12 + 8 + 3  # the paper's, the optimal study's
     for claim in every_study.claims:
         assert f"| {claim.claim} |" in md
 

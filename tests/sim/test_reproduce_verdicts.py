@@ -185,17 +185,19 @@ def _ff_stiff(total: float) -> RunRecord:
 )
 def test_force_feedback_is_cheapest_on_stiff_beams(ff, push, avoid, verdict):
     rows = table4([*t4_runs(push_stiff=push, avoid_stiff=avoid), _ff_stiff(ff)])
-    claim = force_feedback_is_cheapest_on_stiff(rows, _ff_stiff(ff), FLOOR)
+    claim = force_feedback_is_cheapest_on_stiff(rows, _ff_stiff(ff), 20.04)
     assert claim.verdict == verdict
-    # the energy split by phase and the floor (15 + 2 mJ) are the evidence
+    # the energy split by phase and the after-sensing optimum are the evidence
     assert "approach 1.0 mJ + sensing and delay 6.0 mJ" in claim.evidence
-    assert claim.evidence.endswith("costs less than 17.0 mJ")
+    assert claim.evidence.endswith("; the after-sensing optimum 20.0 mJ")
+    without = force_feedback_is_cheapest_on_stiff(rows, _ff_stiff(ff), None)
+    assert without.verdict == verdict and "optimum" not in without.evidence
 
 
 def test_force_feedback_stuck_on_stiff_beams_is_not_cheapest():
     stuck = run({"strategy": "force_feedback", "beams": "stiff"}, energy_mj=5.0, outcome="stuck")
     rows = table4([*t4_runs(push_stiff=200.0, avoid_stiff=20.0), stuck])
-    assert force_feedback_is_cheapest_on_stiff(rows, stuck, FLOOR).verdict == FAILS
+    assert force_feedback_is_cheapest_on_stiff(rows, stuck, None).verdict == FAILS
 
 
 @pytest.mark.parametrize(

@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import sim.reproduce.plots as plots
+from sim.reproduce.optima import optimal_rows
 from sim.reproduce.paper import PaperValues
 from sim.reproduce.records import Measurements, phase_mj
 from sim.reproduce.section import Section, image
@@ -28,9 +29,30 @@ def fig8_plots(m: Measurements, paper: PaperValues, directory: Path) -> list[str
             directory,
             m.records("fig8"),
             avoid_stiff_mj=None if avoid is None else avoid.energy_mj,
-            roll_floor_mj=1e3 * m.roll_floor.total,
+            optima=delay_optima(m),
         )
     ]
+
+
+def delay_optima(m: Measurements) -> plots.DelayOptima | None:
+    """The optimal study's optima on figure 8's beams (its first run's), by delay: the
+    after-sensing optimum at each delay the study ran, and the free one."""
+    runs = m.records("fig8")
+    if not runs or not m.has("optimal"):
+        return None
+    beams = runs[0].config.beams
+    rows = [
+        r
+        for r in optimal_rows(m.records("optimal"))
+        if (r.condition.k1, r.condition.k2, r.condition.gap_m) == (beams.k1, beams.k2, beams.gap)
+    ]
+    after = {
+        round(1e3 * r.condition.delay_s): e
+        for r in rows
+        if (e := r.optimum_mj("after_sensing")) is not None
+    }
+    free = next((e for r in rows if (e := r.optimum_mj("free")) is not None), None)
+    return plots.DelayOptima(after_sensing_mj=after, free_mj=free) if after or free else None
 
 
 def fig8_markdown(m: Measurements, paper: PaperValues, figures: str) -> list[str]:

@@ -1,18 +1,19 @@
 """Table 4 (paper sections 3.1 and 3.3): the four strategies on stiff and flimsy beams, where
-force feedback's energy goes on stiff beams against avoidance and the roll floor, and section
-3.1.1's figures for pushing without limits."""
+force feedback's energy goes on stiff beams against avoidance and, where the optimal study ran
+those beams, against the optimiser's optima (docs/optimal.md), and section 3.1.1's figures for
+pushing without limits."""
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import sim.reproduce.plots as plots
 from sim.reproduce.analysis import TABLE4_BEAM_TYPES, table4, table4_rows
+from sim.reproduce.optima import OptimalRow, optimal_rows, row_for
 from sim.reproduce.paper import PaperValues
-from sim.reproduce.records import Measurements, phase_mj
+from sim.reproduce.records import Measurements, RunRecord, phase_mj
 from sim.reproduce.section import Section, image
-from sim.reproduce.text import fmt
+from sim.reproduce.text import fmt, mj
 from sim.reproduce.verdicts import (
     Claim,
     avoidance_costs_the_same,
@@ -30,11 +31,14 @@ def table4_claims(m: Measurements) -> list[Claim]:
     t4 = table4(m.records("table4"))
     ff_stiff = m.find("table4", strategy="force_feedback", beams="stiff")
     avoid_stiff = m.find("table4", strategy="avoid", beams="stiff")
+    optimum = None if ff_stiff is None else stiff_row(m, ff_stiff)
     return [
         push_limited_is_stuck(t4),
         push_costs_far_more_on_stiff(t4),
         avoidance_costs_the_same(t4),
-        force_feedback_is_cheapest_on_stiff(t4, ff_stiff, m.roll_floor),
+        force_feedback_is_cheapest_on_stiff(
+            t4, ff_stiff, None if optimum is None else optimum.optimum_mj("after_sensing")
+        ),
         beams_help_the_roll(ff_stiff, avoid_stiff),
         force_feedback_on_flimsy(t4),
     ]
@@ -77,17 +81,20 @@ def table4_markdown(m: Measurements, paper: PaperValues, figures: str) -> list[s
     ]
 
 
+def stiff_row(m: Measurements, record: RunRecord) -> OptimalRow | None:
+    """The optimal study's row of ``record``'s beams and delay, if the study ran them."""
+    return row_for(optimal_rows(m.records("optimal")), record.config)
+
+
 def stiff_budget_markdown(m: Measurements, paper: PaperValues, figures: str) -> list[str]:
-    """Where the energy goes on stiff beams, force feedback against avoidance, with the floor
-    that no roll through the gap can undercut (:func:`planner.avoidance.roll_floor`)."""
+    """Where the energy goes on stiff beams, force feedback against avoidance, and, where the
+    optimal study ran these beams, both against the optima (docs/optimal.md)."""
     ff_rec = m.find("table4", strategy="force_feedback", beams="stiff")
     av_rec = m.find("table4", strategy="avoid", beams="stiff")
     ff = None if ff_rec is None else ff_rec.energy
     av = None if av_rec is None else av_rec.energy
-    if ff is None or av is None or not ff.by_phase_mj:
+    if ff_rec is None or ff is None or av is None or not ff.by_phase_mj:
         return []
-    floor = m.roll_floor
-    floor_mj = 1e3 * floor.total
     md = [
         "### Stiff beams: where force feedback's energy goes",
         "",
@@ -100,24 +107,30 @@ def stiff_budget_markdown(m: Measurements, paper: PaperValues, figures: str) -> 
         f"| roll actuator | {fmt(ff.roll_mj, 1)} mJ | {fmt(av.roll_mj, 1)} mJ |",
         f"| **total** | **{fmt(ff.total_mj, 1)} mJ** | **{fmt(av.total_mj, 1)} mJ** |",
         "",
-        f"The floor for rolling through the gap is {fmt(floor_mj, 1)} mJ: the CoM lift to the "
-        f"clearance roll {fmt(math.degrees(floor.clearance_roll), 2)} deg, M g h_c "
-        f"(1 - cos alpha), {fmt(1e3 * floor.lift, 1)} mJ, plus starting the body, "
-        f"{fmt(1e3 * floor.start, 2)} mJ. Avoidance spends {av.total_mj / floor_mj:.2f} times "
-        "that floor. Force feedback leans on the beams: their springs, wound up while it pushed, "
-        "can help it roll (compare the roll actuator row); but actuators do not recycle energy "
-        "(eq 8), so the X work of the sensing and delay phase is spent, and its reference stops "
-        "to roll in place and starts again (docs/strategies.md).",
+        "Force feedback leans on the beams: their springs, wound up while it pushed, can help it "
+        "roll (compare the roll actuator row); but actuators do not recycle energy (eq 8), so "
+        "the X work of the sensing and delay phase is spent, and its reference stops to roll "
+        "in place and starts again (docs/strategies.md).",
     ]
-    p_av = paper.table4("avoid", "stiff")
-    p_ff = paper.table4("force_feedback", "stiff")
-    if p_av and p_ff:
+    row = stiff_row(m, ff_rec)
+    free = None if row is None else row.optimum_mj("free")
+    after = None if row is None else row.optimum_mj("after_sensing")
+    if row is not None and free is not None and after is not None:
         md.append(
-            f"Against this floor: the paper's avoidance ({p_av} mJ) spends "
-            f"{p_av / floor_mj:.2f} times it and its force feedback ({p_ff} mJ) "
-            f"{p_ff / floor_mj:.2f} times; ours spend {av.total_mj / floor_mj:.2f} (avoid) and "
-            f"{ff.total_mj / floor_mj:.2f} (force feedback) times it."
+            f"On these beams the optimiser (below) finds no traversal cheaper than {mj(free)} "
+            f"from rest (the free optimum) and none under force feedback's protocol cheaper "
+            f"than {mj(after)} (the after-sensing optimum): force feedback spends "
+            f"{ff.total_mj / after:.2f} times the latter, avoidance {av.total_mj / free:.2f} "
+            "times the former."
         )
+        p_av = paper.table4("avoid", "stiff")
+        p_ff = paper.table4("force_feedback", "stiff")
+        if p_av and p_ff:
+            md.append(
+                f"The paper's force feedback ({p_ff} mJ) is {p_ff / after:.2f} times our "
+                f"after-sensing optimum and its avoidance ({p_av} mJ) {p_av / free:.2f} times "
+                "our free optimum."
+            )
     return md + [""]
 
 
