@@ -168,3 +168,32 @@ def test_slice_clearance_is_the_clearance_roll_at_the_hinges_and_zero_beyond_rea
     assert np.all(np.diff(roll[x <= 0]) >= -1e-12)  # rises to the hinges
     reach = geometry.body.a + geometry.beams.thickness / 2
     assert np.all(roll[np.abs(x) >= reach] == 0.0)
+
+
+def test_a_settled_candidate_costs_what_its_full_run_costs():
+    """The search ends a candidate once it coasts clear of the beams with nothing left to pay;
+    the full run of the same candidate spends the same energy and traverses."""
+    from planner.params import Geometry as Geo
+    from sim.loop import run_strategy
+    from sim.optimal.search import _clearance_profile, family_controller
+    from sim.world import beam_params, build_world
+
+    config = RunConfig.from_dict({"strategy": "optimal", "beams": {"k1": 0.2, "k2": 0.2}})
+    world = build_world(config)
+    spec = FamilySpec("roll")
+    geometry = Geo(beams=beam_params(config))
+    theta = spec.encode(_clearance_profile(spec, geometry, speed=0.035, x_start=-0.13))
+    runs = {
+        settle: run_strategy(
+            config,
+            family_controller(config, world, "roll", theta, "free"),
+            world=world,
+            settle=settle,
+        )
+        for settle in (True, False)
+    }
+    settled, full = runs[True], runs[False]
+    assert settled.outcome == full.outcome == "traversed"
+    assert "settled" in settled.reason and "settled" not in full.reason
+    assert settled.sim_time_s < full.sim_time_s
+    assert settled.energy.total_mj == full.energy.total_mj
