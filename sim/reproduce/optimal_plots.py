@@ -22,7 +22,7 @@ from sim.reproduce.optima import (
     condition_text,
 )
 from sim.reproduce.plots import STRATEGY_COLORS, or_nan, save_figure
-from sim.reproduce.records import CandidateRecord, OptimumRecord
+from sim.reproduce.records import CandidateRecord, OptimumRecord, RunRecord
 
 OPTIMAL_ENERGY_PNG = "optimal_energy_vs_k.png"
 OPTIMAL_MAP_PNG = "optimal_map.png"
@@ -104,6 +104,7 @@ def cheapest_map(directory: Path, rows: Sequence[OptimalRow]) -> str:
     ax.set_title("the cheapest way through: the free optimum (mJ)", fontsize=9)
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=3, markerscale=0.4)
     savings = {t: np.array([_pct(r.force_feedback_saving(t)) for r in rows]) for t in TRACKERS}
+    outcomes = {t: [_outcome(r.run(FORCE_FEEDBACK[t])) for r in rows] for t in TRACKERS}
     finite = np.concatenate([s[np.isfinite(s)] for s in savings.values()] + [np.zeros(1)])
     span = max(1.0, float(np.max(np.abs(finite))))
     norm = TwoSlopeNorm(vcenter=0.0, vmin=-span, vmax=span)
@@ -113,10 +114,10 @@ def cheapest_map(directory: Path, rows: Sequence[OptimalRow]) -> str:
         points = ax.scatter(
             x, y, c=np.nan_to_num(v), s=650, marker="s", cmap="RdBu", norm=norm, edgecolor="k"
         )
-        for xx, yy, value in zip(x, y, v, strict=True):
+        for xx, yy, value, outcome in zip(x, y, v, outcomes[tracker], strict=True):
             dark = not math.isnan(value) and abs(value) > 0.6 * span
             ax.annotate(
-                "—" if math.isnan(value) else f"{value:+.0f}%",
+                outcome if math.isnan(value) else f"{value:+.0f}%",
                 (xx, yy),
                 ha="center",
                 va="center",
@@ -135,6 +136,11 @@ def cheapest_map(directory: Path, rows: Sequence[OptimalRow]) -> str:
     axes[0].set_ylabel("gap d (m)")
     fig.savefig(directory / OPTIMAL_MAP_PNG, dpi=110, bbox_inches="tight")
     return OPTIMAL_MAP_PNG
+
+
+def _outcome(record: RunRecord | None) -> str:
+    """What a cell without a saving shows: the run's outcome where it did not traverse."""
+    return "—" if record is None or record.traversed else record.outcome
 
 
 def fmt_mj(value: float | None) -> str:
@@ -210,7 +216,7 @@ def sensing_price(directory: Path, rows: Sequence[OptimalRow]) -> str:
         ax.set_title(f"k = {k:g} N m/rad", fontsize=9)
         ax.set_xlabel("sensorimotor delay (ms)")
         ax.set_ylabel("energy cost (mJ)")
-        ax.legend(fontsize=6)
+        ax.legend(fontsize=6, loc="best")
     price_ax.axhline(0.0, color="k", lw=0.6)
     price_ax.set_xlabel("sensorimotor delay (ms)")
     price_ax.set_ylabel("after-sensing minus free optimum (mJ)")

@@ -344,38 +344,39 @@ def force_feedback_near_optimum(
     )
 
 
-def force_feedback_beats_avoidance(rows: Sequence[OptimalRow], *, tracker: str) -> Claim:
-    """Section 3.3, over the optimal study: wherever avoidance is the best fixed choice (the
-    paper's stiff beams), force feedback with ``tracker`` costs less than it."""
+def _beats_avoidance(rows: Sequence[OptimalRow], label: str, claim: str) -> Claim:
+    """Whether run ``label`` costs less than avoidance wherever avoidance is the best fixed
+    choice."""
     chosen = avoidance_is_best(rows)
-    label = FORCE_FEEDBACK[tracker]
     return _claim(
-        f"Force feedback ({tracker}) costs less than avoidance wherever avoidance is the best "
-        "fixed choice",
+        claim,
         None if not chosen else all(r.beats(label, "avoid") for r in chosen),
         "; ".join(
-            f"{condition_text(r.condition)}: {mj(r.force_feedback_mj(tracker))} vs "
-            f"{mj(r.energy('avoid'))}"
+            f"{condition_text(r.condition)}: {mj(r.energy(label))} vs {mj(r.energy('avoid'))}"
             for r in chosen
         )
         or "avoidance is never the best fixed choice",
     )
 
 
+def force_feedback_beats_avoidance(rows: Sequence[OptimalRow], *, tracker: str) -> Claim:
+    """Section 3.3, over the optimal study: wherever avoidance is the best fixed choice (the
+    paper's stiff beams), force feedback with ``tracker`` costs less than it."""
+    return _beats_avoidance(
+        rows,
+        FORCE_FEEDBACK[tracker],
+        f"Force feedback ({tracker}) costs less than avoidance wherever avoidance is the best "
+        "fixed choice",
+    )
+
+
 def protocol_allows_beating_avoidance(rows: Sequence[OptimalRow]) -> Claim:
     """Wherever avoidance is the best fixed choice, the after-sensing optimum costs less than
     it: some force-feedback controller could beat avoidance under the paper's protocol. Where
-    it does not, none can."""
-    chosen = avoidance_is_best(rows)
-    label = OPTIMUM["after_sensing"]
-    return _claim(
+    it does not, none the search reached can."""
+    return _beats_avoidance(
+        rows,
+        OPTIMUM["after_sensing"],
         "Under the paper's protocol force feedback could beat avoidance wherever avoidance is "
         "the best fixed choice (the after-sensing optimum costs less)",
-        None if not chosen else all(r.beats(label, "avoid") for r in chosen),
-        "; ".join(
-            f"{condition_text(r.condition)}: {mj(r.optimum_mj('after_sensing'))} vs "
-            f"{mj(r.energy('avoid'))}"
-            for r in chosen
-        )
-        or "avoidance is never the best fixed choice",
     )

@@ -295,7 +295,8 @@ def test_the_sections_render_every_condition_from_typed_records(tmp_path):
     assert "## Beyond the paper: every strategy against the optimum" in md
     assert (
         "| k = 0.2, gap 0.138 m, Delta_t 320 ms | 207.5 | 19.1 | 21.5 | 21.4 | 16.3 | 20.0 "
-        "| avoid 19.1 | -13% / -12% | +15% | 3.7 | 1.075 / 1.070 |" in md
+        "| avoid 19.1 | -13% / -12% | +15% | 3.7 | 1.075 / 1.070 | roll family / roll family |"
+        in md
     )
     assert "| 16.3 ¹ | 22.0 |" in md  # the delay row borrows the free optimum
     assert "#### k = 0.01, gap 0.138 m, Delta_t 320 ms (stiffness)" in md

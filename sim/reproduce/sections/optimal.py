@@ -14,6 +14,7 @@ from sim.reproduce.optima import (
     FIXED_CHOICES,
     FORCE_FEEDBACK,
     OPTIMUM,
+    PROBLEMS,
     STRATEGY_LABELS,
     TRACKERS,
     OptimalRow,
@@ -112,8 +113,9 @@ def _summary_table(rows: Sequence[OptimalRow]) -> list[str]:
     md = [
         "| condition | push | avoid | FF eq7 | FF refined | free optimum | after-sensing "
         "optimum | best fixed | FF saving (eq7 / refined) | optimal saving | price of "
-        "sensing | FF / after-sensing optimum (eq7 / refined) |",
-        "|---" * 12 + "|",
+        "sensing | FF / after-sensing optimum (eq7 / refined) | the optima's way (free / "
+        "after-sensing) |",
+        "|---" * 13 + "|",
     ]
     for row in rows:
         fixed = row.best_fixed
@@ -126,7 +128,8 @@ def _summary_table(rows: Sequence[OptimalRow]) -> list[str]:
             f"| {'—' if fixed is None else f'{fixed.strategy} {fixed.energy_mj:.1f}'} "
             f"| {' / '.join(_pct(row.force_feedback_saving(t)) for t in TRACKERS)} "
             f"| {_pct(row.optimal_saving)} | {fmt(row.sensing_price_mj, 1)} "
-            f"| {' / '.join(_ratio(row.force_feedback_over_optimum(t)) for t in TRACKERS)} |"
+            f"| {' / '.join(_ratio(row.force_feedback_over_optimum(t)) for t in TRACKERS)} "
+            f"| {' / '.join(plots.winner_text(row.winner(p)) for p in PROBLEMS)} |"
         )
     return md
 
@@ -247,22 +250,12 @@ def _against_avoidance(row: OptimalRow) -> str:
         return f"no controller the search reached can win: the optimum spends {after - avoid:+.1f}"
     winners = [t for t in TRACKERS if row.beats(FORCE_FEEDBACK[t], "avoid")]
     if winners:
-        return (
-            "force feedback wins ("
-            + ", ".join(
-                f"{t} {_pct(_saving_against(row.force_feedback_mj(t), avoid))}" for t in winners
-            )
-            + ")"
+        return "force feedback wins: " + ", ".join(
+            f"{t} by {avoid - (row.force_feedback_mj(t) or avoid):.1f}" for t in winners
         )
-    best = min(e for t in TRACKERS if (e := row.force_feedback_mj(t)) is not None)
-    return (
-        f"possible (the optimum saves {_pct(_saving_against(after, avoid))}); force feedback "
-        f"misses by {best - avoid:.1f}"
-    )
-
-
-def _saving_against(value: float | None, reference: float) -> float | None:
-    return None if value is None else (reference - value) / reference
+    spent = [e for t in TRACKERS if (e := row.force_feedback_mj(t)) is not None]
+    misses = f"misses by {min(spent) - avoid:.1f}" if spent else "does not traverse"
+    return f"possible (the optimum spends {after - avoid:.1f}); force feedback {misses}"
 
 
 def _span(values: Sequence[float]) -> str:
@@ -334,8 +327,8 @@ def _versus_avoidance_text(chosen: Sequence[OptimalRow]) -> list[str]:
             "pushing until first contact + Delta_t, itself spends more than avoidance, by "
             f"{_span(excess)}, so no controller the search reached, force feedback's included, "
             "can win. That excess is the price of sensing less the margin by which the free "
-            "optimum undercuts avoidance: the protocol's pushing costs more than what the "
-            "beams can give back.",
+            "optimum undercuts avoidance: what the protocol's pushing costs is more than what "
+            "leaning on the beams saves.",
             "",
         ]
     if missed:
