@@ -82,13 +82,16 @@ class _Recorder:
 class LoopStart:
     """A state to start the loop from instead of the protocol's start: time (s), the joint
     positions and velocities (7,) in the order of ``sim.world.JOINTS``, and the first contact
-    (s) if it happened. For a strategy's internal model, which predicts from what it senses;
-    the energy then counts from this state on."""
+    (s) if it happened, and the body's recent track ``x_history`` ((t, X) pairs), so the stuck
+    criterion judges the same window as in the run the state came from. For a strategy's
+    internal model, which predicts from what it senses; the energy then counts from this state
+    on."""
 
     t: float
     qpos: np.ndarray
     qvel: np.ndarray
     first_contact_t: float | None
+    x_history: tuple[tuple[float, float], ...] = ()
 
 
 class Loop:
@@ -143,6 +146,7 @@ class Loop:
             mujoco.mj_forward(self.model, d)
             self.x_servo.x_ref = float(d.qpos[X])
             self.first_contact_t = start.first_contact_t
+            self.x_history = list(start.x_history)
             self.max_ticks = max(0, ticks - round(start.t / CONTROL_DT))
 
     # -- one tick -------------------------------------------------------------------------------

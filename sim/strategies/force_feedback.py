@@ -33,6 +33,7 @@ from planner.params import FORWARD_SPEED, BeamParams, BodyParams, Geometry
 from planner.plan import Plan
 from planner.reference import Reference, plan_reference
 from sim.config import ControlConfig, RunConfig
+from sim.protocol import STUCK_WINDOW
 from sim.sensing import Observation
 from sim.strategies.base import PUSH, Command, Strategy, StrategyReport
 from sim.strategies.plan_tracking import PlanTracker
@@ -115,11 +116,14 @@ class ForceFeedback(Strategy):
     executor: Strategy | None = None  # what runs from control start: eq 7 tracking or refined
     refinement: Refinement | None = None
     control_start_t: float | None = None
+    track: list[tuple[float, float]] = field(default_factory=list)  # (t, X) until control start
 
     def __post_init__(self) -> None:
         self.sensing = StiffnessSensing(config=self.config, body=self.body, beams=self.beams)
 
     def control(self, obs: Observation) -> Command:
+        if self.executor is None:
+            self._remember(obs)
         t_c = obs.first_contact_t
         if t_c is None:
             return PUSH
@@ -131,6 +135,13 @@ class ForceFeedback(Strategy):
             self._start_control(obs)
         assert self.executor is not None
         return self.executor.control(obs)
+
+    def _remember(self, obs: Observation) -> None:
+        """The body's X over the last stuck window: the internal model's run judges being
+        stuck on the same window as the real run does."""
+        self.track.append((obs.t, obs.x))
+        while self.track[0][0] < obs.t - STUCK_WINDOW - 1e-9:
+            self.track.pop(0)
 
     def _start_control(self, obs: Observation) -> None:
         t0 = time.perf_counter()
@@ -160,6 +171,7 @@ class ForceFeedback(Strategy):
                 make_tracker=make_tracker,
                 budget=control.refine_budget,
                 mode=self.plan.mode,
+                track=tuple(self.track),
             )
         else:
             self.executor = TrackerStrategy(make_tracker())

@@ -78,13 +78,15 @@ class Refinement:
         }
 
 
-def sensed_start(obs: Observation) -> LoopStart:
-    """The internal model's start: the state the robot senses at control start."""
+def sensed_start(obs: Observation, track: tuple[tuple[float, float], ...] = ()) -> LoopStart:
+    """The internal model's start: the state the robot senses at control start, and its recent
+    X ``track`` (a candidate that would stall on the real body must stall in the model too)."""
     return LoopStart(
         t=obs.t,
         qpos=np.concatenate([obs.q, obs.theta]),
         qvel=np.concatenate([obs.qd, obs.omega]),
         first_contact_t=obs.first_contact_t,
+        x_history=track,
     )
 
 
@@ -106,14 +108,16 @@ def refine(
     make_tracker: Callable[[], PlanTracker],
     budget: int,
     mode: str | None,
+    track: tuple[tuple[float, float], ...] = (),
 ) -> tuple[Refinement, Strategy]:
     """The refinement at control start (module docstring): what it predicted, and the controller
     to run from now on. ``make_tracker`` gives a fresh eq 7 tracker of the plan; ``mode`` is the
     plan's, which picks the families searched (pushing for the pitch mode, rolling and leaning
-    for the roll mode: the plan has already weighed the modes on the landscape)."""
+    for the roll mode: the plan has already weighed the modes on the landscape); ``track`` is the
+    body's recent (t, X), for the model's stuck criterion."""
     t0 = time.perf_counter()
     hat = model_config(config, k_hat)
-    start = sensed_start(obs)
+    start = sensed_start(obs, track)
     world = build_world(hat)
     prediction = run_strategy(
         hat.replace(record_hz=PREDICTION_RECORD_HZ),

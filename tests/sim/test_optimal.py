@@ -5,6 +5,7 @@ loop with its own energy, is the same for the same config, and is kept on disk."
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pytest
@@ -12,12 +13,17 @@ import pytest
 from planner.avoidance import clearance_roll, slice_clearance_roll
 from planner.params import Geometry
 from sim.config import RunConfig
+from sim.loop import LoopStart, run_strategy
 from sim.optimal.families import FAMILIES, FamilySpec, profile_from_motion
-from sim.optimal.search import optimise
+from sim.optimal.search import _clearance_profile, family_controller, optimise
 from sim.optimal.store import load_optimum, optimum_path, store_optimum
-from sim.protocol import FORCE_LIMIT, TORQUE_LIMIT
+from sim.protocol import FORCE_LIMIT, STUCK_WINDOW, TORQUE_LIMIT
 from sim.run import simulate
+from sim.sensing import Observation
+from sim.strategies.base import Command, Strategy
+from sim.strategies.refinement import sensed_start
 from sim.strategies.registry import make_strategy
+from sim.world import beam_params, build_world
 
 BUDGET = 20  # candidates per optimisation: enough to move off the strategies, cheap to run
 REFINE = 6  # force feedback's refinement budget inside these tests
@@ -116,6 +122,55 @@ def test_refined_force_feedback_saves_on_flimsy_beams_and_keeps_what_it_predicts
     assert info["k_model"][0] == pytest.approx(refined.estimate["k1"])
 
 
+@dataclass
+class _Snapshot(Strategy):
+    """Runs ``inner`` and keeps the sensed state at ``at`` and the body's track until then."""
+
+    inner: Strategy
+    at: float
+    start: LoopStart | None = None
+    track: list[tuple[float, float]] = field(default_factory=list)
+
+    def control(self, obs: Observation) -> Command:
+        if self.start is None:
+            self.track.append((obs.t, obs.x))
+            if obs.t >= self.at:
+                self.start = sensed_start(obs, tuple(self.track))
+        return self.inner.control(obs)
+
+
+def test_a_loop_started_mid_run_with_its_track_is_stuck_when_the_run_is():
+    """The internal model judges being stuck on the same window as the run it started from: a
+    limited push into stiff beams, restarted one second after contact with the body's track,
+    stalls at the same time as the whole run; without the track, only a window later."""
+    config = RunConfig.from_dict({"strategy": "push_limited", "beams": {"k1": 1.0, "k2": 1.0}})
+    world = build_world(config)
+    snapshot = _Snapshot(make_strategy(config, world), 2.5)
+    whole = run_strategy(config, snapshot, world=world)
+    assert whole.outcome == "stuck" and snapshot.start is not None
+    tracked = run_strategy(config, make_strategy(config, world), world=world, start=snapshot.start)
+    blind = run_strategy(
+        config,
+        make_strategy(config, world),
+        world=world,
+        start=replace(snapshot.start, x_history=()),
+    )
+    assert tracked.outcome == blind.outcome == "stuck"
+    assert tracked.sim_time_s == pytest.approx(whole.sim_time_s, abs=0.01)
+    assert blind.sim_time_s >= snapshot.start.t + STUCK_WINDOW - 0.01 > whole.sim_time_s
+
+
+@pytest.mark.slow
+def test_refined_force_feedback_traverses_very_stiff_beams_for_no_more_than_eq7():
+    """On k = 1 the refinement once chose a roll in place that passed in its model and stalled on
+    the real body, whose stuck window began while it sensed; with the track it must not."""
+    base = RunConfig.from_dict({"beams": {"k1": 1.0, "k2": 1.0}})
+    eq7 = simulate(base.replace(**{"control.tracker": "eq7"}))
+    refined = simulate(base)
+    assert refined.outcome == eq7.outcome == "traversed", refined.reason
+    assert refined.energy.total_mj <= eq7.energy.total_mj
+
+
 def test_family_parameters_round_trip_and_stay_in_bounds():
     rng = np.random.default_rng(0)
     for family in FAMILIES:
@@ -173,15 +228,10 @@ def test_slice_clearance_is_the_clearance_roll_at_the_hinges_and_zero_beyond_rea
 def test_a_settled_candidate_costs_what_its_full_run_costs():
     """The search ends a candidate once it coasts clear of the beams with nothing left to pay;
     the full run of the same candidate spends the same energy and traverses."""
-    from planner.params import Geometry as Geo
-    from sim.loop import run_strategy
-    from sim.optimal.search import _clearance_profile, family_controller
-    from sim.world import beam_params, build_world
-
     config = RunConfig.from_dict({"strategy": "optimal", "beams": {"k1": 0.2, "k2": 0.2}})
     world = build_world(config)
     spec = FamilySpec("roll")
-    geometry = Geo(beams=beam_params(config))
+    geometry = Geometry(beams=beam_params(config))
     theta = spec.encode(_clearance_profile(spec, geometry, speed=0.035, x_start=-0.13))
     runs = {
         settle: run_strategy(
