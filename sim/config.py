@@ -83,7 +83,7 @@ class ControlConfig:
         "refined first searches, in a model with the estimated k, for a cheaper way through",
     )
     refine_budget: int = param(
-        24, "force_feedback: simulated traversals the refinement may spend at control start"
+        64, "force_feedback: simulated traversals the refinement may spend at control start"
     )
     plan_damping: bool = param(
         True,

@@ -54,7 +54,7 @@ from sim.result import RunResult
 from sim.strategies.base import Strategy
 from sim.world import World, beam_params, build_world
 
-OPTIMISER_VERSION = 1  # bump when the search or its families change what they find
+OPTIMISER_VERSION = 2  # bump when the search or its families change what they find
 PENALTY_MJ = 300.0  # added to an infeasible candidate's energy
 PENALTY_PER_M = 3000.0  # mJ per metre still to go at the end of an infeasible candidate
 EVALUATION_RECORD_HZ = 10.0  # candidates need no series; the energy does not depend on it

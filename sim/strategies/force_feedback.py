@@ -170,7 +170,6 @@ class ForceFeedback(Strategy):
                 k_hat=k_hat,
                 make_tracker=make_tracker,
                 budget=control.refine_budget,
-                mode=self.plan.mode,
                 track=tuple(self.track),
             )
         else:

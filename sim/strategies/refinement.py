@@ -107,14 +107,13 @@ def refine(
     k_hat: tuple[float, float],
     make_tracker: Callable[[], PlanTracker],
     budget: int,
-    mode: str | None,
     track: tuple[tuple[float, float], ...] = (),
 ) -> tuple[Refinement, Strategy]:
     """The refinement at control start (module docstring): what it predicted, and the controller
-    to run from now on. ``make_tracker`` gives a fresh eq 7 tracker of the plan; ``mode`` is the
-    plan's, which picks the families searched (pushing for the pitch mode, rolling and leaning
-    for the roll mode: the plan has already weighed the modes on the landscape); ``track`` is the
-    body's recent (t, X), for the model's stuck criterion."""
+    to run from now on. ``make_tracker`` gives a fresh eq 7 tracker of the plan; ``track`` is the
+    body's recent (t, X), for the model's stuck criterion. Every family is searched, whatever
+    the plan's mode: the plan weighed the modes quasi-statically, and on flimsy beams at a wide
+    gap a lean through costs less than the slow push of the pitch mode."""
     t0 = time.perf_counter()
     hat = model_config(config, k_hat)
     start = sensed_start(obs, track)
@@ -135,7 +134,6 @@ def refine(
         budget=budget,
         rng=np.random.default_rng(config.seed),
         random_starts=0,
-        families=("push",) if mode == "pitch" else ("roll", "lean"),
     )
     feasible = [c for c in found if c.feasible]
     assert evaluate.context is not None  # a start state: evaluated in this process
