@@ -84,6 +84,11 @@ def main() -> None:
     print(f"{'bare mj_step':24}{bare:>10.4f}{1 / bare:>14.1f}")
     print(f"{'run loop + controller':24}{loop_one:>10.4f}{1 / loop_one:>14.1f}")
     print(f"{'ratio loop / bare':24}{loop_one / bare:>10.2f}")
+    print()
+    floor = optimum.evaluations * bare / args.workers
+    print(f"the same {optimum.evaluations} candidates as full traversals of bare physics alone:")
+    print(f"{'':34}{'wall s':>12}{'goal':>10}")
+    print(f"{'bare mj_step, ' + str(args.workers) + ' workers':34}{floor:>12.1f}{'< 60':>10}")
 
 
 if __name__ == "__main__":

@@ -240,9 +240,11 @@ def test_realtime_run_is_seen_moving_before_it_finishes(
 ) -> None:
     page.goto(service.url + "/")
     page.wait_for_selector("body[data-ready=true]")
-    # force_feedback senses, estimates, plans and rolls through; turning in place at 5 deg/s
-    # (not 30) keeps it live for longer than a busy machine may take to draw a new tab.
+    # force_feedback senses, estimates, plans and rolls through with the eq 7 tracker; turning
+    # in place at 5 deg/s (not 30) keeps it live for longer than a busy machine may take to draw
+    # a new tab.
     page.select_option("#f-strategy", "force_feedback")
+    page.select_option("#f-control-tracker", "eq7")
     page.select_option("#f-pace", "realtime")
     page.fill("#f-control-turn_rate_deg_s", "5")
     page.click("#run-submit")
