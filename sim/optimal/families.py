@@ -28,6 +28,7 @@ beyond the physics.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -322,20 +323,15 @@ class ProfileController(Strategy):
 
 
 def profile_from_motion(
-    spec: FamilySpec,
-    *,
-    t: np.ndarray,
-    x: np.ndarray,
-    vx: np.ndarray,
-    roll: np.ndarray,
-    pitch: np.ndarray,
-    t0: float,
+    spec: FamilySpec, series: Mapping[str, np.ndarray], *, t0: float
 ) -> Profile:
-    """The family's profile nearest a recorded motion (a strategy's series from ``t0`` on):
+    """The family's profile nearest a recorded motion (a run's ``series`` from ``t0`` on):
     speeds sampled at the knot times, attitude at the knot positions, the duration until X
     reaches the traverse line, the release where the attitude is back to level past the beams.
     A warm start for the search, not an exact copy (the strategies themselves are the exact
     incumbents)."""
+    t, x, vx = series["t_s"], series["x_m"], series["vx_m_s"]
+    roll, pitch = series["roll_rad"], series["pitch_rad"]
     after = t >= t0 - 1e-9
     t, x, vx, roll, pitch = t[after] - t0, x[after], vx[after], roll[after], pitch[after]
     crossed = np.flatnonzero(x >= TRAVERSED_X)

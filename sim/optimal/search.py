@@ -371,16 +371,7 @@ def _starts(
         side = float(s["roll_rad"][np.argmax(np.abs(s["roll_rad"]))])
     out: list[tuple[str, np.ndarray]] = []
     for motion in motions:
-        s = motion.result.series
-        profile = profile_from_motion(
-            spec,
-            t=s["t_s"],
-            x=s["x_m"],
-            vx=s["vx_m_s"],
-            roll=s["roll_rad"],
-            pitch=s["pitch_rad"],
-            t0=motion.t0,
-        )
+        profile = profile_from_motion(spec, motion.result.series, t0=motion.t0)
         out.append((f"{family}: fit of {motion.name}", spec.encode(profile)))
     for speed in PRIOR_SPEEDS[family]:
         if family == "push":

@@ -284,3 +284,46 @@ def test_sigkill_a_worker_reruns_its_job(server):
     assert run["attempt_history"][1]["worker"] != worker
     assert health["restarts"] >= 1 and pid not in {w["pid"] for w in health["workers"]}
     assert all(w["alive"] for w in health["workers"]) and len(health["workers"]) == 2
+
+
+def test_a_sweep_of_the_optimal_strategy_runs_like_any_other(server):
+    """Both optimisation problems as a sweep: each run is a normal result (energy by actuator
+    and phase, series for the viewer) that replays its optimum's energy, with the optimum's
+    record beside it; only the after-sensing one has a sensing phase."""
+    base = {
+        "strategy": "optimal",
+        "beams": {"k1": 0.2, "k2": 0.2},
+        "optimal": {"budget": 16},
+        "control": {"refine_budget": 4},
+    }
+    grid = {"optimal.problem": ["free", "after_sensing"]}
+    with server.client() as client:
+        r = client.post("/api/sweeps", json={"name": "optima", "base": base, "grid": grid})
+        assert r.status_code == 202, r.text
+        sweep = r.json()
+
+        def finished():
+            body = client.get(f"/api/sweeps/{sweep['id']}").json()
+            return body if body["progress"]["done"] == 2 else None
+
+        body = wait_for(finished, 400, what="the optimal sweep to finish")
+        assert body["progress"]["counts"]["succeeded"] == 2, body
+        results = {
+            problem: json.loads(client.get(f"/api/runs/{rid}/result").content)
+            for problem, rid in zip(grid["optimal.problem"], sweep["run_ids"], strict=True)
+        }
+    for problem, result in results.items():
+        optimum = result["extras"]["optimal"]
+        assert result["config"]["optimal"]["problem"] == optimum["problem"] == problem
+        assert result["outcome"] == "traversed"
+        energy = result["energy"]
+        assert energy["total_mj"] == pytest.approx(optimum["energy_mj"], rel=0.01)
+        assert energy["total_mj"] == pytest.approx(sum(energy["by_actuator_mj"].values()))
+        assert (
+            energy["total_mj"]
+            <= min(c["energy_mj"] for c in optimum["incumbents"] if c["outcome"] == "traversed")
+            + 1e-9
+        )
+        assert set(SERIES_SCALARS) | set(SERIES_VECTORS) <= set(result["series"])
+    assert "sensing_and_delay" in results["after_sensing"]["energy"]["by_phase_mj"]
+    assert "sensing_and_delay" not in results["free"]["energy"]["by_phase_mj"]

@@ -5,7 +5,10 @@ loop with its own energy, is the same for the same config, and is kept on disk."
 from __future__ import annotations
 
 import math
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
+from functools import partial
+from multiprocessing import get_context
 
 import numpy as np
 import pytest
@@ -45,7 +48,12 @@ CONDITIONS = [(k, problem) for k in (0.01, 0.2) for problem in ("free", "after_s
 
 @pytest.fixture(scope="module")
 def optima():
-    return {c: optimise(_config(*c), make_strategy=make_strategy) for c in CONDITIONS}
+    """Two at a time, each in its own process (the determinism test computes one again here)."""
+    with ProcessPoolExecutor(max_workers=2, mp_context=get_context("spawn")) as pool:
+        found = pool.map(
+            partial(optimise, make_strategy=make_strategy), [_config(*c) for c in CONDITIONS]
+        )
+        return dict(zip(CONDITIONS, found, strict=True))
 
 
 @pytest.mark.slow
@@ -69,10 +77,7 @@ def test_the_optimum_costs_no_more_than_the_strategies(optima, condition):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("condition", CONDITIONS, ids=lambda c: f"k={c[0]}-{c[1]}")
-def test_the_optimum_replays_with_its_energy_within_the_limits(
-    optima, condition, tmp_path, monkeypatch
-):
-    monkeypatch.setenv("BEAMSENSE_CACHE_DIR", str(tmp_path))
+def test_the_optimum_replays_with_its_energy_within_the_limits(optima, condition):
     config = _config(*condition).replace(record_hz=500.0)
 
     store_optimum(config, optima[condition])
@@ -162,9 +167,9 @@ def test_a_loop_started_mid_run_with_its_track_is_stuck_when_the_run_is():
 
 @pytest.mark.slow
 def test_refined_force_feedback_traverses_very_stiff_beams_for_no_more_than_eq7():
-    """On k = 1 the refinement once chose a roll in place that passed in its model and stalled on
+    """On k = 1 (at the budget where it was seen) the refinement once chose a roll in place that passed in its model and stalled on
     the real body, whose stuck window began while it sensed; with the track it must not."""
-    base = RunConfig.from_dict({"beams": {"k1": 1.0, "k2": 1.0}})
+    base = RunConfig.from_dict({"beams": {"k1": 1.0, "k2": 1.0}, "control": {"refine_budget": 24}})
     eq7 = simulate(base.replace(**{"control.tracker": "eq7"}))
     refined = simulate(base)
     assert refined.outcome == eq7.outcome == "traversed", refined.reason
@@ -189,20 +194,8 @@ def test_a_fitted_motion_replays_close_to_the_strategy():
     """Avoid's motion fitted into the roll family: the warm start sits near avoid's energy."""
     config = RunConfig(strategy="avoid", record_hz=500.0)
     avoid = simulate(config)
-    s = avoid.series
     spec = FamilySpec("roll")
-    profile = profile_from_motion(
-        spec,
-        t=s["t_s"],
-        x=s["x_m"],
-        vx=s["vx_m_s"],
-        roll=s["roll_rad"],
-        pitch=s["pitch_rad"],
-        t0=0.0,
-    )
-    from sim.optimal.search import family_controller
-    from sim.world import build_world
-
+    profile = profile_from_motion(spec, avoid.series, t0=0.0)
     world = build_world(config.replace(strategy="optimal"))
     fitted = simulate(
         config.replace(strategy="optimal"),
