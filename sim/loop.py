@@ -107,7 +107,7 @@ class Loop:
     ):
         self.world, self.config, self.strategy = world, config, strategy
         self.settle = settle
-        self.idle = False  # the last command applied no force and no torque
+        self.idle = False  # with settle: the last command applied no force and no torque
         self.oscillation, self.hooks = oscillation, hooks
         self.model = world.model
         self.data = world.new_data()
@@ -346,12 +346,13 @@ class Loop:
             if tick == self.max_ticks:
                 break
             cmd = self.strategy.control(self.observe())
-            self.idle = (
-                cmd.x_velocity is None
-                and cmd.x_force == 0.0
-                and cmd.roll_torque == 0.0
-                and cmd.pitch_torque == 0.0
-            )
+            if self.settle:
+                self.idle = (
+                    cmd.x_velocity is None
+                    and cmd.x_force == 0.0
+                    and cmd.roll_torque == 0.0
+                    and cmd.pitch_torque == 0.0
+                )
             self.actuate(cmd, t)
             mujoco.mj_step(m, d, SUBSTEPS)
             power = self.account()

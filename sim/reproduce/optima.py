@@ -9,13 +9,13 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-from sim.config import RunConfig
+from sim.config import OPTIMAL_PROBLEMS, RunConfig
 from sim.reproduce.records import CandidateRecord, RunRecord
 from sim.studies import OPTIMAL_STRATEGIES, OptimalCondition
 
 FIXED_CHOICES = ("push", "avoid")  # the strategies a robot that cannot sense picks one of
 TRACKERS = ("eq7", "refined")  # force feedback's controllers (eq7: the paper's, section 2.7)
-PROBLEMS = ("free", "after_sensing")  # the optimiser's problems
+PROBLEMS = OPTIMAL_PROBLEMS  # the optimiser's problems
 
 
 def strategy_label(strategy: str, setting: str | None = None) -> str:

@@ -16,6 +16,7 @@ from matplotlib.figure import Figure
 from sim.reproduce.optima import (
     FORCE_FEEDBACK,
     OPTIMUM,
+    PROBLEMS,
     STRATEGY_LABELS,
     TRACKERS,
     OptimalRow,
@@ -23,6 +24,7 @@ from sim.reproduce.optima import (
 )
 from sim.reproduce.plots import STRATEGY_COLORS, or_nan, save_figure
 from sim.reproduce.records import CandidateRecord, OptimumRecord, RunRecord
+from sim.reproduce.text import fmt
 
 OPTIMAL_ENERGY_PNG = "optimal_energy_vs_k.png"
 OPTIMAL_MAP_PNG = "optimal_map.png"
@@ -99,7 +101,7 @@ def cheapest_map(directory: Path, rows: Sequence[OptimalRow]) -> str:
         ax.scatter(x[at], y[at], s=650, marker="s", color=color, label=way, edgecolor="k")
     for r, xx, yy in zip(rows, x, y, strict=True):
         ax.annotate(
-            fmt_mj(r.optimum_mj("free")), (xx, yy), ha="center", va="center", fontsize=7, color="w"
+            fmt(r.optimum_mj("free"), 1), (xx, yy), ha="center", va="center", fontsize=7, color="w"
         )
     ax.set_title("the cheapest way through: the free optimum (mJ)", fontsize=9)
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=3, markerscale=0.4)
@@ -143,10 +145,6 @@ def _outcome(record: RunRecord | None) -> str:
     return "—" if record is None or record.traversed else record.outcome
 
 
-def fmt_mj(value: float | None) -> str:
-    return "—" if value is None else f"{value:.1f}"
-
-
 def _pct(fraction: float | None) -> float:
     return math.nan if fraction is None else 100 * fraction
 
@@ -154,12 +152,10 @@ def _pct(fraction: float | None) -> float:
 def convergence(directory: Path, rows: Sequence[OptimalRow]) -> str:
     """Per row and problem (a panel each): the best cost found against the evaluations of each
     family's search, beside the best incumbent strategy and the optimum."""
-    panels = [(r, p) for r in rows for p in ("free", "after_sensing") if _optimum(r, p)]
+    panels = [(r, p, o) for r in rows for p in PROBLEMS if (o := _optimum(r, p)) is not None]
     fig = Figure(figsize=(10, 2.8 * math.ceil(len(panels) / 2)))
     axes = np.atleast_1d(fig.subplots(math.ceil(len(panels) / 2), 2, squeeze=False)).ravel()
-    for ax, (row, problem) in zip(axes, panels, strict=False):
-        optimum = _optimum(row, problem)
-        assert optimum is not None
+    for ax, (row, problem, optimum) in zip(axes, panels, strict=False):
         top = CONVERGENCE_HEADROOM * optimum.energy_mj
         for family, trail in optimum.convergence.items():
             n = [p[0] for p in trail]

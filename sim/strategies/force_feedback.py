@@ -112,7 +112,6 @@ class ForceFeedback(Strategy):
     sensing: StiffnessSensing = field(init=False)
     plan: Plan | None = None
     plan_wall_s: float | None = None
-    tracker: PlanTracker | None = None
     executor: Strategy | None = None  # what runs from control start: eq 7 tracking or refined
     refinement: Refinement | None = None
     control_start_t: float | None = None
@@ -174,9 +173,12 @@ class ForceFeedback(Strategy):
             )
         else:
             self.executor = TrackerStrategy(make_tracker())
-        if isinstance(self.executor, TrackerStrategy):
-            self.tracker = self.executor.tracker
         self.control_start_t = obs.t
+
+    @property
+    def tracker(self) -> PlanTracker | None:
+        """The eq 7 tracker, where eq 7 tracking is what runs."""
+        return self.executor.tracker if isinstance(self.executor, TrackerStrategy) else None
 
     def control_start(self) -> float | None:
         return self.control_start_t

@@ -49,10 +49,6 @@ def _pct(fraction: float | None) -> str:
     return "—" if fraction is None else f"{100 * fraction:+.0f}%"
 
 
-def _ratio(value: float | None) -> str:
-    return "—" if value is None else f"{value:.3f}"
-
-
 def _energy(r: RunRecord | None) -> str:
     """A table cell: the energy, with the outcome where the run did not traverse."""
     if r is None or r.energy_mj is None:
@@ -102,8 +98,8 @@ def optimal_plots(m: Measurements, paper: PaperValues, directory: Path) -> list[
     if stiffness:
         made.append(plots.energy_vs_k(directory, stiffness))
     made.append(plots.cheapest_map(directory, rows))
-    if representative(rows):
-        made.append(plots.convergence(directory, representative(rows)))
+    if chosen := representative(rows):
+        made.append(plots.convergence(directory, chosen))
     if over_delay:
         made.append(plots.sensing_price(directory, over_delay))
     return made
@@ -128,7 +124,7 @@ def _summary_table(rows: Sequence[OptimalRow]) -> list[str]:
             f"| {'—' if fixed is None else f'{fixed.strategy} {fixed.energy_mj:.1f}'} "
             f"| {' / '.join(_pct(row.force_feedback_saving(t)) for t in TRACKERS)} "
             f"| {_pct(row.optimal_saving)} | {fmt(row.sensing_price_mj, 1)} "
-            f"| {' / '.join(_ratio(row.force_feedback_over_optimum(t)) for t in TRACKERS)} "
+            f"| {' / '.join(fmt(row.force_feedback_over_optimum(t)) for t in TRACKERS)} "
             f"| {' / '.join(plots.winner_text(row.winner(p)) for p in PROBLEMS)} |"
         )
     return md
@@ -162,7 +158,7 @@ def _condition_table(row: OptimalRow) -> list[str]:
             outcome += f" (of the same beams at Delta_t {1e3 * r.config.control.sensorimotor_delay_s:g} ms)"
         md.append(
             f"| {label} | {fmt(r.energy_mj, 1)} | {outcome} | {_pct(row.saving(label))} "
-            f"| {_ratio(row.over_optimum(label))} |"
+            f"| {fmt(row.over_optimum(label))} |"
         )
     fixed = row.best_fixed
     md += [
@@ -306,7 +302,8 @@ def _versus_avoidance_text(chosen: Sequence[OptimalRow]) -> list[str]:
     missed = [
         r
         for r in chosen
-        if r.beats(OPTIMUM["after_sensing"], "avoid") and not any(r in wins[t] for t in TRACKERS)
+        if r.beats(OPTIMUM["after_sensing"], "avoid")
+        and not any(r.beats(FORCE_FEEDBACK[t], "avoid") for t in TRACKERS)
     ]
     md = [
         f"The paper's claim holds for its controller (eq 7) on {len(wins['eq7'])} of "
