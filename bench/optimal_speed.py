@@ -19,9 +19,8 @@ import mujoco
 from sim.config import RunConfig
 from sim.loop import SUBSTEPS
 from sim.optimal.search import optimise
-from sim.optimal.store import store_optimum
 from sim.run import simulate
-from sim.strategies.registry import make_strategy
+from sim.strategies.registry import make_strategy, optimal_player
 from sim.world import YZ_KP, YZ_KV, build_world, servo_ctrl
 
 
@@ -59,8 +58,9 @@ def main() -> None:
     t0 = time.perf_counter()
     optimum = optimise(config, make_strategy=make_strategy, workers=args.workers)
     wall = time.perf_counter() - t0
-    store_optimum(config, optimum)  # the replay reads it instead of optimising again
-    replay = simulate(config.replace(record_hz=500.0))
+    replayed = config.replace(record_hz=500.0)
+    world = build_world(replayed)
+    replay = simulate(replayed, strategy=optimal_player(replayed, world, optimum), world=world)
     s = replay.series
     forces = list(
         zip(s["force_x_n"][1:], s["torque_roll_nm"][1:], s["torque_pitch_nm"][1:], strict=True)

@@ -58,11 +58,11 @@ def default_cache_dir() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "beamsense"
 
 
-def _folder(cache_dir: PathLike | None) -> Path:
+def cache_folder(cache_dir: PathLike | None) -> Path:
     return Path(cache_dir) if cache_dir is not None else default_cache_dir()
 
 
-def _write_atomic(path: Path, write: Any, *, binary: bool) -> None:
+def write_atomic(path: Path, write: Any, *, binary: bool) -> None:
     """Write through ``write(file)`` into a temporary file beside ``path``, then rename."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=path.suffix)
@@ -84,7 +84,7 @@ def geometry_grid_path(
 ) -> Path:
     """Where :func:`cached_geometry_grid` keeps the grid of ``geometry``."""
     name = f"geometry-{geometry.key()}-{grid.key()}-d{n_directions}-v{GRID_FORMAT}.npz"
-    return _folder(cache_dir) / name
+    return cache_folder(cache_dir) / name
 
 
 def cached_geometry_grid(
@@ -120,7 +120,7 @@ def cached_geometry_grid(
                 return loaded
         built = build_geometry_grid(geometry=geometry, grid=grid, n_directions=n_directions)
         arrays = {k: getattr(built, k) for k in _ARRAYS}
-        _write_atomic(path, lambda fh: np.savez(fh, **arrays), binary=True)
+        write_atomic(path, lambda fh: np.savez(fh, **arrays), binary=True)
         return built
 
 
@@ -141,7 +141,7 @@ def critical_stiffness_path(
         params["pace"] = [float(v) for v in pace]
     blob = json.dumps(params, sort_keys=True) + grid.key()
     key = hashlib.sha256(blob.encode()).hexdigest()[:16]
-    return _folder(cache_dir) / f"critical-{key}-v{CRITICAL_FORMAT}.json"
+    return cache_folder(cache_dir) / f"critical-{key}-v{CRITICAL_FORMAT}.json"
 
 
 def _critical_from_json(data: dict[str, Any]) -> CriticalStiffness:
@@ -170,5 +170,5 @@ def cached_critical_stiffness(
     grid_ = cached_geometry_grid(geometry, grid, cache_dir=cache_dir)
     result = critical_stiffness(grid_, pace=pace)
     record = dataclasses.asdict(result)
-    _write_atomic(path, lambda fh: json.dump(record, fh), binary=False)
+    write_atomic(path, lambda fh: json.dump(record, fh), binary=False)
     return result

@@ -35,8 +35,8 @@ from typing import Literal
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from planner.graph import ROLL_MODE_THRESHOLD
 from planner.params import FORWARD_SPEED, BodyParams
+from planner.plan import path_mode
 from sim.protocol import CONTROL_DT, START_X, TRAVERSED_X
 from sim.sensing import Observation
 from sim.strategies.base import (
@@ -318,7 +318,7 @@ class ProfileController(Strategy):
         return self.control_start_t
 
     def report(self) -> StrategyReport:
-        mode = "roll" if self.peak_roll >= ROLL_MODE_THRESHOLD - 1e-12 else "pitch"
+        mode = path_mode(np.array([self.peak_roll]))
         return StrategyReport(mode=mode, extras={"profile": self.profile.to_dict()})
 
 

@@ -6,11 +6,9 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 from pathlib import Path
 
-from planner.cache import default_cache_dir
+from planner.cache import cache_folder, write_atomic
 from sim.config import RunConfig
 from sim.optimal.search import OPTIMISER_VERSION, Optimum
 
@@ -24,8 +22,7 @@ def optimum_key(config: RunConfig) -> str:
 
 
 def optimum_path(config: RunConfig, cache_dir: Path | None = None) -> Path:
-    folder = cache_dir if cache_dir is not None else default_cache_dir()
-    return folder / f"optimal-{optimum_key(config)}-v{OPTIMISER_VERSION}.json"
+    return cache_folder(cache_dir) / f"optimal-{optimum_key(config)}-v{OPTIMISER_VERSION}.json"
 
 
 def load_optimum(config: RunConfig, cache_dir: Path | None = None) -> Optimum | None:
@@ -39,13 +36,5 @@ def load_optimum(config: RunConfig, cache_dir: Path | None = None) -> Optimum | 
 
 def store_optimum(config: RunConfig, optimum: Optimum, cache_dir: Path | None = None) -> Path:
     path = optimum_path(config, cache_dir)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(optimum.to_dict(), fh)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomic(path, lambda fh: json.dump(optimum.to_dict(), fh), binary=False)
     return path

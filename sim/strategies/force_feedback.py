@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -115,7 +116,7 @@ class ForceFeedback(Strategy):
     executor: Strategy | None = None  # what runs from control start: eq 7 tracking or refined
     refinement: Refinement | None = None
     control_start_t: float | None = None
-    track: list[tuple[float, float]] = field(default_factory=list)  # (t, X) until control start
+    track: deque[tuple[float, float]] = field(default_factory=deque)  # (t, X) to control start
 
     def __post_init__(self) -> None:
         self.sensing = StiffnessSensing(config=self.config, body=self.body, beams=self.beams)
@@ -140,7 +141,7 @@ class ForceFeedback(Strategy):
         stuck on the same window as the real run does."""
         self.track.append((obs.t, obs.x))
         while self.track[0][0] < obs.t - STUCK_WINDOW - 1e-9:
-            self.track.pop(0)
+            self.track.popleft()
 
     def _start_control(self, obs: Observation) -> None:
         t0 = time.perf_counter()

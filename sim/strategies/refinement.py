@@ -35,7 +35,6 @@ from sim.optimal.search import (
 from sim.sensing import Observation
 from sim.strategies.base import Command, Strategy, StrategyReport
 from sim.strategies.plan_tracking import PlanTracker
-from sim.world import build_world
 
 PREDICTION_RECORD_HZ = 500.0  # the eq 7 prediction's series seed the families' fit
 
@@ -117,7 +116,9 @@ def refine(
     t0 = time.perf_counter()
     hat = model_config(config, k_hat)
     start = sensed_start(obs, track)
-    world = build_world(hat)
+    evaluate = Evaluator(hat, "after_sensing", start=start)
+    assert evaluate.context is not None  # a start state: evaluated in this process
+    world = evaluate.context.world
     prediction = run_strategy(
         hat.replace(record_hz=PREDICTION_RECORD_HZ),
         TrackerStrategy(make_tracker()),
@@ -125,7 +126,6 @@ def refine(
         start=start,
     )
     eq7_cost = cost_of(prediction)
-    evaluate = Evaluator(hat, "after_sensing", start=start)
     found, _ = search_families(
         evaluate,
         problem="after_sensing",
@@ -136,7 +136,6 @@ def refine(
         random_starts=0,
     )
     feasible = [c for c in found if c.feasible]
-    assert evaluate.context is not None  # a start state: evaluated in this process
     best: Candidate | None = best_confirmed(feasible, evaluate.context) if feasible else None
     use_family = best is not None and (prediction.outcome != "traversed" or best.cost_mj < eq7_cost)
     if use_family:

@@ -7,7 +7,7 @@ from collections.abc import Callable
 from planner.avoidance import avoidance_plan
 from planner.params import Geometry
 from sim.config import STRATEGIES, RunConfig
-from sim.optimal.search import family_controller, optimise
+from sim.optimal.search import Optimum, family_controller, optimise
 from sim.optimal.store import load_optimum, store_optimum
 from sim.strategies.avoid import Avoid
 from sim.strategies.base import Strategy
@@ -36,6 +36,11 @@ def _optimal(config: RunConfig, world: World) -> Strategy:
     if optimum is None:
         optimum = optimise(config, make_strategy=make_strategy)
         store_optimum(config, optimum)
+    return optimal_player(config, world, optimum)
+
+
+def optimal_player(config: RunConfig, world: World, optimum: Optimum) -> Strategy:
+    """The ``optimal`` strategy playing ``optimum``: its winning controller or strategy."""
     best = optimum.best
     if best.strategy is not None:
         settings = {} if best.tracker is None else {"control.tracker": best.tracker}
