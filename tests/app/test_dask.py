@@ -2,9 +2,18 @@
 
 from __future__ import annotations
 
+import threading
+import time
+
 import distributed
 import pytest
 from live_server import ServerProcess, free_port, wait_for
+
+from app.executors.dask_executor import DaskExecutor
+from app.jobqueue import enqueue
+from app.models import Job
+from app.settings import Settings
+from sim.config import RunConfig
 
 
 @pytest.fixture(scope="module")
@@ -65,13 +74,6 @@ def test_dask_realtime_runs_stream_live_frames_to_the_viewer_sink(cluster, db):
     """A realtime run on a Dask worker sends its frames back through the scheduler while it runs
     (batched every 0.1 s), in order, and the dispatcher hands them to the frame sink as a local
     worker's frames are; a fast run sends none."""
-    import threading
-    import time
-
-    from app.executors.dask_executor import DaskExecutor
-    from app.jobqueue import enqueue
-    from app.settings import Settings
-    from sim.config import RunConfig
 
     received: list[tuple[str, dict, float]] = []
     lock = threading.Lock()
@@ -104,10 +106,6 @@ def test_dask_realtime_runs_stream_live_frames_to_the_viewer_sink(cluster, db):
 
 
 def test_dask_realtime_run_without_a_viewer_leaves_no_frames_on_the_scheduler(cluster, db):
-    from app.executors.dask_executor import DaskExecutor
-    from app.jobqueue import enqueue
-    from app.settings import Settings
-    from sim.config import RunConfig
 
     live = RunConfig(strategy="push", pace="realtime", time_limit_s=1.0).to_dict()
     with db.transaction() as session:
@@ -125,10 +123,6 @@ def test_dask_realtime_run_without_a_viewer_leaves_no_frames_on_the_scheduler(cl
 def test_stopping_mid_run_stops_the_task_and_frees_its_frame_queue(cluster, db):
     """future.cancel() alone would leave a running task publishing into a queue nobody drains:
     the dispatcher also raises the run's cancel event, and the task lets go of its queue."""
-    from app.executors.dask_executor import DaskExecutor
-    from app.jobqueue import enqueue
-    from app.settings import Settings
-    from sim.config import RunConfig
 
     frames: list[dict] = []
     live = RunConfig(strategy="push", pace="realtime", time_limit_s=20.0).to_dict()
@@ -151,7 +145,6 @@ def _scheduler_queues(cluster) -> dict:
 
 
 def _status(db, job_id) -> str:
-    from app.models import Job
 
     with db.read() as session:
         return session.get(Job, job_id).status.value
