@@ -42,6 +42,7 @@ class Claim:
     token: str  # the attempt id; the fence for every later write
     config: dict[str, Any]
     attempt: int
+    created_at: float  # when the job was accepted (Unix time)
 
 
 @dataclass(frozen=True)
@@ -89,6 +90,7 @@ def enqueue(
                 "max_attempts": max_attempts,
                 "cancel_requested": False,
                 "progress_s": 0.0,
+                "progress_fraction": 0.0,
             }
         )
     if rows:
@@ -118,7 +120,7 @@ def _claim_statement() -> ReturningUpdate[Any]:
             attempts=JOBS.c.attempts + 1,
             started_at=func.coalesce(JOBS.c.started_at, bindparam("now")),
         )
-        .returning(JOBS.c.id, JOBS.c.config_json, JOBS.c.attempts)
+        .returning(JOBS.c.id, JOBS.c.config_json, JOBS.c.attempts, JOBS.c.created_at)
     )
 
 
@@ -155,6 +157,9 @@ def _heartbeat_statements() -> tuple[Update, Update]:
     job = _fenced().values(
         lease_expires_at=bindparam("expires"),
         progress_s=func.coalesce(bindparam("progress", type_=Float), JOBS.c.progress_s),
+        progress_fraction=func.coalesce(
+            bindparam("fraction", type_=Float), JOBS.c.progress_fraction
+        ),
     )
     attempt = update(ATTEMPTS).where(ATTEMPTS.c.id == bindparam("token"))
     return job, attempt.values(heartbeat_at=bindparam("now"))
@@ -202,7 +207,11 @@ def claim(
         _new_attempt_statement(), {"token": token, "job_id": row.id, "worker": worker, "now": now}
     )
     return Claim(
-        job_id=row.id, token=token, config=json.loads(row.config_json), attempt=row.attempts
+        job_id=row.id,
+        token=token,
+        config=json.loads(row.config_json),
+        attempt=row.attempts,
+        created_at=row.created_at,
     )
 
 
@@ -221,14 +230,23 @@ def heartbeat(
     *,
     lease_s: float,
     progress_s: float | None = None,
+    progress_fraction: float | None = None,
     now: float | None = None,
 ) -> bool:
-    """Extend the lease and record progress; False if the lease was lost (stop working on it)."""
+    """Extend the lease and record progress (simulated time, fraction along the traversal);
+    False if the lease was lost (stop working on it)."""
     now = time.time() if now is None else now
     job, attempt = _heartbeat_statements()
     conn = session.connection()
     params = {"job_id": claim.job_id, "token": claim.token, "now": now}
-    if conn.execute(job, params | {"expires": now + lease_s, "progress": progress_s}).rowcount != 1:
+    if (
+        conn.execute(
+            job,
+            params
+            | {"expires": now + lease_s, "progress": progress_s, "fraction": progress_fraction},
+        ).rowcount
+        != 1
+    ):
         return False
     conn.execute(attempt, params)
     return True
@@ -343,7 +361,7 @@ def requeue_expired(session: Session, *, now: float | None = None) -> list[Expir
                 error=f"gave up after {row.attempts} attempts: each lost its worker (lease expired)",
             )
         else:
-            values.update(status=JobStatus.queued, progress_s=0.0)
+            values.update(status=JobStatus.queued, progress_s=0.0, progress_fraction=0.0)
         res = conn.execute(
             _fenced(row.id, row.lease_token).where(JOBS.c.lease_expires_at < now).values(**values)
         )

@@ -92,6 +92,7 @@ class Job(Base):
     lease_expires_at: Mapped[float | None] = mapped_column(Float)
     cancel_requested: Mapped[bool] = mapped_column(Boolean, default=False)
     progress_s: Mapped[float] = mapped_column(Float, default=0.0)  # simulated time reached
+    progress_fraction: Mapped[float] = mapped_column(Float, default=0.0)  # along the traversal
     error: Mapped[str | None] = mapped_column(Text)
 
     # Summary columns for filtering and sweep tables (RunResult.summary()).

@@ -5,19 +5,35 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TextIO
 
 from sim.config import ConfigError, ConfigField, RunConfig, config_fields
+from sim.versions import package_version, source_revision
+
+if TYPE_CHECKING:
+    from sim.result import RunResult
+
+STDOUT = Path("-")
+EXPORT_FLAGS = {
+    "csv": "write the time series as CSV here (docs/api.md#exports)",
+    "npz": "write the time series as NumPy .npz here",
+    "mjcf": "write the MJCF model and trajectory (a zip) here, for MuJoCo's viewer",
+}
 
 
 def _field_help(f: ConfigField) -> str:
     where = f.path
     if isinstance(f.default, bool):
         where = f"sets {f.path} to {str(not f.default).lower()}"
-    elif f.bounds is not None:
-        low, high = f.bounds
-        where += f", {f.unit} in [{low:g}, {high:g}]".replace(",  in", " in")
+    else:
+        if f.bounds is not None:
+            low, high = f.bounds
+            where += f", {f.unit} in [{low:g}, {high:g}]".replace(",  in", " in")
+        where += (
+            f"; default {f.default:g}" if isinstance(f.default, float) else f"; default {f.default}"
+        )
     return f"{f.help} ({where})"
 
 
@@ -44,11 +60,20 @@ def add_config_flags(parser: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="beamsense", description=__doc__)
+    parser.add_argument(
+        "--version",
+        action="version",
+        version=f"beamsense {package_version('beamsense')} ({source_revision()})",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="simulate one traversal and print a summary")
     run.add_argument("--config", type=Path, help="a RunConfig JSON file; flags override it")
     add_config_flags(run)
-    run.add_argument("--json", type=Path, help="write the full result JSON here")
+    run.add_argument(
+        "--json", type=Path, metavar="FILE", help="write the full result JSON here (- for stdout)"
+    )
+    for fmt, what in EXPORT_FLAGS.items():
+        run.add_argument(f"--{fmt}", type=Path, metavar="FILE", help=what)
 
     rep = sub.add_parser("reproduce", help="rerun the paper's studies and write a report")
     rep.add_argument("studies", nargs="*", default=["all"], help="study names, or all")
@@ -69,7 +94,7 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     return base.replace(**overrides) if overrides else base
 
 
-def _print_summary(result) -> None:
+def _print_summary(result, stream: TextIO) -> None:
     s = result.summary()
     e = result.energy
     lines = [
@@ -100,7 +125,31 @@ def _print_summary(result) -> None:
         f"time          {result.sim_time_s:.2f} s simulated in {result.wall_s:.3f} s "
         f"({result.sim_time_s / max(result.wall_s, 1e-9):.0f}x real time)"
     )
-    print("\n".join(lines))
+    print("\n".join(lines), file=stream)
+
+
+def _write_outputs(args: argparse.Namespace, result: RunResult, stream: TextIO) -> None:
+    """``--json``, ``--csv``, ``--npz``, ``--mjcf``: each a file (``--json -``: stdout)."""
+    from sim import export
+
+    if args.json == STDOUT:
+        sys.stdout.write(json.dumps(result.to_json()) + "\n")
+    outputs: dict[str, tuple[Path | None, Callable[[], str | bytes]]] = {
+        "json": (None if args.json == STDOUT else args.json, lambda: json.dumps(result.to_json())),
+        "csv": (args.csv, lambda: export.series_csv(result)),
+        "npz": (args.npz, lambda: export.series_npz(result)),
+        "mjcf": (args.mjcf, lambda: export.mjcf_bundle(result)),
+    }
+    for path, content in outputs.values():
+        if path is None:
+            continue
+        path.parent.mkdir(parents=True, exist_ok=True)
+        data = content()
+        if isinstance(data, str):
+            path.write_text(data)
+        else:
+            path.write_bytes(data)
+        print(f"wrote {path}", file=stream)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -114,15 +163,19 @@ def main(argv: list[str] | None = None) -> int:
             print(f"beamsense: {e}", file=sys.stderr)
             return 2
         result = simulate(config)
-        _print_summary(result)
-        if args.json:
-            args.json.parent.mkdir(parents=True, exist_ok=True)
-            args.json.write_text(json.dumps(result.to_json()))
-            print(f"wrote {args.json}")
+        # With the result JSON on stdout, the summary goes to stderr.
+        stream = sys.stderr if args.json == STDOUT else sys.stdout
+        _print_summary(result, stream)
+        _write_outputs(args, result, stream)
         return 0 if result.outcome != "failed" else 1
     if args.command == "reproduce":
-        from sim.reproduce import reproduce
+        from sim.reproduce import expand, reproduce
 
+        try:
+            expand(args.studies)
+        except ValueError as e:
+            print(f"beamsense: {e}", file=sys.stderr)
+            return 2
         return reproduce(args.studies, out=args.out, workers=args.workers, trials=args.trials)
     return 2
 

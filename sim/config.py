@@ -150,17 +150,32 @@ class RunConfig:
         return config
 
     def replace(self, **changes: Any) -> RunConfig:
-        """A copy with dotted-path changes, e.g. ``replace(**{"beams.k1": 0.5})``."""
+        """A validated copy with changes: a field by name (``strategy="push"``), a section by a
+        mapping of some of its fields or by a section object (``beams={"k1": 0.5}``,
+        ``beams=BeamsConfig(k1=0.5)``), or a dotted path (``**{"beams.k1": 0.5}``)."""
         data = self.to_dict()
         for path, value in changes.items():
-            node = data
-            *parents, leaf = path.split(".")
-            for p in parents:
-                node = node[p]
-            if leaf not in node:
-                raise ConfigError(path, f"unknown field; valid: {sorted(node)}")
-            node[leaf] = value
+            _set(data, path, value)
         return RunConfig.from_dict(data)
+
+
+def _set(data: dict[str, Any], path: str, value: Any) -> None:
+    """Set ``path`` (dotted) in the config's JSON shape; a mapping merges into a section."""
+    node = data
+    *parents, leaf = path.split(".")
+    for p in parents:
+        if not isinstance(node.get(p), dict):
+            raise ConfigError(path, f"unknown section {p!r}; valid: {sorted(node)}")
+        node = node[p]
+    if leaf not in node:
+        raise ConfigError(path, f"unknown field; valid: {sorted(node)}")
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        value = dataclasses.asdict(value)
+    if isinstance(node[leaf], dict) and isinstance(value, dict):
+        for name, v in value.items():
+            _set(data, f"{path}.{name}", v)
+    else:
+        node[leaf] = value
 
 
 class ConfigError(ValueError):
@@ -260,7 +275,9 @@ def config_fields(cls: type = RunConfig, prefix: str = "") -> list[ConfigField]:
 
 def _build(cls: type, data: Any, prefix: str) -> Any:
     if not isinstance(data, dict):
-        raise ConfigError(prefix or "config", f"expected an object, got {type(data).__name__}")
+        raise ConfigError(
+            prefix.rstrip(".") or "config", f"expected an object, got {type(data).__name__}"
+        )
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(data) - set(fields))
     if unknown:

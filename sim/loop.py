@@ -59,6 +59,11 @@ SETTLE_S = 3.0  # s a coasting run leaves pushed-over beams to come back upright
 MAX_REALTIME_LAG = 0.5  # s a realtime run may fall behind the wall clock before it re-anchors
 
 
+def traversal_fraction(x: float) -> float:
+    """How far body position ``x`` is along the run, from START_X (0) to TRAVERSED_X (1)."""
+    return min(1.0, max(0.0, (x - START_X) / (TRAVERSED_X - START_X)))
+
+
 class _Recorder:
     """Preallocated series at ``record_hz``."""
 
@@ -335,7 +340,7 @@ class Loop:
                 if hooks.cancelled is not None and hooks.cancelled():
                     raise RunCancelled(f"cancelled at t = {t:.2f} s")
                 if hooks.progress is not None:
-                    hooks.progress(t)
+                    hooks.progress(t, traversal_fraction(float(d.qpos[X])))
                 if realtime:
                     lag = t - (time.perf_counter() - wall0)
                     if lag > 0:

@@ -2,11 +2,17 @@
 
 from __future__ import annotations
 
+import gzip
+import json
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import pandas
 
 SCHEMA_VERSION = 1
 OUTCOMES = ("traversed", "stuck", "failed")
@@ -42,6 +48,45 @@ SERIES_VECTORS = (
     "contact2_point_m",
     "contact2_force_n",
 )
+AXES = ("x", "y", "z")
+# The unit each series name ends in (longest suffix first), for exports that name units apart.
+UNIT_SUFFIXES = (
+    ("_rad_s", "rad/s"),
+    ("_m_s", "m/s"),
+    ("_rad", "rad"),
+    ("_nm", "N m"),
+    ("_mj", "mJ"),
+    ("_s", "s"),
+    ("_m", "m"),
+    ("_n", "N"),
+    ("_w", "W"),
+)
+
+
+def series_unit(name: str) -> str:
+    """The unit a series name ends in: ``"pitch_rate_rad_s"`` -> ``"rad/s"``."""
+    for suffix, unit in UNIT_SUFFIXES:
+        if name.endswith(suffix):
+            return unit
+    raise ValueError(f"series name {name!r} ends in no known unit")
+
+
+def vector_column(name: str, axis: str) -> str:
+    """The flat column of one axis of a vector series, the axis before the unit:
+    ``("force_total_n", "x")`` -> ``"force_total_x_n"``."""
+    stem, unit = name.rsplit("_", 1)
+    return f"{stem}_{axis}_{unit}"
+
+
+def flat_series(series: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Series as columns of equal length (N,): scalars as they are, each (N, 3) vector as three
+    columns (:func:`vector_column`), in the order of SERIES_SCALARS then SERIES_VECTORS."""
+    out = {name: series[name] for name in SERIES_SCALARS if name in series}
+    for name in SERIES_VECTORS:
+        if name in series:
+            for i, axis in enumerate(AXES):
+                out[vector_column(name, axis)] = series[name][:, i]
+    return out
 
 
 @dataclass(frozen=True)
@@ -85,6 +130,8 @@ class RunResult:
     mode: str | None = None
     plan: dict[str, Any] | None = None
     extras: dict[str, Any] = field(default_factory=dict)  # strategy-specific figures
+    run_id: str | None = None  # set by the service: the job it was run for
+    created_at: str | None = None  # ISO 8601 UTC, when the service accepted the run
 
     def summary(self) -> dict[str, Any]:
         """Scalar figures for listings and filters."""
@@ -112,6 +159,8 @@ class RunResult:
     def to_json(self) -> dict[str, Any]:
         return {
             "schema_version": SCHEMA_VERSION,
+            "run_id": self.run_id,
+            "created_at": self.created_at,
             "config": self.config,
             "versions": self.versions,
             "outcome": self.outcome,
@@ -126,6 +175,69 @@ class RunResult:
             "series": {name: _jsonable(arr) for name, arr in self.series.items()},
             "wall_s": self.wall_s,
         }
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> RunResult:
+        """The inverse of :meth:`to_json` (JSON nulls in the series back to NaN); reads every
+        schema version up to SCHEMA_VERSION (a missing run_id or created_at is None)."""
+        version = data.get("schema_version")
+        if not isinstance(version, int) or not 1 <= version <= SCHEMA_VERSION:
+            raise ValueError(
+                f"not a beamsense result of schema 1..{SCHEMA_VERSION}: "
+                f"schema_version = {version!r}"
+            )
+        energy = data["energy"]
+        by_actuator = energy["by_actuator_mj"]
+        summary = data.get("summary") or {}
+        return cls(
+            config=data["config"],
+            versions=data.get("versions") or {},
+            outcome=data["outcome"],
+            reason=data["reason"],
+            energy=Energy(
+                x_mj=by_actuator["x"],
+                roll_mj=by_actuator["roll"],
+                pitch_mj=by_actuator["pitch"],
+                by_phase_mj=energy.get("by_phase_mj"),
+            ),
+            series={k: np.array(v, dtype=float) for k, v in data["series"].items()},
+            wall_s=data["wall_s"],
+            sim_time_s=summary.get("sim_time_s", float("nan")),
+            first_contact_s=summary.get("first_contact_s"),
+            estimate=data.get("estimate"),
+            classification=data.get("classification"),
+            mode=data.get("mode"),
+            plan=data.get("plan"),
+            extras=data.get("extras") or {},
+            run_id=data.get("run_id"),
+            created_at=data.get("created_at"),
+        )
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The series as flat (N,) columns (:func:`flat_series`): what CSV and ``to_dataframe``
+        hold."""
+        return flat_series(self.series)
+
+    def to_dataframe(self) -> pandas.DataFrame:
+        """The series as a pandas DataFrame, one row per sample and one column per
+        :meth:`columns` entry (units in the names). Needs pandas (``pip install
+        'beamsense[pandas]'``)."""
+        try:
+            import pandas as pd
+        except ImportError as e:
+            raise ImportError(
+                "RunResult.to_dataframe needs pandas: pip install 'beamsense[pandas]'"
+            ) from e
+        return pd.DataFrame(self.columns())
+
+
+def load_result(path: str | Path) -> RunResult:
+    """A result file as the API serves it or ``beamsense run --json`` writes it (``.json``, or
+    gzip-compressed ``.json.gz``) -> :class:`RunResult`."""
+    raw = Path(path).read_bytes()
+    if raw[:2] == b"\x1f\x8b":  # gzip's magic number
+        raw = gzip.decompress(raw)
+    return RunResult.from_json(json.loads(raw))
 
 
 def _jsonable(arr: np.ndarray) -> list:

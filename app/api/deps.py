@@ -7,6 +7,7 @@ from collections.abc import Iterator
 from typing import Annotated
 
 from fastapi import Depends, Header, HTTPException, Request
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 
 from app.executors.base import Executor
@@ -60,16 +61,23 @@ IdempotencyKeyDep = Annotated[
 ]
 
 
+# An HTTP bearer scheme in the OpenAPI document (the docs page's Authorize button); the check
+# itself is require_writer's, so a server without a token takes writes without one.
+bearer = HTTPBearer(
+    auto_error=False,
+    description="BEAMSENSE_API_TOKEN, when the server has one: writes need it",
+)
+
+
 def require_writer(
-    settings: SettingsDep, authorization: Annotated[str | None, Header()] = None
+    settings: SettingsDep,
+    credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)] = None,
 ) -> None:
     """With BEAMSENSE_API_TOKEN set, writes need ``Authorization: Bearer <token>``."""
     if settings.api_token is None:
         return
-    scheme, _, token = (authorization or "").partition(" ")
-    if scheme.lower() != "bearer" or not hmac.compare_digest(
-        token.strip().encode(), settings.api_token.encode()
-    ):
+    token = "" if credentials is None else credentials.credentials
+    if not hmac.compare_digest(token.strip().encode(), settings.api_token.encode()):
         raise HTTPException(
             401,
             "this server needs 'Authorization: Bearer <token>' for writes",

@@ -25,7 +25,7 @@ def run_public(job: Job, *, attempts: list[Attempt] | None = None) -> RunPublic:
         progress=Progress(
             sim_time_s=job.progress_s,
             time_limit_s=limit,
-            fraction=max(0.0, min(1.0, job.progress_s / limit)),
+            fraction=1.0 if job.status.terminal else max(0.0, min(1.0, job.progress_fraction)),
         ),
         error=job.error,
         summary=runs_repo.summary(job),

@@ -140,8 +140,7 @@ class DaskExecutor:
             frames = self._open_frames(job)
             future = self.client.submit(
                 run_on_dask,
-                job.config,
-                job.token,
+                job,
                 frames is not None,
                 key=f"beamsense-{job.token}",
                 pure=False,
@@ -215,13 +214,15 @@ class DaskExecutor:
                 item.frames.close()
             item.frames = None
 
-    def _progress(self, token: str) -> float | None:
+    def _progress(self, token: str) -> tuple[float | None, float | None]:
+        """(simulated time, fraction along the traversal) the task last published."""
         from distributed import Variable
 
         try:
-            return float(Variable(progress_variable_name(token), client=self.client).get(timeout=0))
+            t, fraction = Variable(progress_variable_name(token), client=self.client).get(timeout=0)
+            return float(t), float(fraction)
         except Exception:  # not published yet
-            return None
+            return None, None
 
     def _beat(self) -> None:
         from distributed import Event
@@ -229,8 +230,13 @@ class DaskExecutor:
         progress = {token: self._progress(token) for token in self._inflight}
         with self.db.transaction() as session:
             for token, item in self._inflight.items():
+                t, fraction = progress[token]
                 if not heartbeat(
-                    session, item.claim, lease_s=self.settings.lease_s, progress_s=progress[token]
+                    session,
+                    item.claim,
+                    lease_s=self.settings.lease_s,
+                    progress_s=t,
+                    progress_fraction=fraction,
                 ):
                     self._abandon(item)
                     continue

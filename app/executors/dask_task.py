@@ -13,7 +13,7 @@ import time
 from typing import Any
 
 from app.executors.execution import Throttled, run_attempt
-from app.jobqueue import Completion
+from app.jobqueue import Claim, Completion
 from sim.hooks import RunHooks
 
 
@@ -57,31 +57,30 @@ class _FramePublisher:
 
 
 class _ProgressPublisher:
-    """hooks.progress for a Dask task: the simulated time, published at most once a second."""
+    """hooks.progress for a Dask task: ``[t, fraction]``, published at most once a second."""
 
     def __init__(self, variable: Any, interval_s: float = 1.0):
         self.variable = variable
         self.interval_s = interval_s
         self._next = 0.0
 
-    def __call__(self, t: float) -> None:
+    def __call__(self, t: float, fraction: float) -> None:
         now = time.monotonic()
         if now >= self._next:
             self._next = now + self.interval_s
             with contextlib.suppress(Exception):  # progress is best effort
-                self.variable.set(float(t))
+                self.variable.set([float(t), float(fraction)])
 
 
-def run_on_dask(
-    config: dict[str, Any], token: str, stream_frames: bool = False
-) -> Completion | None:
-    """One attempt (:func:`~app.executors.execution.run_attempt`, as a local worker makes it)
-    with hooks that talk through the scheduler; None if the run was cancelled.
+def run_on_dask(claim: Claim, stream_frames: bool = False) -> Completion | None:
+    """One attempt at ``claim`` (:func:`~app.executors.execution.run_attempt`, as a local
+    worker makes it) with hooks that talk through the scheduler; None if it was cancelled.
 
     ``stream_frames``: the dispatcher holds the run's frame queue open and drains it (it has a
     viewer to feed)."""
     from distributed import Event, Queue, Variable
 
+    config, token = claim.config, claim.token
     event = Event(cancel_event_name(token))
     frames = None
     if stream_frames and config.get("pace") == "realtime":
@@ -93,7 +92,7 @@ def run_on_dask(
         frame=frames,
     )
     try:
-        return run_attempt(config, hooks, name=f"attempt {token}")
+        return run_attempt(config, hooks, run_id=claim.job_id, created_at=claim.created_at)
     finally:
         if frames is not None:
             frames.flush()

@@ -18,6 +18,7 @@ from typing import Any
 
 from app.jobqueue import Completion
 from app.models import AttemptOutcome, JobStatus
+from app.schemas.common import iso
 from sim.config import RunConfig
 from sim.hooks import RunCancelled, RunHooks
 from sim.result import RunResult
@@ -25,8 +26,11 @@ from sim.result import RunResult
 log = logging.getLogger("beamsense.execution")
 
 
-def run_attempt(config: dict[str, Any], hooks: RunHooks, *, name: str) -> Completion | None:
-    """Simulate ``config`` (a stored job config) with ``hooks``; ``name`` labels the log.
+def run_attempt(
+    config: dict[str, Any], hooks: RunHooks, *, run_id: str, created_at: float | None = None
+) -> Completion | None:
+    """Simulate ``config`` (a stored job config) with ``hooks`` for job ``run_id`` (accepted at
+    Unix time ``created_at``), which the result records.
 
     Returns what the job records: succeeded, or failed with the reason when the run diverged or
     raised (deterministic, so not retried). Returns None when ``hooks.cancelled`` stopped the run:
@@ -36,11 +40,18 @@ def run_attempt(config: dict[str, Any], hooks: RunHooks, *, name: str) -> Comple
     from sim.run import simulate
 
     try:
-        return completion_for(simulate(RunConfig.from_dict(config), hooks=hooks))
+        result = simulate(RunConfig.from_dict(config), hooks=hooks)
     except RunCancelled:
         return None
     except Exception as exc:  # a broken simulation fails its job, never the worker
-        log.exception("run %s raised", name)
+        log.exception("run %s raised", run_id)
+        return completion_for_error(exc)
+    result.run_id = run_id
+    result.created_at = None if created_at is None else iso(created_at).isoformat()
+    try:
+        return completion_for(result)
+    except Exception as exc:  # an unserialisable result fails its job, never the worker
+        log.exception("run %s: recording its result raised", run_id)
         return completion_for_error(exc)
 
 

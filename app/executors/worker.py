@@ -53,6 +53,7 @@ class Heartbeat(threading.Thread):
         super().__init__(name=f"heartbeat-{job.job_id[:8]}", daemon=True)
         self.db, self.job, self.lease_s, self.interval_s = db, job, lease_s, interval_s
         self.progress_s = 0.0
+        self.progress_fraction = 0.0
         self.lost = threading.Event()
         self._done = threading.Event()
 
@@ -61,7 +62,11 @@ class Heartbeat(threading.Thread):
             try:
                 with self.db.transaction() as session:
                     ok = heartbeat(
-                        session, self.job, lease_s=self.lease_s, progress_s=self.progress_s
+                        session,
+                        self.job,
+                        lease_s=self.lease_s,
+                        progress_s=self.progress_s,
+                        progress_fraction=self.progress_fraction,
                     )
             except Exception:  # a busy database: the lease outlives a few missed beats
                 log.exception("heartbeat failed for job %s", self.job.job_id)
@@ -125,8 +130,8 @@ class Worker:
             with self.db.read() as session:
                 return should_stop(session, job)
 
-        def progress(t: float) -> None:
-            beat.progress_s = t
+        def progress(t: float, fraction: float) -> None:
+            beat.progress_s, beat.progress_fraction = t, fraction
 
         hooks = RunHooks(
             progress=progress,
@@ -134,7 +139,7 @@ class Worker:
             frame=self.frame_sender(job) if job.config.get("pace") == "realtime" else None,
         )
         try:
-            outcome = run_attempt(job.config, hooks, name=f"job {job.job_id}")
+            outcome = run_attempt(job.config, hooks, run_id=job.job_id, created_at=job.created_at)
         finally:
             beat.stop()
         self.record(job, outcome)

@@ -64,12 +64,29 @@ def run_ids(session: Session, sweep_id: str) -> list[str]:
 
 
 def counts(session: Session, sweep_id: str) -> dict[JobStatus, int]:
+    return counts_of(session, [sweep_id])[sweep_id]
+
+
+def counts_of(session: Session, sweep_ids: list[str]) -> dict[str, dict[JobStatus, int]]:
+    """Runs by status for each of ``sweep_ids``, in one query."""
     rows = session.execute(
-        select(Job.status, func.count()).where(Job.sweep_id == sweep_id).group_by(Job.status)
+        select(Job.sweep_id, Job.status, func.count())
+        .where(Job.sweep_id.in_(sweep_ids))
+        .group_by(Job.sweep_id, Job.status)
     ).all()
-    out = dict.fromkeys(JobStatus, 0)
-    out.update({JobStatus(s): n for s, n in rows})
+    out = {sid: dict.fromkeys(JobStatus, 0) for sid in sweep_ids}
+    for sid, status, n in rows:
+        out[str(sid)][JobStatus(status)] = n
     return out
+
+
+def page(session: Session, *, limit: int, offset: int) -> tuple[list[Sweep], int]:
+    """Sweeps, newest first, and how many there are."""
+    count = session.scalar(select(func.count()).select_from(Sweep)) or 0
+    rows = session.scalars(
+        select(Sweep).order_by(Sweep.created_at.desc(), Sweep.id).limit(limit).offset(offset)
+    ).all()
+    return list(rows), count
 
 
 def columns(sweep: Sweep) -> list[str]:

@@ -17,6 +17,13 @@ class ErrorBody(BaseModel):
     detail: list[ErrorItem]
 
 
+class PageLinks(BaseModel):
+    """A listing's neighbouring pages, as paths on this server (null at either end)."""
+
+    next: str | None
+    prev: str | None
+
+
 @overload
 def iso(ts: float) -> datetime: ...
 @overload

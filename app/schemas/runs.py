@@ -8,6 +8,7 @@ from typing import Any
 from pydantic import BaseModel, Field
 
 from app.models import AttemptOutcome, JobStatus
+from app.schemas.common import PageLinks
 from app.schemas.run_config import RunConfigIn
 
 RunCreate = RunConfigIn  # POST /api/runs takes the run config itself
@@ -18,6 +19,9 @@ class Links(BaseModel):
     result: str
     cancel: str
     viewer: str
+    csv: str = Field(description="the time series as CSV")
+    npz: str = Field(description="the time series as NumPy .npz")
+    mjcf: str = Field(description="the MuJoCo model and trajectory, a zip")
 
 
 class RunAccepted(BaseModel):
@@ -29,7 +33,11 @@ class RunAccepted(BaseModel):
 class Progress(BaseModel):
     sim_time_s: float = Field(description="simulated time reached")
     time_limit_s: float
-    fraction: float = Field(ge=0, le=1)
+    fraction: float = Field(
+        ge=0,
+        le=1,
+        description="how far the body is from its start (0) to past the beams (1); 1 once ended",
+    )
 
 
 class AttemptPublic(BaseModel):
@@ -60,11 +68,6 @@ class RunPublic(BaseModel):
     links: Links
     config: dict[str, Any] | None = None  # only on GET /api/runs/{id}
     attempt_history: list[AttemptPublic] | None = None  # only on GET /api/runs/{id}
-
-
-class PageLinks(BaseModel):
-    next: str | None
-    prev: str | None
 
 
 class RunsPublic(BaseModel):

@@ -17,6 +17,7 @@ from pydantic import (
 )
 
 from app.models import JobStatus
+from app.schemas.common import PageLinks
 from app.schemas.run_config import RunConfigIn
 
 HARD_MAX_RUNS = 100_000  # schema-level ceiling; Settings.max_sweep_runs is the working cap
@@ -102,3 +103,24 @@ class SweepPublic(BaseModel):
     columns: list[str]
     table: list[dict[str, Any]] = Field(description="one row per run, in sweep order")
     links: SweepLinks
+
+
+class SweepSummary(BaseModel):
+    """A sweep in the listing: what it is and how far it has got, without its table."""
+
+    id: str
+    name: str | None
+    kind: str
+    created_at: datetime
+    n_runs: int
+    varied: list[str]
+    progress: SweepProgress
+    links: SweepLinks
+
+
+class SweepsPublic(BaseModel):
+    data: list[SweepSummary]
+    count: int = Field(description="sweeps over all pages")
+    limit: int
+    offset: int
+    links: PageLinks

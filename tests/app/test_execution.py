@@ -14,29 +14,39 @@ SHORT = RunConfig(strategy="push", time_limit_s=1.0).to_dict()
 
 
 def test_a_finished_run_succeeds_with_its_summary_and_result() -> None:
-    seen: list[float] = []
-    completion = run_attempt(SHORT, RunHooks(progress=seen.append), name="t")
+    seen: list[tuple[float, float]] = []
+    completion = run_attempt(
+        SHORT,
+        RunHooks(progress=lambda t, fraction: seen.append((t, fraction))),
+        run_id="t",
+        created_at=0.0,
+    )
     assert completion is not None
     assert (completion.status, completion.outcome) == (
         JobStatus.succeeded,
         AttemptOutcome.succeeded,
     )
-    assert completion.error is None and seen and seen[-1] > 0.9
+    assert completion.error is None and seen and seen[-1][0] > 0.9
+    fractions = [f for _, f in seen]
+    # a 1 s push run moves the body forward from its start, never past the beams
+    assert fractions[0] == 0.0 and 0.0 < fractions[-1] < 1.0
+    assert fractions == sorted(fractions)
     assert completion.result_gzip is not None
     raw = gzip.decompress(completion.result_gzip)
     assert len(raw) == completion.result_size
     result = json.loads(raw)
     assert result["config"] == SHORT
+    assert (result["run_id"], result["created_at"]) == ("t", "1970-01-01T00:00:00+00:00")
     assert completion.summary is not None
     assert completion.summary["sim_time_s"] == result["summary"]["sim_time_s"]
 
 
 def test_a_cancelled_run_records_nothing_itself() -> None:
-    assert run_attempt(SHORT, RunHooks(cancelled=lambda: True), name="t") is None
+    assert run_attempt(SHORT, RunHooks(cancelled=lambda: True), run_id="t") is None
 
 
 def test_a_run_that_raises_fails_its_job_with_the_error() -> None:
-    completion = run_attempt({**SHORT, "strategy": "fly"}, RunHooks(), name="t")
+    completion = run_attempt({**SHORT, "strategy": "fly"}, RunHooks(), run_id="t")
     assert completion is not None
     assert (completion.status, completion.outcome) == (JobStatus.failed, AttemptOutcome.failed)
     assert completion.error is not None and completion.error.startswith("ConfigError: ")

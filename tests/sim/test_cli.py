@@ -106,3 +106,40 @@ def test_flags_are_unique_and_cover_every_field():
     flags = [f.flag for f in config_fields()]
     assert len(flags) == len(set(flags))
     assert [f.path for f in config_fields()] == list(_leaves(RunConfig().to_dict()))
+
+
+def test_version_names_the_package_and_the_source() -> None:
+    proc = _run("--version")
+    assert proc.returncode == 0 and proc.stdout.startswith("beamsense ")
+    assert "git:" in proc.stdout or "beamsense" in proc.stdout.split("(")[1]
+
+
+def test_json_to_stdout_and_the_exports(tmp_path) -> None:
+    csv_path, npz_path, mjcf_path = tmp_path / "s.csv", tmp_path / "s.npz", tmp_path / "m.zip"
+    proc = _run(
+        "run", "--strategy", "push", "--time-limit", "1", "--json", "-",
+        "--csv", str(csv_path), "--npz", str(npz_path), "--mjcf", str(mjcf_path),
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(proc.stdout)  # stdout is the result alone; the summary went to stderr
+    assert data["outcome"] == "stuck" and "outcome       stuck" in proc.stderr
+    n = len(data["series"]["t_s"])
+    assert len(csv_path.read_text().splitlines()) == n + 1
+    assert npz_path.stat().st_size > 0 and mjcf_path.stat().st_size > 0
+
+
+def test_help_gives_each_fields_default() -> None:
+    help_text = " ".join(
+        build_parser()._subparsers._group_actions[0].choices["run"].format_help().split()
+    )
+    for f in config_fields():
+        if not isinstance(f.default, bool):
+            shown = f"{f.default:g}" if isinstance(f.default, float) else str(f.default)
+            assert f"default {shown}" in help_text, f.path
+
+
+def test_an_unknown_study_is_one_line_and_exit_2() -> None:
+    proc = _run("reproduce", "tabel4")
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr.strip().splitlines() == [proc.stderr.strip()]
+    assert "unknown study 'tabel4'" in proc.stderr and "table4" in proc.stderr

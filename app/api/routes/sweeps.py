@@ -7,7 +7,7 @@ import io
 import json
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, HTTPException, Query, Response
+from fastapi import APIRouter, HTTPException, Query, Request, Response
 
 from app.api.deps import (
     ExecutorDep,
@@ -17,13 +17,20 @@ from app.api.deps import (
     WriterDep,
     WriteSessionDep,
 )
-from app.api.links import sweep_links
-from app.models import TERMINAL
+from app.api.links import page_links, sweep_links
+from app.models import TERMINAL, JobStatus
 from app.repository import idempotency
 from app.repository import sweeps as sweeps_repo
 from app.schemas.common import ERROR_RESPONSES, iso
 from app.schemas.run_config import InvalidField
-from app.schemas.sweeps import SweepAccepted, SweepCreate, SweepProgress, SweepPublic
+from app.schemas.sweeps import (
+    SweepAccepted,
+    SweepCreate,
+    SweepProgress,
+    SweepPublic,
+    SweepsPublic,
+    SweepSummary,
+)
 from app.sweep_plot import NUMERIC_Y, default_x, render_png
 from app.sweep_spec import expand
 
@@ -73,6 +80,44 @@ def submit_sweep(
     )
 
 
+@router.get("")
+def list_sweeps(
+    session: SessionDep,
+    request: Request,
+    limit: Annotated[int, Query(ge=1, le=500)] = 50,
+    offset: Annotated[int, Query(ge=0, le=10_000_000)] = 0,
+) -> SweepsPublic:
+    """Sweeps, newest first, each with its progress (its table is at ``links.self``)."""
+    sweeps, count = sweeps_repo.page(session, limit=limit, offset=offset)
+    counts = sweeps_repo.counts_of(session, [s.id for s in sweeps])
+    return SweepsPublic(
+        data=[
+            SweepSummary(
+                id=s.id,
+                name=s.name,
+                kind=s.kind,
+                created_at=iso(s.created_at),
+                n_runs=s.n_runs,
+                varied=json.loads(s.varied_json),
+                progress=_progress(counts[s.id], s.n_runs),
+                links=sweep_links(s.id),
+            )
+            for s in sweeps
+        ],
+        count=count,
+        limit=limit,
+        offset=offset,
+        links=page_links(request, count=count, limit=limit, offset=offset),
+    )
+
+
+def _progress(counts: dict[JobStatus, int], n_runs: int) -> SweepProgress:
+    done = sum(n for s, n in counts.items() if s in TERMINAL)
+    return SweepProgress(
+        done=done, total=n_runs, fraction=done / n_runs if n_runs else 1.0, counts=counts
+    )
+
+
 @router.get(
     "/{sweep_id}",
     response_model=SweepPublic,
@@ -95,8 +140,6 @@ def get_sweep(
                 "Content-Disposition": f'attachment; filename="beamsense-sweep-{sweep_id}.csv"'
             },
         )
-    counts = sweeps_repo.counts(session, sweep_id)
-    done = sum(n for s, n in counts.items() if s in TERMINAL)
     return SweepPublic(
         id=sweep.id,
         name=sweep.name,
@@ -104,12 +147,7 @@ def get_sweep(
         created_at=iso(sweep.created_at),
         n_runs=sweep.n_runs,
         varied=json.loads(sweep.varied_json),
-        progress=SweepProgress(
-            done=done,
-            total=sweep.n_runs,
-            fraction=done / sweep.n_runs if sweep.n_runs else 1.0,
-            counts=counts,
-        ),
+        progress=_progress(sweeps_repo.counts(session, sweep_id), sweep.n_runs),
         columns=columns,
         table=table,
         links=sweep_links(sweep_id),

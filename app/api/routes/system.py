@@ -11,7 +11,7 @@ from sqlalchemy import text
 from app.api.deps import ServicesDep, SessionDep
 from app.jobqueue import count_by_status
 from sim.result import SCHEMA_VERSION
-from sim.versions import package_version
+from sim.versions import package_version, source_revision
 
 router = APIRouter(tags=["system"])
 
@@ -21,6 +21,7 @@ def software_versions() -> dict[str, Any]:
     """Looked up once: installed versions do not change while the process runs."""
     return {
         "beamsense": package_version("beamsense"),
+        "source": source_revision(),
         "api": "1",
         "result_schema_version": SCHEMA_VERSION,
         "mujoco": package_version("mujoco"),
