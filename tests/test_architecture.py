@@ -1,4 +1,5 @@
-"""The architecture of docs/architecture.md, checked on the source: ``app -> sim -> planner``,
+"""The architecture of docs/architecture.md, checked on the source: ``app -> sim -> planner``
+(with ``beamsense``, the facade for Python users, beside app: it reads sim, never the service),
 planner free of MuJoCo and of I/O outside ``planner.cache``, and no import cycles between modules.
 
 Imports are read with ``ast`` from every module of the three packages, including imports inside
@@ -12,7 +13,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("app", "sim", "planner")
+PACKAGES = ("beamsense", "app", "sim", "planner")
 
 
 def _module_name(path: Path) -> str:
@@ -71,7 +72,9 @@ def test_layers_point_one_way():
             top = target.split(".")[0]
             if layer == "planner" and top in ("sim", "app", "mujoco"):
                 bad.append(f"{name} imports {target}")
-            if layer == "sim" and top == "app":
+            if layer in ("sim", "beamsense") and top == "app":
+                bad.append(f"{name} imports {target}")
+            if layer in ("sim", "app", "planner") and top == "beamsense":
                 bad.append(f"{name} imports {target}")
     assert bad == []
 

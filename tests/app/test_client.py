@@ -7,13 +7,15 @@ from __future__ import annotations
 import csv
 import io
 import json
+import subprocess
+import sys
 import zipfile
 
 import httpx
 import mujoco
 import numpy as np
 import pytest
-from live_server import ServerProcess, free_port
+from live_server import REPO, ServerProcess, free_port
 
 from app.schemas.results import ResultFile
 from beamsense import ApiError, Client, ConfigError, RunConfig, RunResult
@@ -180,3 +182,21 @@ def test_the_token_is_sent_as_a_bearer(tmp_path) -> None:
             assert trusted.cancel(run_id).status == "cancelled"
     finally:
         server.stop()
+
+
+def test_the_docs_example_runs_and_plots(server, tmp_path) -> None:
+    """docs/examples/notebook.py as a user runs it, against this module's server."""
+    example = REPO / "docs" / "examples" / "notebook.py"
+    proc = subprocess.run(
+        [sys.executable, str(example), "--out", str(tmp_path), "--server", server.url],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    png = tmp_path / "energy.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    assert "served push: " in proc.stdout
+    assert (tmp_path / "served.npz").stat().st_size > 0
+    assert zipfile.is_zipfile(tmp_path / "served-mjcf.zip")
