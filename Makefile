@@ -4,7 +4,12 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: install serve test lint format bench reproduce clean
+# The newest supported Python (pyproject's requires-python) for `make test-newest`.
+NEWEST_PYTHON ?= $(firstword $(lastword $(sort $(wildcard $(HOME)/.pyenv/versions/3.13*/bin/python))) $(shell command -v python3.13))
+NEWEST_VENV := .venv-newest
+NEWEST_TESTS := tests/planner tests/test_architecture.py tests/sim/test_export.py
+
+.PHONY: install serve test test-newest lint format bench reproduce clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -13,6 +18,18 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 install: $(STAMP)
+
+$(NEWEST_VENV)/.installed-stamp: pyproject.toml
+	@test -n "$(NEWEST_PYTHON)" || { echo "no Python 3.13 found (set NEWEST_PYTHON)"; exit 1; }
+	test -x $(NEWEST_VENV)/bin/python || $(NEWEST_PYTHON) -m venv $(NEWEST_VENV)
+	$(NEWEST_VENV)/bin/python -m pip install -q --upgrade pip
+	$(NEWEST_VENV)/bin/python -m pip install -q -e '.[dev]'
+	touch $@
+
+# The models, the layering and the result's formats on the newest Python (`make test`: the oldest).
+test-newest: $(NEWEST_VENV)/.installed-stamp
+	$(NEWEST_VENV)/bin/python --version
+	$(NEWEST_VENV)/bin/python -m pytest -p no:cacheprovider $(NEWEST_TESTS)
 
 serve: install
 	$(PY) -m app.serve
@@ -37,4 +54,4 @@ reproduce: install
 	$(PY) -m sim.reproduce.publish reports/latest  # docs/results.md and docs/results/*.png
 
 clean:
-	rm -rf $(VENV) var .pytest_cache
+	rm -rf $(VENV) $(NEWEST_VENV) var .pytest_cache

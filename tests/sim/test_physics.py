@@ -229,7 +229,7 @@ def test_a_realtime_run_that_stalls_goes_on_at_real_time():
 
     stalled = []
 
-    def progress(t: float) -> None:
+    def progress(t: float, fraction: float) -> None:
         if t >= 0.5 and not stalled:
             stalled.append(t)
             time.sleep(1.0)
