@@ -322,6 +322,8 @@ def release(session: Session, claim: Claim, *, now: float | None = None) -> bool
             lease_token=None,
             lease_expires_at=None,
             attempts=JOBS.c.attempts - 1,
+            progress_s=0.0,
+            progress_fraction=0.0,
         )
     )
     released = res.rowcount == 1

@@ -52,7 +52,9 @@ class LiveService:
     """The service in a subprocess, configured only by its ``BEAMSENSE_*`` environment.
 
     ``settings`` are further Settings fields (``lease_s=2`` sets ``BEAMSENSE_LEASE_S=2``). The
-    viewer runs on ``viewer_port`` when one is given, and is disabled otherwise.
+    viewer runs on ``viewer_port`` when one is given, and is disabled otherwise. With
+    ``new_session`` the service leads its own process group (and session), so a test can signal
+    the whole group as systemd or Kubernetes do.
     """
 
     def __init__(
@@ -63,8 +65,10 @@ class LiveService:
         log_path: Path,
         workers: int = 2,
         viewer_port: int | None = None,
+        new_session: bool = False,
         **settings: Any,
     ) -> None:
+        self.new_session = new_session
         self.database_url = database_url
         self.port = port
         self.url = f"http://127.0.0.1:{port}"
@@ -90,7 +94,12 @@ class LiveService:
         env.update(self.env)
         with self.log_path.open("ab") as log:
             self.proc = subprocess.Popen(
-                [sys.executable, "-m", "app.serve"], cwd=REPO, env=env, stdout=log, stderr=log
+                [sys.executable, "-m", "app.serve"],
+                cwd=REPO,
+                env=env,
+                stdout=log,
+                stderr=log,
+                start_new_session=self.new_session,
             )
         try:
             wait_for(self._up, timeout_s, what=f"the service at {self.url}")

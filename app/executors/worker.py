@@ -88,9 +88,22 @@ class Worker:
         self.frames = frames
         self.name = f"{spec.name}:{os.getpid()}"
         self.db = Database.connect(spec.database_url, synchronous="NORMAL")
+        self.terminated = threading.Event()  # SIGTERM received
 
     def stopping(self) -> bool:
-        return self.stop_event.is_set() or os.getppid() != self.spec.parent_pid
+        return (
+            self.stop_event.is_set()
+            or self.terminated.is_set()
+            or os.getppid() != self.spec.parent_pid
+        )
+
+    def on_sigterm(self, signum: int, frame: object) -> None:
+        """The first SIGTERM stops the worker as the executor's stop does: its running job is
+        handed back at the run's next poll. A second one forces (the default action)."""
+        if self.terminated.is_set():
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            os.kill(os.getpid(), signal.SIGTERM)
+        self.terminated.set()
 
     def serve_forever(self) -> None:
         try:
@@ -191,4 +204,8 @@ def worker_main(spec: WorkerSpec, stop: Any, wake: Any, frames: Any) -> None:
     # (setting `stop`, so a running job is handed back), so a worker must not die mid-write here.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
-    Worker(spec, stop=stop, wake=wake, frames=frames).serve_forever()
+    worker = Worker(spec, stop=stop, wake=wake, frames=frames)
+    # SIGTERM to the group (systemd, Kubernetes, kill -TERM -PGID) reaches the workers too: each
+    # hands its job back and exits, as when the API process stops the pool.
+    signal.signal(signal.SIGTERM, worker.on_sigterm)
+    worker.serve_forever()
