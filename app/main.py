@@ -7,6 +7,7 @@ from contextlib import asynccontextmanager
 
 from anyio import to_thread
 from fastapi import FastAPI
+from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
 
 from app.api.router import api_router, site_router
@@ -14,6 +15,7 @@ from app.docs import install_offline_docs
 from app.errors import BodySizeLimit, install_error_handlers
 from app.lifecycle import start_services, stop_services
 from app.migrate import REPO_ROOT
+from app.request_guard import RequestGuard
 from app.settings import Settings
 from sim.versions import package_version
 
@@ -44,6 +46,18 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     install_error_handlers(app)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
+    if settings.cors_origins:
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.cors_origins,
+            allow_methods=["GET", "POST", "DELETE"],
+            allow_headers=["Authorization", "Content-Type", "Idempotency-Key", "If-None-Match"],
+            expose_headers=["ETag", "Location", "Idempotent-Replayed"],
+        )
+    # Outermost: a request from a foreign Host or Origin is refused before anything else runs.
+    app.add_middleware(
+        RequestGuard, allowed_hosts=settings.trusted_hosts, origins=settings.cors_origins
+    )
     app.include_router(api_router)
     app.include_router(site_router)
     install_offline_docs(app)

@@ -9,6 +9,8 @@ from typing import Literal
 from pydantic import AliasChoices, Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from app.request_guard import LOOPBACK_NAMES
+
 
 def _cores() -> int:
     try:
@@ -45,6 +47,9 @@ class Settings(BaseSettings):
     executor: Literal["local", "dask"] = "local"
     dask_scheduler: str | None = None
     api_token: str | None = None
+    # Names the API answers to besides the loopback names and `host` (docs/deployment.md#origins)
+    allowed_hosts: list[str] = Field(default_factory=list)
+    cors_origins: list[str] = Field(default_factory=list)  # browser origins allowed to write
 
     # Queue tuning: a lease must outlive several heartbeats, or a live worker loses its job.
     lease_s: float = Field(default=15.0, gt=0, le=3600)
@@ -91,6 +96,12 @@ class Settings(BaseSettings):
                 f"lease_s ({self.lease_s}) must be at least twice heartbeat_s ({self.heartbeat_s})"
             )
         return self
+
+    @property
+    def trusted_hosts(self) -> list[str]:
+        """Every Host the API accepts: the loopback names, the bound host, allowed_hosts."""
+        bound = [] if self.host in ("0.0.0.0", "::") else [self.host]
+        return [*LOOPBACK_NAMES, *bound, *self.allowed_hosts]
 
     @property
     def api_url(self) -> str:

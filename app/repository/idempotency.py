@@ -16,6 +16,9 @@ from app.schemas.run_config import InvalidField
 
 
 def request_digest(body: Any) -> str:
+    """SHA-256 of ``body`` as canonical JSON. Callers pass the *normalised* request (every
+    default filled in), so equivalent bodies, one giving ``"seed": 0`` and one leaving it out,
+    match."""
     blob = json.dumps(body, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(blob.encode()).hexdigest()
 

@@ -112,6 +112,27 @@ BAD_REQUESTS = [
     ("GET", "/api/runs?limit=0", None, {}, 422, "limit", ">= 1"),
     ("GET", "/api/landscape?k1=9", None, {}, 422, "k1", "<= 5.0"),
     ("POST", "/api/runs/does-not-exist/cancel", None, {}, 404, None, "no run"),
+    # DNS rebinding arrives as a foreign Host; a cross-site page's write as a foreign Origin
+    ("POST", "/api/runs", SHORT, {"Host": "attacker.example"}, 400, "Host", "not a name of"),
+    ("GET", "/api/runs", None, {"Host": "attacker.example:8000"}, 400, "Host", "not a name of"),
+    (
+        "POST",
+        "/api/runs",
+        b'{"strategy": "push"}',
+        {"Origin": "http://attacker.example", "content-type": "text/plain"},
+        403,
+        "Origin",
+        "refused",
+    ),
+    (
+        "POST",
+        "/api/sweeps/does-not-exist/cancel",
+        None,
+        {"Origin": "http://127.0.0.1.attacker.example"},
+        403,
+        "Origin",
+        "refused",
+    ),
 ]
 
 
@@ -122,7 +143,8 @@ def test_bad_requests_are_4xx_and_change_nothing(server):
             if isinstance(body, bytes):
                 kw = {"content": body, "headers": {"content-type": "application/json", **headers}}
             else:
-                kw = {"json": body, "headers": headers} if body is not None else {}
+                kw = {"json": body} if body is not None else {}
+                kw["headers"] = headers
             r = client.request(method, path, **kw)
             assert r.status_code == status, (
                 path,
@@ -190,6 +212,17 @@ def test_idempotency_key(server):
         assert first.status_code == again.status_code == 202
         assert first.json()["id"] == again.json()["id"]
         assert again.headers.get("idempotent-replayed") == "true"
+        # the same request with defaults spelled out is the same request
+        spelled = {**SHORT, "seed": 0, "beams": {"k1": 0.2}, "control": {"kp": 0.1}}
+        same = client.post("/api/runs", json=spelled, headers=headers)
+        assert same.status_code == 202 and same.json()["id"] == first.json()["id"]
+        sweep_headers = {"Idempotency-Key": "same-sweep-1"}
+        sweep = client.post("/api/sweeps", json={"configs": [SHORT]}, headers=sweep_headers)
+        sweep_again = client.post(
+            "/api/sweeps", json={"configs": [{**SHORT, "seed": 0}]}, headers=sweep_headers
+        )
+        assert sweep.status_code == sweep_again.status_code == 202
+        assert sweep.json()["id"] == sweep_again.json()["id"]
         other = client.post("/api/runs", json={**SHORT, "seed": 5}, headers=headers)
         assert other.status_code == 422
         assert other.json()["detail"][0]["field"] == "Idempotency-Key"

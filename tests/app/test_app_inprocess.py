@@ -18,7 +18,13 @@ TOKEN = "t" * 24
 
 
 def _settings(db_url: str, **kw) -> Settings:
-    base = {"database_url": db_url, "workers": 0, "viewer_enabled": False, "port": free_port()}
+    base = {
+        "database_url": db_url,
+        "workers": 0,
+        "viewer_enabled": False,
+        "port": free_port(),
+        "allowed_hosts": ["testserver"],  # TestClient's Host
+    }
     return Settings(**(base | kw))
 
 
@@ -192,3 +198,38 @@ def test_viewer_gets_live_frames_and_stored_runs(db_url):
     assert listed[0]["id"] == run_id and listed[0]["status"] == "succeeded"
     assert {"strategy", "created_at", "energy_mj", "outcome"} <= set(listed[0])
     assert stored is not None and stored["config"]["pace"] == "realtime"
+
+
+def test_foreign_hosts_and_origins_are_refused_before_any_route(db_url) -> None:
+    settings = _settings(db_url, cors_origins=["http://lab.example:3000"])
+    with TestClient(create_app(settings)) as client:
+        rebound = client.get("/api/runs", headers={"Host": "attacker.example"})
+        assert rebound.status_code == 400 and rebound.json()["detail"][0]["field"] == "Host"
+        cross = client.post(
+            "/api/runs",
+            content=b'{"strategy": "push"}',
+            headers={"Origin": "http://attacker.example", "Content-Type": "text/plain"},
+        )
+        assert (
+            cross.status_code == 403 and "attacker.example" in cross.json()["detail"][0]["message"]
+        )
+        assert client.get("/api/runs").json()["count"] == 0  # nothing was created
+        own = client.post("/api/runs", json={}, headers={"Origin": "http://testserver"})
+        listed = client.post("/api/runs", json={}, headers={"Origin": "http://lab.example:3000"})
+        no_origin = client.post("/api/runs", json={})  # scripts send none
+        assert own.status_code == listed.status_code == no_origin.status_code == 202
+        preflight = client.options(
+            "/api/runs",
+            headers={
+                "Origin": "http://lab.example:3000",
+                "Access-Control-Request-Method": "POST",
+                "Access-Control-Request-Headers": "content-type",
+            },
+        )
+        assert preflight.headers["access-control-allow-origin"] == "http://lab.example:3000"
+        assert client.get("/api/runs").json()["count"] == 3
+    loopback_only = _settings(db_url, allowed_hosts=[])
+    with TestClient(create_app(loopback_only), base_url="http://127.0.0.1:8000") as client:
+        assert client.get("/api/version").status_code == 200
+        assert client.get("/api/version", headers={"Host": "testserver"}).status_code == 400
+        assert client.get("/api/version", headers={"Host": "[::1]:8000"}).status_code == 200

@@ -49,7 +49,7 @@ def submit_run(
 ) -> RunAccepted:
     """Queue one simulation. Every field is optional (the paper's defaults)."""
     config = to_run_config(body).to_dict()
-    digest = idempotency.request_digest(body.model_dump(mode="json", exclude_unset=True))
+    digest = idempotency.request_digest(config)
     with session.begin():
         run_id, replayed = idempotency.create_once(
             session,

@@ -48,8 +48,9 @@ def submit_sweep(
 ) -> SweepAccepted:
     """Queue every run of a sweep (at most BEAMSENSE_MAX_SWEEP_RUNS)."""
     spec = body.model_dump(mode="json", exclude_unset=True)
-    digest = idempotency.request_digest(spec)
     expanded = expand(body, max_runs=settings.max_sweep_runs)  # validate before taking the lock
+    # The normalised sweep: its name and every run's full config, in order.
+    digest = idempotency.request_digest({"name": body.name, "configs": expanded.configs})
 
     created: list[str] = []
 
