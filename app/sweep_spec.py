@@ -54,6 +54,20 @@ def _check_cap(field: str, n: int, max_runs: int) -> None:
         raise InvalidField(field, f"the sweep would have {n} runs; the limit is {max_runs}")
 
 
+def check_size(body: Any, *, max_runs: int) -> None:
+    """The sweep's run count from the raw JSON, before any validation: a body of 100,000
+    configs is refused in microseconds instead of being validated config by config first.
+    Anything malformed is left to the schema, which reports it."""
+    if not isinstance(body, dict):
+        return
+    configs, grid = body.get("configs"), body.get("grid")
+    if isinstance(configs, list):
+        _check_cap("configs", len(configs), max_runs)
+    if isinstance(grid, dict):
+        sizes = [len(v) for v in grid.values() if isinstance(v, list)]
+        _check_cap("grid", math.prod(sizes), max_runs)
+
+
 def expand(spec: SweepCreate, *, max_runs: int) -> Expanded:
     if spec.grid is not None:
         return _expand_grid(spec, max_runs)

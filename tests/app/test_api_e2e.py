@@ -13,7 +13,10 @@ import json
 import os
 import signal
 import sqlite3
+import threading
+import time
 
+import httpx
 import pytest
 from live_server import wait_for
 
@@ -360,3 +363,39 @@ def test_a_sweep_of_the_optimal_strategy_runs_like_any_other(server):
         assert set(SERIES_SCALARS) | set(SERIES_VECTORS) <= set(result["series"])
     assert "sensing_and_delay" in results["after_sensing"]["energy"]["by_phase_mj"]
     assert "sensing_and_delay" not in results["free"]["energy"]["by_phase_mj"]
+
+
+def test_oversized_sweeps_are_refused_before_validation_and_health_stays_quick(server):
+    """Three sweeps of 100,000 configs (400 kB each) at once: each is counted and refused
+    before its configs are validated, and the API answers health meanwhile."""
+    body = json.dumps({"configs": [{}] * 100_000}).encode()
+    answers: list[tuple[int, str, float]] = []
+
+    def submit() -> None:
+        with httpx.Client(base_url=server.url, timeout=30) as client:
+            t0 = time.perf_counter()
+            r = client.post(
+                "/api/sweeps", content=body, headers={"content-type": "application/json"}
+            )
+            answers.append(
+                (r.status_code, r.json()["detail"][0]["field"], time.perf_counter() - t0)
+            )
+
+    health: list[float] = []
+    with server.client() as client:
+        client.get("/api/health")  # a warm connection
+        threads = [threading.Thread(target=submit) for _ in range(3)]
+        for t in threads:
+            t.start()
+        while any(t.is_alive() for t in threads):
+            t0 = time.perf_counter()
+            assert client.get("/api/health").status_code == 200
+            health.append(time.perf_counter() - t0)
+        for t in threads:
+            t.join()
+    assert [(status, field) for status, field, _ in answers] == [(422, "configs")] * 3
+    assert max(s for _, _, s in answers) < 3.0, answers
+    # validated on the event loop, each body stalled health for seconds; a loaded CI machine
+    # adds scheduling noise of a few hundred ms (bench/service_load.py measures it quietly)
+    health.sort()
+    assert health and health[len(health) // 2] < 0.1 and health[-1] < 1.0, health[-3:]

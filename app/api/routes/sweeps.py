@@ -7,7 +7,7 @@ import io
 import json
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, HTTPException, Query, Request, Response
+from fastapi import APIRouter, Depends, HTTPException, Query, Request, Response
 
 from app.api.deps import (
     ExecutorDep,
@@ -32,12 +32,23 @@ from app.schemas.sweeps import (
     SweepSummary,
 )
 from app.sweep_plot import NUMERIC_Y, default_x, render_png
-from app.sweep_spec import expand
+from app.sweep_spec import check_size, expand
 
 router = APIRouter(prefix="/sweeps", tags=["sweeps"], responses=ERROR_RESPONSES)
 
 
-@router.post("", status_code=202, dependencies=[WriterDep])
+async def sweep_within_cap(request: Request, settings: SettingsDep) -> None:
+    """Count the runs on the parsed JSON (Starlette caches it for the body's validation) before
+    the schema validates every config: FastAPI solves dependencies first, on the event loop,
+    so the cap is cheap here and an oversized sweep costs nothing more."""
+    try:
+        body = await request.json()
+    except ValueError:  # unparseable: the body's own validation says so
+        return
+    check_size(body, max_runs=settings.max_sweep_runs)
+
+
+@router.post("", status_code=202, dependencies=[WriterDep, Depends(sweep_within_cap)])
 def submit_sweep(
     body: SweepCreate,
     session: WriteSessionDep,
