@@ -33,11 +33,35 @@ def is_sqlite(url: str) -> bool:
     return make_url(url).get_backend_name() == "sqlite"
 
 
-def ensure_sqlite_dir(url: str) -> None:
-    """Create the directory of a file-backed SQLite URL (``./var`` by default)."""
+def sqlite_path(url: str) -> Path | None:
+    """The file of a file-backed SQLite URL, else None."""
     parsed = make_url(url)
     if parsed.get_backend_name() == "sqlite" and parsed.database not in (None, "", ":memory:"):
-        Path(parsed.database).expanduser().parent.mkdir(parents=True, exist_ok=True)
+        return Path(parsed.database).expanduser()
+    return None
+
+
+def ensure_sqlite_dir(url: str) -> None:
+    """Create the directory of a file-backed SQLite URL (``./var`` by default)."""
+    path = sqlite_path(url)
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+
+
+def init_sqlite_file(url: str) -> None:
+    """A new SQLite file starts in ``auto_vacuum=INCREMENTAL``, which SQLite allows only before
+    the first table: pages freed by deleting runs can then be given back to the file system
+    (:meth:`Database.reclaim`). An existing file keeps its mode (``VACUUM`` would convert it)."""
+    path = sqlite_path(url)
+    if path is None or (path.exists() and path.stat().st_size > 0):
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    con = sqlite3.connect(path, isolation_level=None)
+    try:
+        con.execute("PRAGMA auto_vacuum=INCREMENTAL")
+        con.execute("VACUUM")  # writes the header, so the mode is kept
+    finally:
+        con.close()
 
 
 def make_engine(
@@ -122,6 +146,23 @@ class Database:
         """A write session inside one transaction, committed on success."""
         with self.write() as session, session.begin():
             yield session
+
+    def reclaim(self) -> None:
+        """Give pages freed by deletes back to the file system: SQLite's incremental vacuum (a
+        database created here is in that mode) and a truncating WAL checkpoint; PostgreSQL's
+        autovacuum does this by itself."""
+        if self.engine.dialect.name != "sqlite":
+            return
+        raw = self.engine.raw_connection()
+        try:
+            cursor = raw.cursor()
+            # executescript steps the pragma to its end; execute() would free a single page
+            cursor.executescript("PRAGMA incremental_vacuum;")
+            cursor.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+            cursor.fetchall()
+            cursor.close()
+        finally:
+            raw.close()
 
     def dispose(self) -> None:
         self.engine.dispose()

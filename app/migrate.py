@@ -7,7 +7,7 @@ from pathlib import Path
 from alembic import command
 from alembic.config import Config
 
-from app.db import ensure_sqlite_dir
+from app.db import ensure_sqlite_dir, init_sqlite_file
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -22,4 +22,5 @@ def alembic_config(database_url: str) -> Config:
 
 def upgrade_to_head(database_url: str) -> None:
     ensure_sqlite_dir(database_url)
+    init_sqlite_file(database_url)
     command.upgrade(alembic_config(database_url), "head")

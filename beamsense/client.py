@@ -231,6 +231,10 @@ class Client:
     def cancel(self, run_id: str) -> Run:
         return Run.from_api(self._json("POST", f"/api/runs/{run_id}/cancel"))
 
+    def delete(self, run_id: str) -> None:
+        """Delete the run and its result (a running one stops first)."""
+        self._request("DELETE", f"/api/runs/{run_id}")
+
     # -- sweeps ------------------------------------------------------------------------------
 
     def submit_sweep(
@@ -296,6 +300,10 @@ class Client:
 
     def cancel_sweep(self, sweep_id: str) -> dict[str, Any]:
         return self._json("POST", f"/api/sweeps/{sweep_id}/cancel")
+
+    def delete_sweep(self, sweep_id: str) -> None:
+        """Delete the sweep and all its runs."""
+        self._request("DELETE", f"/api/sweeps/{sweep_id}")
 
     # -- the server --------------------------------------------------------------------------
 

@@ -8,9 +8,10 @@ from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from sqlalchemy import Select, func, select
+from sqlalchemy import delete as delete_
 from sqlalchemy.orm import Session
 
-from app.models import Attempt, Job, JobStatus, Result
+from app.models import Attempt, IdempotencyKey, Job, JobStatus, Result
 
 S = TypeVar("S", bound=Select[Any])
 
@@ -72,3 +73,18 @@ def summary(job: Job) -> dict[str, Any] | None:
 
 def config(job: Job) -> dict[str, Any]:
     return json.loads(job.config_json)
+
+
+def delete(session: Session, run_ids: list[str]) -> int:
+    """Delete runs with their attempts and results (the foreign keys cascade) and the
+    idempotency keys that name them; how many runs there were. A running run's worker is
+    fenced out: its next heartbeat finds no lease and it stops (docs/queue.md)."""
+    if not run_ids:
+        return 0
+    conn = session.connection()  # Core statements: no ORM objects to keep in step
+    conn.execute(
+        delete_(IdempotencyKey).where(
+            IdempotencyKey.scope == "runs", IdempotencyKey.resource_id.in_(run_ids)
+        )
+    )
+    return conn.execute(delete_(Job).where(Job.id.in_(run_ids))).rowcount

@@ -6,11 +6,13 @@ import json
 import time
 from typing import Any
 
+from sqlalchemy import delete as delete_
 from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
 from app.jobqueue import enqueue, new_id
-from app.models import Job, JobStatus, Sweep
+from app.models import IdempotencyKey, Job, JobStatus, Sweep
+from app.repository import runs as runs_repo
 from app.sweep_spec import Expanded, flatten
 
 ALWAYS = ("strategy", "beams.k1", "beams.k2")
@@ -130,3 +132,16 @@ def cancel_queued(session: Session, sweep_id: str) -> int:
         .values(cancel_requested=True)
     )
     return cancelled.rowcount
+
+
+def delete(session: Session, sweep_id: str) -> int:
+    """Delete a sweep, its runs (:func:`app.repository.runs.delete`) and its idempotency keys;
+    how many runs it had."""
+    n = runs_repo.delete(session, run_ids(session, sweep_id))
+    session.execute(
+        delete_(IdempotencyKey).where(
+            IdempotencyKey.scope == "sweeps", IdempotencyKey.resource_id == sweep_id
+        )
+    )
+    session.execute(delete_(Sweep).where(Sweep.id == sweep_id))
+    return n

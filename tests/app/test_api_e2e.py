@@ -399,3 +399,65 @@ def test_oversized_sweeps_are_refused_before_validation_and_health_stays_quick(s
     # adds scheduling noise of a few hundred ms (bench/service_load.py measures it quietly)
     health.sort()
     assert health and health[len(health) // 2] < 0.1 and health[-1] < 1.0, health[-3:]
+
+
+def _pages(server) -> int:
+    """The database file's size in pages, after folding the WAL back into it."""
+    con = sqlite3.connect(server.database_url.removeprefix("sqlite:///"))
+    try:
+        con.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+        return con.execute("PRAGMA page_count").fetchone()[0]
+    finally:
+        con.close()
+
+
+def test_deleting_runs_and_sweeps_gives_their_space_back(server):
+    with server.client() as client:
+        runs = [client.post("/api/runs", json={**SHORT, "seed": i}).json()["id"] for i in range(12)]
+        sweep = client.post("/api/sweeps", json={"configs": [SHORT] * 4}).json()
+        for run_id in [*runs, *sweep["run_ids"]]:
+            _wait_done(client, run_id)
+        con = sqlite3.connect(server.database_url.removeprefix("sqlite:///"))
+        stored = con.execute("SELECT sum(length(json_gzip)), count(*) FROM results").fetchone()
+        page = con.execute("PRAGMA page_size").fetchone()[0]
+        con.close()
+        before = _pages(server)
+        for run_id in runs:
+            assert client.delete(f"/api/runs/{run_id}").status_code == 204
+        assert client.delete(f"/api/sweeps/{sweep['id']}").status_code == 204
+        after = _pages(server)
+        for run_id in [runs[0], sweep["run_ids"][0]]:
+            assert client.get(f"/api/runs/{run_id}").status_code == 404
+            assert client.get(f"/api/runs/{run_id}/result").status_code == 404
+        assert client.get(f"/api/sweeps/{sweep['id']}").status_code == 404
+        assert client.delete(f"/api/runs/{runs[0]}").status_code == 404
+        listed = {r["id"] for r in client.get("/api/runs", params={"limit": 500}).json()["data"]}
+        assert listed.isdisjoint(runs) and listed.isdisjoint(sweep["run_ids"])
+    con = sqlite3.connect(server.database_url.removeprefix("sqlite:///"))
+    left = con.execute(
+        f"SELECT count(*) FROM attempts WHERE job_id IN ({','.join('?' * len(runs))})", runs
+    ).fetchone()[0]
+    con.close()
+    assert left == 0
+    # at least half of the deleted results' bytes have left the file (they were most of it)
+    freed_bytes = (before - after) * page
+    assert stored[1] >= 16 and freed_bytes > 0.5 * stored[0] * 16 / stored[1], (before, after)
+
+
+def test_deleting_a_running_run_stops_it_and_the_worker_carries_on(server):
+    with server.client() as client:
+        long_run = client.post(
+            "/api/runs", json={"strategy": "push", "pace": "realtime", "time_limit_s": 30}
+        ).json()["id"]
+        wait_for(
+            lambda: client.get(f"/api/runs/{long_run}").json()["status"] == "running",
+            60,
+            what="the run to start",
+        )
+        assert client.delete(f"/api/runs/{long_run}").status_code == 204
+        assert client.get(f"/api/runs/{long_run}").status_code == 404
+        after = [
+            client.post("/api/runs", json={**SHORT, "seed": 40 + i}).json()["id"] for i in (0, 1)
+        ]
+        for run_id in after:  # both workers are free again: the deleted run's stopped
+            assert _wait_done(client, run_id, timeout_s=60)["status"] == "succeeded"

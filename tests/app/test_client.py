@@ -180,6 +180,12 @@ def test_the_token_is_sent_as_a_bearer(tmp_path) -> None:
             run_id = trusted.submit(SHORT)
             assert trusted.get(run_id).status == "queued"
             assert trusted.cancel(run_id).status == "cancelled"
+            with Client(server.url) as anonymous, pytest.raises(ApiError) as no_delete:
+                anonymous.delete(run_id)
+            assert no_delete.value.status == 401
+            trusted.delete(run_id)
+            with pytest.raises(ApiError, match="404"):
+                trusted.get(run_id)
     finally:
         server.stop()
 

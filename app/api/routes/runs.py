@@ -14,6 +14,7 @@ from sqlalchemy.orm import Session
 from app.api.deps import (
     ExecutorDep,
     IdempotencyKeyDep,
+    ServicesDep,
     SessionDep,
     SettingsDep,
     WriterDep,
@@ -221,3 +222,14 @@ def cancel_run(run_id: str, session: WriteSessionDep) -> RunPublic:
             raise HTTPException(409, f"run {run_id} already {status.value}; nothing to cancel")
         job = _get_or_404(session, run_id)
         return run_public(job)
+
+
+@router.delete("/{run_id}", status_code=204, dependencies=[WriterDep])
+def delete_run(run_id: str, session: WriteSessionDep, services: ServicesDep) -> Response:
+    """Delete a run, its attempts and its result; a running run stops (its worker is fenced
+    out). The freed space goes back to the file system."""
+    with session.begin():
+        if runs_repo.delete(session, [run_id]) == 0:
+            raise HTTPException(404, f"no run with id {run_id!r}")
+    services.db.reclaim()
+    return Response(status_code=204)

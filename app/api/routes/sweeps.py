@@ -12,6 +12,7 @@ from fastapi import APIRouter, Depends, HTTPException, Query, Request, Response
 from app.api.deps import (
     ExecutorDep,
     IdempotencyKeyDep,
+    ServicesDep,
     SessionDep,
     SettingsDep,
     WriterDep,
@@ -213,3 +214,14 @@ def _csv(columns: list[str], rows: list[dict]) -> str:
     for row in rows:
         writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
     return out.getvalue()
+
+
+@router.delete("/{sweep_id}", status_code=204, dependencies=[WriterDep])
+def delete_sweep(sweep_id: str, session: WriteSessionDep, services: ServicesDep) -> Response:
+    """Delete a sweep and all its runs (running ones stop); the space goes back as for a run."""
+    with session.begin():
+        if sweeps_repo.get(session, sweep_id) is None:
+            raise HTTPException(404, f"no sweep with id {sweep_id!r}")
+        sweeps_repo.delete(session, sweep_id)
+    services.db.reclaim()
+    return Response(status_code=204)
