@@ -10,9 +10,9 @@ from __future__ import annotations
 import dataclasses
 import sys
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, Literal, TextIO
+from typing import Any, Literal, TextIO, TypeVar
 
 import httpx
 
@@ -185,21 +185,18 @@ class Client:
     ) -> Run:
         """Poll until the run ends (any terminal status) and return it; ``progress`` draws a
         bar on stderr (or the stream given). Raises :class:`WaitTimeout` after ``timeout_s``."""
-        bar = self._bar(f"run {run_id[:8]}", progress)
-        deadline = None if timeout_s is None else time.monotonic() + timeout_s
-        try:
-            while True:
-                run = self.get(run_id)
-                if bar is not None:
-                    bar.update(run.fraction, run.status)
-                if run.done:
-                    return run
-                if deadline is not None and time.monotonic() > deadline:
-                    raise WaitTimeout(f"run {run_id} still {run.status} after {timeout_s} s")
-                time.sleep(poll_s)
-        finally:
-            if bar is not None:
-                bar.close()
+
+        def state(run: Run) -> tuple[float, str, bool]:
+            return run.fraction, run.status, run.done
+
+        return _poll(
+            lambda: self.get(run_id),
+            state,
+            label=f"run {run_id[:8]}",
+            timeout_s=timeout_s,
+            poll_s=poll_s,
+            progress=progress,
+        )
 
     def result(self, run_id: str) -> RunResult:
         """The run's result (409 ApiError if it has none yet)."""
@@ -279,24 +276,19 @@ class Client:
         progress: bool | TextIO = True,
     ) -> dict[str, Any]:
         """Poll until every run of the sweep has ended; the sweep as :meth:`sweep` gives it."""
-        bar = self._bar(f"sweep {sweep_id[:8]}", progress)
-        deadline = None if timeout_s is None else time.monotonic() + timeout_s
-        try:
-            while True:
-                sweep = self.sweep(sweep_id)
-                p = sweep["progress"]
-                if bar is not None:
-                    bar.update(p["fraction"], f"{p['done']}/{p['total']} runs")
-                if p["done"] >= p["total"]:
-                    return sweep
-                if deadline is not None and time.monotonic() > deadline:
-                    raise WaitTimeout(
-                        f"sweep {sweep_id}: {p['done']}/{p['total']} after {timeout_s} s"
-                    )
-                time.sleep(poll_s)
-        finally:
-            if bar is not None:
-                bar.close()
+
+        def state(sweep: dict[str, Any]) -> tuple[float, str, bool]:
+            p = sweep["progress"]
+            return p["fraction"], f"{p['done']}/{p['total']} runs", p["done"] >= p["total"]
+
+        return _poll(
+            lambda: self.sweep(sweep_id),
+            state,
+            label=f"sweep {sweep_id[:8]}",
+            timeout_s=timeout_s,
+            poll_s=poll_s,
+            progress=progress,
+        )
 
     def cancel_sweep(self, sweep_id: str) -> dict[str, Any]:
         return self._json("POST", f"/api/sweeps/{sweep_id}/cancel")
@@ -313,8 +305,34 @@ class Client:
     def health(self) -> dict[str, Any]:
         return self._json("GET", "/api/health")
 
-    @staticmethod
-    def _bar(label: str, progress: bool | TextIO) -> ProgressBar | None:
-        if progress is False:
-            return None
-        return ProgressBar(label, None if progress is True else progress)
+
+T = TypeVar("T")
+
+
+def _poll(
+    fetch: Callable[[], T],
+    state: Callable[[T], tuple[float, str, bool]],
+    *,
+    label: str,
+    timeout_s: float | None,
+    poll_s: float,
+    progress: bool | TextIO,
+) -> T:
+    """``fetch()`` every ``poll_s`` until ``state`` says done (fraction, note, done), drawing a
+    :class:`ProgressBar` unless ``progress`` is False; :class:`WaitTimeout` after ``timeout_s``."""
+    bar = None if progress is False else ProgressBar(label, None if progress is True else progress)
+    deadline = None if timeout_s is None else time.monotonic() + timeout_s
+    try:
+        while True:
+            current = fetch()
+            fraction, note, done = state(current)
+            if bar is not None:
+                bar.update(fraction, note)
+            if done:
+                return current
+            if deadline is not None and time.monotonic() > deadline:
+                raise WaitTimeout(f"{label}: still {note} after {timeout_s} s")
+            time.sleep(poll_s)
+    finally:
+        if bar is not None:
+            bar.close()

@@ -92,19 +92,6 @@ class SweepProgress(BaseModel):
     counts: dict[JobStatus, int]
 
 
-class SweepPublic(BaseModel):
-    id: str
-    name: str | None
-    kind: str
-    created_at: datetime
-    n_runs: int
-    varied: list[str] = Field(description="config paths that vary across the runs")
-    progress: SweepProgress
-    columns: list[str]
-    table: list[dict[str, Any]] = Field(description="one row per run, in sweep order")
-    links: SweepLinks
-
-
 class SweepSummary(BaseModel):
     """A sweep in the listing: what it is and how far it has got, without its table."""
 
@@ -113,9 +100,16 @@ class SweepSummary(BaseModel):
     kind: str
     created_at: datetime
     n_runs: int
-    varied: list[str]
+    varied: list[str] = Field(description="config paths that vary across the runs")
     progress: SweepProgress
     links: SweepLinks
+
+
+class SweepPublic(SweepSummary):
+    """A sweep with its aggregate table (``GET /api/sweeps/{id}``)."""
+
+    columns: list[str]
+    table: list[dict[str, Any]] = Field(description="one row per run, in sweep order")
 
 
 class SweepsPublic(BaseModel):

@@ -7,12 +7,12 @@ import csv
 import gzip
 import io
 import json
-import math
 import zipfile
 
 import mujoco
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from sim import export
 from sim.config import BeamsConfig, ConfigError, ControlConfig, RunConfig
@@ -35,14 +35,9 @@ def result() -> RunResult:
     return RunResult.from_json(json.loads(json.dumps(run.to_json())))
 
 
-def _rx(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def _ry(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+def _rotation(roll: float, pitch: float) -> np.ndarray:
+    """R = Rx(roll) Ry(pitch) (docs/model.md#conventions): intrinsic X then Y."""
+    return Rotation.from_euler("XY", [roll, pitch]).as_matrix()
 
 
 def test_the_json_round_trip_keeps_every_series_and_figure(tmp_path) -> None:
@@ -116,10 +111,10 @@ def test_the_mjcf_bundle_replays_the_stored_poses(result: RunResult) -> None:
         mujoco.mj_forward(model, data)
         centre = (s["x_m"][i], s["y_m"][i], s["z_m"][i])
         np.testing.assert_allclose(data.geom_xpos[body], centre, atol=1e-9)
-        rotation = _rx(s["roll_rad"][i]) @ _ry(s["pitch_rad"][i])
+        rotation = _rotation(s["roll_rad"][i], s["pitch_rad"][i])
         np.testing.assert_allclose(data.geom_xmat[body].reshape(3, 3), rotation, atol=1e-9)
         for b, theta in zip(beams, (s["theta1_rad"][i], s["theta2_rad"][i]), strict=True):
-            np.testing.assert_allclose(data.xmat[b].reshape(3, 3), _ry(theta), atol=1e-9)
+            np.testing.assert_allclose(data.xmat[b].reshape(3, 3), _rotation(0, theta), atol=1e-9)
     pushed = int(np.argmax(s["theta1_rad"]))
     assert s["theta1_rad"][pushed] > 0.5  # the rows checked include the beams pushed over
     # the keyframes are the same trajectory

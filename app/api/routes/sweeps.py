@@ -19,7 +19,7 @@ from app.api.deps import (
     WriteSessionDep,
 )
 from app.api.links import page_links, sweep_links
-from app.models import TERMINAL, JobStatus
+from app.models import TERMINAL, JobStatus, Sweep
 from app.repository import idempotency
 from app.repository import sweeps as sweeps_repo
 from app.schemas.common import ERROR_RESPONSES, iso
@@ -104,19 +104,7 @@ def list_sweeps(
     sweeps, count = sweeps_repo.page(session, limit=limit, offset=offset)
     counts = sweeps_repo.counts_of(session, [s.id for s in sweeps])
     return SweepsPublic(
-        data=[
-            SweepSummary(
-                id=s.id,
-                name=s.name,
-                kind=s.kind,
-                created_at=iso(s.created_at),
-                n_runs=s.n_runs,
-                varied=json.loads(s.varied_json),
-                progress=_progress(counts[s.id], s.n_runs),
-                links=sweep_links(s.id),
-            )
-            for s in sweeps
-        ],
+        data=[_summary(s, counts[s.id]) for s in sweeps],
         count=count,
         limit=limit,
         offset=offset,
@@ -124,10 +112,20 @@ def list_sweeps(
     )
 
 
-def _progress(counts: dict[JobStatus, int], n_runs: int) -> SweepProgress:
+def _summary(sweep: Sweep, counts: dict[JobStatus, int]) -> SweepSummary:
     done = sum(n for s, n in counts.items() if s in TERMINAL)
-    return SweepProgress(
-        done=done, total=n_runs, fraction=done / n_runs if n_runs else 1.0, counts=counts
+    total = sweep.n_runs
+    return SweepSummary(
+        id=sweep.id,
+        name=sweep.name,
+        kind=sweep.kind,
+        created_at=iso(sweep.created_at),
+        n_runs=total,
+        varied=json.loads(sweep.varied_json),
+        progress=SweepProgress(
+            done=done, total=total, fraction=done / total if total else 1.0, counts=counts
+        ),
+        links=sweep_links(sweep.id),
     )
 
 
@@ -154,16 +152,9 @@ def get_sweep(
             },
         )
     return SweepPublic(
-        id=sweep.id,
-        name=sweep.name,
-        kind=sweep.kind,
-        created_at=iso(sweep.created_at),
-        n_runs=sweep.n_runs,
-        varied=json.loads(sweep.varied_json),
-        progress=_progress(sweeps_repo.counts(session, sweep_id), sweep.n_runs),
+        **dict(_summary(sweep, sweeps_repo.counts(session, sweep_id))),
         columns=columns,
         table=table,
-        links=sweep_links(sweep_id),
     )
 
 
