@@ -14,7 +14,6 @@
 
 from __future__ import annotations
 
-import csv
 import io
 import json
 import zipfile
@@ -35,12 +34,12 @@ def series_csv(result: RunResult) -> str:
     """The series as CSV text (module doc)."""
     columns = result.columns()
     out = io.StringIO()
-    writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(columns)
-    table = np.column_stack(list(columns.values())) if columns else np.empty((0, 0))
-    for row in table:
-        writer.writerow(["" if not np.isfinite(v) else f"{v:.9g}" for v in row])
-    return out.getvalue()
+    out.write(",".join(columns) + "\n")
+    if columns:
+        table = np.column_stack(list(columns.values()))
+        np.savetxt(out, table, fmt="%.9g", delimiter=",")
+    # NaN (a beam not in contact) is an empty cell; "%g" writes it as the token "nan"
+    return out.getvalue().replace("nan", "")
 
 
 def series_npz(result: RunResult) -> bytes:
