@@ -108,6 +108,9 @@ def _claim_statement() -> ReturningUpdate[Any]:
         .where(JOBS.c.status == JobStatus.queued)
         .order_by(JOBS.c.created_at, JOBS.c.seq)
         .limit(1)
+        # PostgreSQL: concurrent claims skip a row another claim holds instead of queueing
+        # behind it and then finding it taken; SQLite (one writer at a time) renders nothing.
+        .with_for_update(skip_locked=True)
         .scalar_subquery()
     )
     return (

@@ -1,9 +1,11 @@
-"""Queue primitives with no-op jobs: claim, heartbeat, fencing, requeue, cap, cancel, release."""
+"""Queue primitives with no-op jobs: claim, heartbeat, fencing, requeue, cap, cancel, release;
+each test on SQLite and on a real PostgreSQL server."""
 
 from __future__ import annotations
 
 import threading
 
+import pytest
 from sqlalchemy import func, select
 
 from app.db import Database
@@ -28,6 +30,12 @@ DONE = Completion(
     summary={"outcome": "traversed", "energy_mj": 1.0},
     result_gzip=b"x",
 )
+
+
+@pytest.fixture
+def db_url(queue_db_url: str) -> str:
+    """The conftest's ``db`` and these tests on every backend (``queue_db_url``)."""
+    return queue_db_url
 
 
 def _enqueue(db: Database, n: int = 1, *, max_attempts: int = 3, now: float = 1000.0) -> list[str]:
