@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from importlib.resources import files
+from typing import Any
 
 from fastapi import FastAPI
 from fastapi.openapi.docs import (
@@ -46,3 +47,24 @@ def install_offline_docs(app: FastAPI) -> None:
             redoc_favicon_url=f"{ASSETS_URL}/favicon.png",
             with_google_fonts=False,
         )
+
+
+def describe_security(app: FastAPI, *, token_required: bool) -> None:
+    """The OpenAPI document says what this server does: with a token configured, writes
+    declare the bearer scheme (the Authorize button); without one they take no credentials,
+    so the document declares none, rather than a requirement the server does not enforce."""
+    if token_required:
+        return
+    generate = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            schema = generate()
+            for operations in schema.get("paths", {}).values():
+                for operation in operations.values():
+                    operation.pop("security", None)
+            schema.get("components", {}).pop("securitySchemes", None)
+            app.openapi_schema = schema
+        return app.openapi_schema
+
+    app.openapi = openapi  # type: ignore[method-assign]

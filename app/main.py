@@ -11,7 +11,7 @@ from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
 
 from app.api.router import api_router, site_router
-from app.docs import install_offline_docs
+from app.docs import describe_security, install_offline_docs
 from app.errors import BodySizeLimit, install_error_handlers
 from app.lifecycle import start_services, stop_services
 from app.migrate import REPO_ROOT
@@ -61,6 +61,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(api_router)
     app.include_router(site_router)
     install_offline_docs(app)
+    describe_security(app, token_required=settings.api_token is not None)
     # The page at /, mounted last so that the API routes win.
     app.mount("/", StaticFiles(directory=FRONTEND_DIR, html=True, check_dir=False), name="site")
     return app

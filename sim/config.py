@@ -301,6 +301,8 @@ def _coerce(value: Any, default: Any, path: str) -> Any:
             raise ConfigError(path, f"expected true or false, got {value!r}")
         return value
     if isinstance(default, int):
+        if isinstance(value, float) and value.is_integer():
+            return int(value)  # JSON's integers include 338.0 (JSON Schema agrees)
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(path, f"expected an integer, got {value!r}")
         return value

@@ -36,7 +36,9 @@ def iso(ts: float | None) -> datetime | None:
 
 
 ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
+    400: {"model": ErrorBody, "description": "Host is not a name of this server"},
     401: {"model": ErrorBody, "description": "Missing or wrong bearer token"},
+    403: {"model": ErrorBody, "description": "A write from a foreign Origin"},
     404: {"model": ErrorBody, "description": "No such resource"},
     409: {"model": ErrorBody, "description": "Not possible in the current state"},
     413: {"model": ErrorBody, "description": "Request body over the size limit"},

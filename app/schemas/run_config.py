@@ -31,6 +31,11 @@ def _reject_non_finite(value: Any) -> Any:
     return value
 
 
+def _integral(value: Any) -> Any:
+    # JSON's integers include 338.0 (JSON Schema's "integer" does too): strict, not pedantic
+    return int(value) if isinstance(value, float) and value.is_integer() else value
+
+
 def _field_type(path: str, default: Any) -> Any:
     if path in CHOICES:
         return Literal[CHOICES[path]]
@@ -39,7 +44,7 @@ def _field_type(path: str, default: Any) -> Any:
     low_high = BOUNDS.get(path)
     limits: dict[str, Any] = {} if low_high is None else {"ge": low_high[0], "le": low_high[1]}
     if isinstance(default, int):
-        return Annotated[int, Field(strict=True, **limits)]
+        return Annotated[int, Field(strict=True, **limits), BeforeValidator(_integral)]
     if isinstance(default, float):
         return Annotated[
             float,

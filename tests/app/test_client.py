@@ -112,9 +112,9 @@ def test_the_result_file_matches_its_openapi_schema(finished, server) -> None:
     series = doc["components"]["schemas"]["Series"]
     assert set(series["required"]) == set(result["series"])
     ResultFile.model_validate(result)  # raises on any field the schema does not describe
-    assert doc["components"]["securitySchemes"]["HTTPBearer"]["scheme"] == "bearer"
-    post = doc["paths"]["/api/runs"]["post"]
-    assert post["security"] == [{"HTTPBearer": []}]
+    # a server without a token declares no credentials (its writes take none)
+    assert "securitySchemes" not in doc["components"]
+    assert "security" not in doc["paths"]["/api/runs"]["post"]
 
 
 def test_sweeps_are_listed_newest_first_and_paged(client) -> None:
@@ -173,6 +173,10 @@ def test_the_token_is_sent_as_a_bearer(tmp_path) -> None:
     )
     server.start()
     try:
+        doc = httpx.get(f"{server.url}/openapi.json").json()
+        assert doc["components"]["securitySchemes"]["HTTPBearer"]["scheme"] == "bearer"
+        assert doc["paths"]["/api/runs"]["post"]["security"] == [{"HTTPBearer": []}]
+        assert "security" not in doc["paths"]["/api/runs"]["get"]  # reads stay open
         with Client(server.url) as anonymous, pytest.raises(ApiError) as refused:
             anonymous.submit(SHORT)
         assert refused.value.status == 401 and "Bearer" in refused.value.message

@@ -10,10 +10,11 @@ from sqlalchemy import text
 
 from app.api.deps import ServicesDep, SessionDep
 from app.jobqueue import count_by_status
+from app.schemas.common import ERROR_RESPONSES
 from sim.result import SCHEMA_VERSION
 from sim.versions import package_version, source_revision
 
-router = APIRouter(tags=["system"])
+router = APIRouter(tags=["system"], responses=ERROR_RESPONSES)
 
 
 @functools.cache

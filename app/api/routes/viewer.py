@@ -9,11 +9,17 @@ from fastapi import APIRouter, HTTPException, Query, Request
 from fastapi.responses import RedirectResponse
 
 from app.api.deps import ServicesDep
+from app.schemas.common import ERROR_RESPONSES, ErrorBody
 
-router = APIRouter(tags=["viewer"])
+router = APIRouter(tags=["viewer"], responses=ERROR_RESPONSES)
 
 
-@router.get("/viewer", response_class=RedirectResponse, status_code=307)
+@router.get(
+    "/viewer",
+    response_class=RedirectResponse,
+    status_code=307,
+    responses={503: {"model": ErrorBody, "description": "The viewer is not running"}},
+)
 def open_viewer(
     services: ServicesDep,
     request: Request,
