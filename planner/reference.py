@@ -13,6 +13,8 @@ orientation held, so the body carries on past the beams.
 
 from __future__ import annotations
 
+import bisect
+import functools
 import math
 from dataclasses import dataclass
 
@@ -49,6 +51,27 @@ class Reference:
             [x, np.interp(tt, self.t, self.alpha), np.interp(tt, self.t, self.beta)], axis=-1
         )
         return out
+
+    def at(self, t: float) -> tuple[float, float, float]:
+        """q_d at one time t, as ``self(t)`` (the same interpolation, in scalars): for a
+        controller that samples it every tick, where numpy's per-call overhead dominates."""
+        ts, xs, alphas, betas = self._lists
+        j = bisect.bisect_right(ts, t) - 1
+        if j < 0:
+            return (xs[0], alphas[0], betas[0])
+        if j >= len(ts) - 1:
+            return (xs[-1] + self.speed * (t - ts[-1]), alphas[-1], betas[-1])
+        dt = ts[j + 1] - ts[j]
+        u = t - ts[j]
+        return (
+            (xs[j + 1] - xs[j]) / dt * u + xs[j],
+            (alphas[j + 1] - alphas[j]) / dt * u + alphas[j],
+            (betas[j + 1] - betas[j]) / dt * u + betas[j],
+        )
+
+    @functools.cached_property
+    def _lists(self) -> tuple[list[float], list[float], list[float], list[float]]:
+        return (self.t.tolist(), self.x.tolist(), self.alpha.tolist(), self.beta.tolist())
 
 
 def plan_reference(

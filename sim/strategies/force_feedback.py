@@ -154,7 +154,7 @@ class ForceFeedback(Strategy):
         def make_tracker() -> PlanTracker:
             return PlanTracker(
                 reference=reference,
-                model=self.sensing.model,
+                model=self.sensing.load,
                 k_hat=k_hat,
                 body=self.body,
                 kp=self.config.control.kp,

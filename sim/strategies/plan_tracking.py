@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from planner.contact import ContactModel
+from planner.contact import ContactLoad
 from planner.params import FORWARD_SPEED, BodyParams
 from planner.reference import Reference
 from sim.sensing import Observation
@@ -29,17 +29,26 @@ MODEL_EVERY = 5  # control ticks between evaluations of the contact model for F_
 ERROR_EVERY = 5  # control ticks between samples of the tracking error
 REFERENCE_H = 0.01  # s: the reference is piecewise linear on 5 ms samples; difference over two
 
-ContactModelFn = Callable[[np.ndarray, np.ndarray, np.ndarray], ContactModel]
+# (pose, theta, omega, k) of one sample -> the contact model's force and torque on the body
+ContactLoadFn = Callable[
+    [
+        tuple[float, float, float, float, float],
+        tuple[float, float],
+        tuple[float, float],
+        tuple[float, float],
+    ],
+    ContactLoad,
+]
 
 
 @dataclass
 class PlanTracker:
     """Eq 7 on ``reference`` with the load of ``model`` at stiffness ``k_hat`` (module docstring).
 
-    ``model(pose (1, 5), theta (1, 2), omega (1, 2))`` is the physics model of one sample."""
+    ``model(pose, theta, omega, k)`` is the physics model's contact load of one sample."""
 
     reference: Reference
-    model: ContactModelFn
+    model: ContactLoadFn
     k_hat: tuple[float, float]
     body: BodyParams
     kp: float
@@ -50,16 +59,16 @@ class PlanTracker:
     def external_load(self, obs: Observation) -> tuple[float, float, float]:
         """Modelled generalized external force on (X, roll, pitch): contact (eqs 3-4, k-hat)
         plus gravity on the CoM h_c below the centre."""
-        model = self.model(obs.q[None, :], obs.theta[None, :], obs.omega[None, :])
-        force = model.force(self.k_hat)[0]
-        torque = model.torque(self.k_hat)[0]
-        alpha, beta = obs.roll, obs.pitch
-        pitch_axis = np.array([0.0, math.cos(alpha), math.sin(alpha)])
+        x, y, z, alpha, beta = obs.q.tolist()
+        theta1, theta2 = obs.theta.tolist()
+        omega1, omega2 = obs.omega.tolist()
+        load = self.model((x, y, z, alpha, beta), (theta1, theta2), (omega1, omega2), self.k_hat)
+        torque = load.torque
         g_roll, g_pitch = gravity_torques(self.body, alpha, beta)
         return (
-            float(force[0]),
-            float(torque[0]) + g_roll,
-            float(torque @ pitch_axis) + g_pitch,
+            load.force[0],
+            torque[0] + g_roll,
+            torque[1] * math.cos(alpha) + torque[2] * math.sin(alpha) + g_pitch,
         )
 
     def command(self, obs: Observation) -> Command:
@@ -67,9 +76,8 @@ class PlanTracker:
             self._load = self.external_load(obs)
         self._ticks += 1
         h = REFERENCE_H
-        (x_d, a_d, b_d), (x_h, a_h, b_h), (_, a_l, b_l) = self.reference(
-            np.array([obs.t, obs.t + h, obs.t - h])
-        )
+        t, ref = obs.t, self.reference
+        (x_d, a_d, b_d), (x_h, a_h, b_h), (_, a_l, b_l) = ref.at(t), ref.at(t + h), ref.at(t - h)
         ad_d, bd_d = (a_h - a_l) / (2 * h), (b_h - b_l) / (2 * h)
         add_d, bdd_d = (a_h - 2 * a_d + a_l) / h**2, (b_h - 2 * b_d + b_l) / h**2
         moving = FORWARD_SPEED if x_h > x_d + 1e-12 else 0.0
@@ -84,12 +92,12 @@ class PlanTracker:
             load=(froll, fpitch),
         )
         if self._ticks % ERROR_EVERY == 1:
-            self._errors.append((obs.t, obs.x - x_d, obs.roll - a_d, obs.pitch - b_d))
+            self._errors.append((t, obs.x - x_d, obs.roll - a_d, obs.pitch - b_d))
         return Command(x_velocity=moving, x_force=-fx, roll_torque=roll, pitch_torque=pitch)
 
     def turning_in_place(self, t: float) -> bool:
         """True while the reference's X holds (an in-place turn) at time ``t``."""
-        return bool(self.reference(t + 1e-3)[0] <= self.reference(t)[0] + 1e-12)
+        return self.reference.at(t + 1e-3)[0] <= self.reference.at(t)[0] + 1e-12
 
     def tracking_error(self) -> dict[str, Any] | None:
         """RMS and peak tracking errors over the sampled ticks, or None before tracking."""

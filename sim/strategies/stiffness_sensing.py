@@ -16,7 +16,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.contact import DEFAULT_RULE, ContactModel, ContactRule, PositionError, contact_model
+from planner.contact import (
+    DEFAULT_RULE,
+    ContactLoad,
+    ContactModel,
+    ContactRule,
+    PositionError,
+    contact_load,
+    contact_model,
+)
 from planner.estimation import Estimate, Method, estimate
 from planner.params import BeamParams, BodyParams
 from sim.config import RunConfig
@@ -58,6 +66,25 @@ class StiffnessSensing:
             pose,
             theta,
             omega,
+            body=self.body,
+            beams=self.beams,
+            position_error=self.position_error,
+            rule=self.rule,
+        )
+
+    def load(
+        self,
+        pose: tuple[float, float, float, float, float],
+        theta: tuple[float, float],
+        omega: tuple[float, float],
+        k: tuple[float, float],
+    ) -> ContactLoad:
+        """The same model's force and torque on the body of one sample at stiffness ``k``."""
+        return contact_load(
+            pose,
+            theta,
+            omega,
+            k,
             body=self.body,
             beams=self.beams,
             position_error=self.position_error,

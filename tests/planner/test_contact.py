@@ -11,10 +11,12 @@ from hypothesis import strategies as st
 from scipy.optimize import lsq_linear
 
 from planner.contact import (
+    DEFAULT_RULE,
     FACE,
     INNER_EDGE,
     ContactRule,
     contact_geometry,
+    contact_load,
     contact_model,
     touching_deflection,
 )
@@ -290,3 +292,33 @@ def test_errors_name_what_was_passed() -> None:
         contact_model(np.zeros((1, 5)), np.full((1, 2), np.nan), np.zeros((1, 2)))
     with pytest.raises(ValueError, match="tolerance must be finite and >= 0, got -1"):
         ContactRule(tolerance=-1)
+
+
+@pytest.mark.parametrize("position_error", ["none", "y_zero"])
+def test_scalar_contact_load_equals_the_array_model_over_a_grid_of_states(position_error) -> None:
+    """The controller's one-sample path (contact_load) against contact_model's force and torque:
+    every combination of a grid over the approach, the push and the roll or pitch through, with
+    beams from upright to pushed over; equal to rounding (1e-9 N, N m), contacts included."""
+    rule = ContactRule(tolerance=5e-3) if position_error == "y_zero" else DEFAULT_RULE
+    axes = np.meshgrid(
+        np.linspace(-0.14, 0.06, 11),  # X
+        [-0.01, 0.0, 0.006],  # Y
+        [BODY.centre_height - 0.01, BODY.centre_height, BODY.centre_height + 0.02],  # Z
+        np.radians([-40.0, -3.0, 0.0, 25.0, 60.0]),  # roll
+        np.radians([-20.0, 0.0, 4.0, 30.0]),  # pitch
+        indexing="ij",
+    )
+    pose = np.stack([a.ravel() for a in axes], axis=-1)
+    rng = np.random.default_rng(7)
+    theta = rng.choice(np.radians([0.0, 0.3, 5.0, 20.0, 45.0, 80.0]), size=(len(pose), 2))
+    omega = rng.uniform(-3.0, 3.0, size=(len(pose), 2))
+    k = (0.2, 0.013)
+    model = contact_model(pose, theta, omega, position_error=position_error, rule=rule)
+    force, torque = model.force(k), model.torque(k)
+    loads = [
+        contact_load(tuple(p), tuple(th), tuple(om), k, position_error=position_error, rule=rule)
+        for p, th, om in zip(pose.tolist(), theta.tolist(), omega.tolist(), strict=True)
+    ]
+    assert model.contact.any(axis=1).sum() > 100  # the grid exercises contact, not just free
+    np.testing.assert_allclose([ld.force for ld in loads], force, rtol=0, atol=1e-9)
+    np.testing.assert_allclose([ld.torque for ld in loads], torque, rtol=0, atol=1e-9)

@@ -128,3 +128,22 @@ def test_a_small_turn_that_ends_the_path_is_kept():
         plan, t_start=0.0, x_start=0.096, min_turn_in_place=math.radians(10), max_turn_rate=RATE
     )
     assert ref(ref.t[-1] + 1.0)[2] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_scalar_evaluation_equals_the_array_one():
+    """Reference.at, the controller's per-tick path, against __call__ before, on, between and
+    after the samples, on a rate-limited reference."""
+    rng = np.random.default_rng(3)
+    t = np.cumsum(rng.uniform(0.002, 0.1, 40))
+    raw = Reference(
+        t=t,
+        x=np.cumsum(rng.uniform(0, 0.01, 40)),
+        alpha=rng.normal(size=40),
+        beta=rng.normal(size=40),
+        speed=0.05,
+    )
+    ref = rate_limited(raw, math.radians(30.0))
+    for r in (raw, ref):
+        times = np.concatenate([r.t, rng.uniform(r.t[0] - 1.0, r.t[-1] + 1.0, 500)])
+        got = np.array([r.at(float(tt)) for tt in times])
+        np.testing.assert_array_equal(got, r(times))
