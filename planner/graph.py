@@ -23,6 +23,7 @@ consistent, so is their max.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -30,7 +31,14 @@ from typing import Any, Literal
 
 import numpy as np
 
-from planner.heuristic import coarse_index, relaxed_bounds, relaxed_energy, roll_entry_bounds
+from planner.geometry import GeometryGrid
+from planner.heuristic import (
+    coarse_index,
+    feasible_engagements,
+    relaxed_bounds,
+    relaxed_energy,
+    roll_entry_bounds,
+)
 from planner.landscape import N_FLAGS, Landscape, flag_index
 
 TARGET_X = 0.1  # m, paper section 2.6
@@ -167,6 +175,102 @@ class SearchProblem:
         return rise + damping + np.where(backward, self.backoff_cost, 0.0), damping
 
 
+@dataclass(frozen=True, eq=False)
+class SearchStructure:
+    """What :func:`build_problem` needs that does not depend on the stiffness: the grid's
+    states and flags, the target, the heuristic's feasibility masks and coarse blocks, the
+    damping's beam angles and weights. Arrays as in :class:`SearchProblem`; ``feasible``
+    (N_FLAGS, nX, nA, nB) bool (``planner.heuristic.feasible_engagements``), ``beyond``
+    (nX, nA, nB) bool the states at or past the roll threshold."""
+
+    geometry_grid: GeometryGrid
+    mode: Mode | None
+    roll_threshold: float
+    shape: tuple[int, int, int]
+    n_flags: int
+    set_bits: np.ndarray
+    keep_bits: np.ndarray
+    allowed: np.ndarray
+    beyond: np.ndarray
+    feasible: np.ndarray
+    target_cell: int
+    target_flags: int
+    coarse: np.ndarray
+    theta: np.ndarray | None
+    damping_weight: np.ndarray | None
+    backoff_cost: float
+
+
+@functools.lru_cache(maxsize=16)
+def search_structure(
+    geometry_grid: GeometryGrid,
+    *,
+    mode: Mode | None = None,
+    roll_threshold: float = ROLL_MODE_THRESHOLD,
+    target_x: float = TARGET_X,
+    pace: tuple[float, float] | None = None,
+) -> SearchStructure:
+    """The k-independent part of :func:`build_problem` (its docstring has the model). Kept per
+    grid (grids are compared by identity) and arguments, so planning for a new k only does
+    what k changes: a force-feedback run, or a critical-stiffness search, plans many."""
+    if mode not in (None, "pitch", "roll"):
+        raise ValueError(f"mode must be None, 'pitch' or 'roll', got {mode!r}")
+    if not 0 < roll_threshold <= math.pi / 2:
+        raise ValueError(f"roll_threshold must be in (0, pi/2] rad, got {roll_threshold!r}")
+    grid, geo = geometry_grid.grid, geometry_grid
+    target = grid.index(x=target_x, alpha=0.0, beta=0.0)
+    shape = grid.shape
+    n_cells = shape[0] * shape[1] * shape[2]
+    beyond = np.broadcast_to((np.abs(grid.alpha) >= roll_threshold - 1e-12)[None, :, None], shape)
+    allowed = np.ones(shape, bool)
+    if mode == "pitch":
+        allowed = ~beyond
+        if not allowed[target]:
+            raise ValueError(
+                f"the target is outside the pitch-mode states (|alpha| < {roll_threshold!r})"
+            )
+    cut_bits = (geo.cut[0].astype(np.uint8) | (geo.cut[1].astype(np.uint8) << 1)).ravel()
+    keep_bits = (geo.in_reach[0].astype(np.uint8) | (geo.in_reach[1].astype(np.uint8) << 1)).ravel()
+    n_flags, set_bits, keep = N_FLAGS, cut_bits, keep_bits
+    target_flags = 0
+    if mode == "roll":
+        n_flags = 2 * N_FLAGS
+        set_bits = cut_bits | (beyond.ravel().astype(np.uint8) * ROLL_FLAG)
+        keep = keep_bits | ROLL_FLAG
+        target_flags = ROLL_FLAG
+    theta = damping_weight = None
+    backoff_cost = 0.0
+    if pace is not None:
+        speed, turn_rate = (float(v) for v in pace)
+        if not (math.isfinite(speed) and speed > 0 and math.isfinite(turn_rate) and turn_rate > 0):
+            raise ValueError(f"pace must be (speed > 0, turn rate > 0), got {pace!r}")
+        c = geometry_grid.geometry.beams.damping
+        durations = np.array(
+            [grid.x_step / speed, grid.alpha_step / turn_rate, grid.beta_step / turn_rate]
+        )
+        damping_weight = c / durations
+        theta = geo.theta_push.reshape(2, n_cells)
+        backoff_cost = geometry_grid.geometry.body.mass * speed**2
+    return SearchStructure(
+        geometry_grid=geometry_grid,
+        mode=mode,
+        roll_threshold=float(roll_threshold),
+        shape=shape,
+        n_flags=n_flags,
+        set_bits=set_bits,
+        keep_bits=keep,
+        allowed=allowed,
+        beyond=beyond,
+        feasible=feasible_engagements(geometry_grid, allowed=allowed),
+        target_cell=int(np.ravel_multi_index(target, shape)),
+        target_flags=target_flags,
+        coarse=coarse_index(shape),
+        theta=theta,
+        damping_weight=damping_weight,
+        backoff_cost=backoff_cost,
+    )
+
+
 def build_problem(
     landscape: Landscape,
     *,
@@ -187,75 +291,48 @@ def build_problem(
     quasi-static landscape a back-off is free, so A* may take long detours that tie with rolling
     in place but cost more once tracked. None: the paper's cost, the rise in E alone. The heuristic stays admissible (it bounds the rises; the rest
     only adds)."""
-    if mode not in (None, "pitch", "roll"):
-        raise ValueError(f"mode must be None, 'pitch' or 'roll', got {mode!r}")
-    if not 0 < roll_threshold <= math.pi / 2:
-        raise ValueError(f"roll_threshold must be in (0, pi/2] rad, got {roll_threshold!r}")
-    grid, geo = landscape.grid, landscape.geometry_grid
-    target = grid.index(x=target_x, alpha=0.0, beta=0.0)
-    shape = grid.shape
-    n_cells = shape[0] * shape[1] * shape[2]
-    beyond = np.broadcast_to((np.abs(grid.alpha) >= roll_threshold - 1e-12)[None, :, None], shape)
-    allowed = np.ones(shape, bool)
-    if mode == "pitch":
-        allowed = ~beyond
-        if not allowed[target]:
-            raise ValueError(
-                f"the target is outside the pitch-mode states (|alpha| < {roll_threshold!r})"
-            )
-    cut_bits = (geo.cut[0].astype(np.uint8) | (geo.cut[1].astype(np.uint8) << 1)).ravel()
-    keep_bits = (geo.in_reach[0].astype(np.uint8) | (geo.in_reach[1].astype(np.uint8) << 1)).ravel()
-    n_flags, set_bits, keep = N_FLAGS, cut_bits, keep_bits
+    st = search_structure(
+        landscape.geometry_grid,
+        mode=mode,
+        roll_threshold=roll_threshold,
+        target_x=target_x,
+        pace=None if pace is None else (float(pace[0]), float(pace[1])),
+    )
+    n_cells = st.shape[0] * st.shape[1] * st.shape[2]
     energy = landscape.energy.reshape(N_FLAGS, n_cells)
-    target_flags = 0
     if mode == "roll":
-        n_flags = 2 * N_FLAGS
-        set_bits = cut_bits | (beyond.ravel().astype(np.uint8) * ROLL_FLAG)
-        keep = keep_bits | ROLL_FLAG
         energy = np.concatenate([energy, energy])
-        target_flags = ROLL_FLAG
-
     t0 = time.perf_counter()
-    target_cell = int(np.ravel_multi_index(target, shape))
-    relaxed = relaxed_bounds(landscape, allowed=allowed, target_cell=target_cell)
+    layer = relaxed_energy(landscape, allowed=st.allowed, feasible=st.feasible)
+    relaxed = relaxed_bounds(
+        landscape, allowed=st.allowed, target_cell=st.target_cell, layer=layer, coarse=st.coarse
+    )
     bounds = np.repeat(relaxed[None], N_FLAGS, axis=0)
     if mode == "roll":
-        entry = roll_entry_bounds(landscape, allowed=allowed, region=beyond, bounds=relaxed)
+        entry = roll_entry_bounds(
+            landscape, allowed=st.allowed, region=st.beyond, bounds=relaxed, layer=layer
+        )
         bounds = np.concatenate([np.repeat(np.maximum(relaxed, entry)[None], N_FLAGS, 0), bounds])
     heuristic_s = time.perf_counter() - t0
-    theta = damping_weight = None
-    if pace is not None:
-        speed, turn_rate = (float(v) for v in pace)
-        if not (math.isfinite(speed) and speed > 0 and math.isfinite(turn_rate) and turn_rate > 0):
-            raise ValueError(f"pace must be (speed > 0, turn rate > 0), got {pace!r}")
-        c = landscape.geometry.beams.damping
-        durations = np.array(
-            [grid.x_step / speed, grid.alpha_step / turn_rate, grid.beta_step / turn_rate]
-        )
-        damping_weight = c / durations
-        theta = geo.theta_push.reshape(2, n_cells)
-        backoff_cost = landscape.geometry.body.mass * speed**2
-    else:
-        backoff_cost = 0.0
     return SearchProblem(
         landscape=landscape,
         mode=mode,
-        roll_threshold=float(roll_threshold),
-        shape=shape,
-        n_flags=n_flags,
+        roll_threshold=st.roll_threshold,
+        shape=st.shape,
+        n_flags=st.n_flags,
         energy=energy.ravel(),
-        set_bits=set_bits,
-        keep_bits=keep,
-        allowed=allowed.ravel(),
-        target_cell=target_cell,
-        target_flags=target_flags,
-        target_energy=float(relaxed_energy(landscape, allowed=allowed).ravel()[target_cell]),
-        coarse=coarse_index(shape),
+        set_bits=st.set_bits,
+        keep_bits=st.keep_bits,
+        allowed=st.allowed.ravel(),
+        target_cell=st.target_cell,
+        target_flags=st.target_flags,
+        target_energy=float(layer.ravel()[st.target_cell]),
+        coarse=st.coarse,
         bounds=bounds,
         heuristic_s=heuristic_s,
-        theta=theta,
-        damping_weight=damping_weight,
-        backoff_cost=backoff_cost,
+        theta=st.theta,
+        damping_weight=st.damping_weight,
+        backoff_cost=st.backoff_cost,
     )
 
 

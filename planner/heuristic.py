@@ -26,6 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
 
+from planner.geometry import GeometryGrid
 from planner.landscape import N_FLAGS, Landscape
 
 
@@ -102,49 +103,80 @@ def minimax_to_sinks(
     return bound
 
 
-def relaxed_energy(landscape: Landscape, *, allowed: np.ndarray) -> np.ndarray:
-    """(nX, nA, nB) J: the lowest E over the engagements feasible in each cell, +inf where not
-    allowed."""
-    geo = landscape.geometry_grid
-    best = np.full(landscape.grid.shape, np.inf)
+def feasible_engagements(geometry_grid: GeometryGrid, *, allowed: np.ndarray) -> np.ndarray:
+    """(N_FLAGS, nX, nA, nB) bool: where each engagement is feasible and the state allowed (a
+    beam engaged only in reach, never disengaged where it cuts the body). k-independent."""
+    geo = geometry_grid
+    out = np.empty((N_FLAGS, *geo.grid.shape), bool)
     for f in range(N_FLAGS):
         ok = allowed.copy()
         for i in range(2):
             ok &= geo.in_reach[i] if (f >> i) & 1 else ~geo.cut[i]
-        np.minimum(best, np.where(ok, landscape.energy[f], np.inf), out=best)
+        out[f] = ok
+    return out
+
+
+def relaxed_energy(
+    landscape: Landscape, *, allowed: np.ndarray, feasible: np.ndarray | None = None
+) -> np.ndarray:
+    """(nX, nA, nB) J: the lowest E over the engagements feasible in each cell, +inf where not
+    allowed. ``feasible``: :func:`feasible_engagements` of the same ``allowed``, if at hand."""
+    if feasible is None:
+        feasible = feasible_engagements(landscape.geometry_grid, allowed=allowed)
+    best = np.full(landscape.grid.shape, np.inf)
+    for f in range(N_FLAGS):
+        np.minimum(best, np.where(feasible[f], landscape.energy[f], np.inf), out=best)
     return best
 
 
-def relaxed_bounds(landscape: Landscape, *, allowed: np.ndarray, target_cell: int) -> np.ndarray:
+def relaxed_bounds(
+    landscape: Landscape,
+    *,
+    allowed: np.ndarray,
+    target_cell: int,
+    layer: np.ndarray | None = None,
+    coarse: np.ndarray | None = None,
+) -> np.ndarray:
     """(n_blocks,) J: the minimax level to the target over the relaxed block energies.
 
-    allowed: (nX, nA, nB) bool states the search may visit; target_cell: flat index.
+    allowed: (nX, nA, nB) bool states the search may visit; target_cell: flat index. ``layer``
+    (:func:`relaxed_energy`) and ``coarse`` (:func:`coarse_index`), if already computed.
     """
     shape = landscape.grid.shape
-    layer = relaxed_energy(landscape, allowed=allowed)
+    if layer is None:
+        layer = relaxed_energy(landscape, allowed=allowed)
+    if coarse is None:
+        coarse = coarse_index(shape)
     t_e = layer.ravel()[target_cell]
     if not np.isfinite(t_e):
         raise ValueError(f"the target cell {target_cell} is not an allowed state")
     return minimax_to_sinks(
         block_min(layer),
         coarse_shape(shape),
-        sinks=np.array([coarse_index(shape)[target_cell]]),
+        sinks=np.array([coarse[target_cell]]),
         weights=np.array([t_e]),
     )
 
 
 def roll_entry_bounds(
-    landscape: Landscape, *, allowed: np.ndarray, region: np.ndarray, bounds: np.ndarray
+    landscape: Landscape,
+    *,
+    allowed: np.ndarray,
+    region: np.ndarray,
+    bounds: np.ndarray,
+    layer: np.ndarray | None = None,
 ) -> np.ndarray:
     """(n_blocks,) J: for nodes that have yet to reach the roll region, the max of the minimax
     level to the region (layer-0 energies) and the lowest layer-0 bound inside it.
 
-    region: (nX, nA, nB) bool, the states with |alpha| >= threshold; bounds: relaxed_bounds().
+    region: (nX, nA, nB) bool, the states with |alpha| >= threshold; bounds: relaxed_bounds();
+    ``layer``: :func:`relaxed_energy`, if already computed.
     """
     shape = landscape.grid.shape
     cs = coarse_shape(shape)
     coarse = coarse_index(shape)
-    layer = relaxed_energy(landscape, allowed=allowed)
+    if layer is None:
+        layer = relaxed_energy(landscape, allowed=allowed)
     values = block_min(layer)
     cells = np.flatnonzero(region.ravel() & np.isfinite(layer.ravel()))
     if cells.size == 0:
