@@ -10,20 +10,26 @@ beams, grid or cost never reads a stale file:
   damping too.
 
 Writes are atomic (temporary file, then rename), so concurrent workers never read a half-written
-file; a file that fails to load is rebuilt. Within a process, a loaded grid is kept (keyed by the
+file; a file that fails to load is rebuilt. A build holds an exclusive lock on a file of its own
+(in ``locks/``), so processes that need the same missing file at once (a reproduction's workers, the
+service warming up while a worker claims a run) build it once: the others wait for the lock and
+then read what the first wrote. Within a process, a loaded grid is kept (keyed by the
 file's identity), so a worker that plans many runs reads it once: this module is the one holder
 of geometry grids, for the strategies, the API and the viewer alike.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import fcntl
 import hashlib
 import json
 import os
 import tempfile
 import threading
 import zipfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -75,6 +81,20 @@ def write_atomic(path: Path, write: Any, *, binary: bool) -> None:
         raise
 
 
+@contextlib.contextmanager
+def build_lock(path: Path) -> Iterator[None]:
+    """Hold an exclusive lock on ``path``'s lock file (``locks/<name>.lock`` beside it) while
+    building it."""
+    folder = path.parent / "locks"
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / (path.name + ".lock"), "a") as lock:
+        fcntl.flock(lock.fileno(), fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock.fileno(), fcntl.LOCK_UN)
+
+
 def geometry_grid_path(
     geometry: Geometry = DEFAULT_GEOMETRY,
     grid: GridSpec = DEFAULT_GRID,
@@ -102,26 +122,37 @@ def cached_geometry_grid(
     """
     path = geometry_grid_path(geometry, grid, cache_dir=cache_dir, n_directions=n_directions)
     with _loaded_lock:
-        if path.exists():
-            stat = path.stat()
-            memo_key = (path, stat.st_mtime_ns, stat.st_size, geometry)
-            if memo_key in _loaded:
-                return _loaded[memo_key]
-            try:
-                with np.load(path) as data:
-                    arrays = {k: data[k] for k in _ARRAYS}
-                loaded = GeometryGrid(geometry=geometry, grid=grid, **arrays)
-            except (OSError, KeyError, ValueError, zipfile.BadZipFile):
-                pass  # unreadable or wrong shape: rebuild below and overwrite
-            else:
-                if len(_loaded) >= _LOADED_MAX:
-                    _loaded.pop(next(iter(_loaded)))
-                _loaded[memo_key] = loaded
+        loaded = _load_grid(path, geometry, grid)
+        if loaded is not None:
+            return loaded
+        with build_lock(path):
+            loaded = _load_grid(path, geometry, grid)  # built by another process meanwhile
+            if loaded is not None:
                 return loaded
-        built = build_geometry_grid(geometry=geometry, grid=grid, n_directions=n_directions)
-        arrays = {k: getattr(built, k) for k in _ARRAYS}
-        write_atomic(path, lambda fh: np.savez(fh, **arrays), binary=True)
-        return built
+            built = build_geometry_grid(geometry=geometry, grid=grid, n_directions=n_directions)
+            arrays = {k: getattr(built, k) for k in _ARRAYS}
+            write_atomic(path, lambda fh: np.savez(fh, **arrays), binary=True)
+            return built
+
+
+def _load_grid(path: Path, geometry: Geometry, grid: GridSpec) -> GeometryGrid | None:
+    """The grid in ``path`` (kept in this process once read), or None if absent or unreadable."""
+    if not path.exists():
+        return None
+    stat = path.stat()
+    memo_key = (path, stat.st_mtime_ns, stat.st_size, geometry)
+    if memo_key in _loaded:
+        return _loaded[memo_key]
+    try:
+        with np.load(path) as data:
+            arrays = {k: data[k] for k in _ARRAYS}
+        loaded = GeometryGrid(geometry=geometry, grid=grid, **arrays)
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+        return None  # unreadable or wrong shape: rebuilt and overwritten
+    if len(_loaded) >= _LOADED_MAX:
+        _loaded.pop(next(iter(_loaded)))
+    _loaded[memo_key] = loaded
+    return loaded
 
 
 def critical_stiffness_path(
@@ -162,13 +193,24 @@ def cached_critical_stiffness(
     """:func:`planner.critical.critical_stiffness` on the cached geometry grid (many A* searches
     the first time), stored beside it (module docstring); ``pace`` selects the damping-aware cost."""
     path = critical_stiffness_path(geometry, grid, cache_dir=cache_dir, pace=pace)
-    if path.exists():
-        try:
-            return _critical_from_json(json.loads(path.read_text()))
-        except (OSError, ValueError, TypeError):
-            pass  # unreadable or another shape: recompute and overwrite
+    found = _load_critical(path)
+    if found is not None:
+        return found
     grid_ = cached_geometry_grid(geometry, grid, cache_dir=cache_dir)
-    result = critical_stiffness(grid_, pace=pace)
-    record = dataclasses.asdict(result)
-    write_atomic(path, lambda fh: json.dump(record, fh), binary=False)
-    return result
+    with build_lock(path):
+        found = _load_critical(path)  # computed by another process meanwhile
+        if found is not None:
+            return found
+        result = critical_stiffness(grid_, pace=pace)
+        record = dataclasses.asdict(result)
+        write_atomic(path, lambda fh: json.dump(record, fh), binary=False)
+        return result
+
+
+def _load_critical(path: Path) -> CriticalStiffness | None:
+    if not path.exists():
+        return None
+    try:
+        return _critical_from_json(json.loads(path.read_text()))
+    except (OSError, ValueError, TypeError):
+        return None  # unreadable or another shape: recomputed and overwritten

@@ -30,6 +30,7 @@ lever, is somewhat softer).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -178,9 +179,18 @@ def force_limited(config: RunConfig) -> bool:
     return config.control.limits
 
 
+@functools.lru_cache(maxsize=64)
+def compiled_model(mjcf: str) -> mujoco.MjModel:
+    """The compiled model of ``mjcf``, kept per process: a worker or a reproduction runs many
+    configs that differ only in what the MJCF does not hold (strategy, control, seed). Shared by
+    every world built from the same text, so it must never be modified; each run steps its own
+    ``MjData``."""
+    return mujoco.MjModel.from_xml_string(mjcf)
+
+
 def build_world(config: RunConfig, body: BodyParams | None = None) -> World:
     body = body or BodyParams()
-    model = mujoco.MjModel.from_xml_string(build_mjcf(config, body))
+    model = compiled_model(build_mjcf(config, body))
     name = mujoco.mj_name2id
     J = mujoco.mjtObj.mjOBJ_JOINT
     adr = [int(model.jnt_qposadr[name(model, J, j)]) for j in JOINTS]
