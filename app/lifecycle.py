@@ -13,6 +13,7 @@ from app.results_source import DatabaseResultsSource
 from app.services import Services
 from app.settings import Settings
 from app.viewer.server import Viewer
+from app.warmup import PlannerWarmup
 
 log = logging.getLogger("beamsense")
 
@@ -73,22 +74,32 @@ def make_executor(settings: Settings, db: Database, frame_sink: FrameSink | None
 def start_services(settings: Settings) -> Services:
     db = open_database(settings)
     viewer = None
+    warmup = PlannerWarmup()
+    if settings.warm_planner_cache:
+        warmup.start()
     try:
         viewer = start_viewer(settings, db)
         sink = viewer.publish_frame if viewer is not None else None
         executor = make_executor(settings, db, sink)
         executor.start()
     except BaseException:
+        warmup.stop()
         if viewer is not None:
             viewer.stop()
         db.dispose()
         raise
     return Services(
-        settings=settings, db=db, executor=executor, viewer=viewer, landscape=LandscapeService()
+        settings=settings,
+        db=db,
+        executor=executor,
+        viewer=viewer,
+        landscape=LandscapeService(),
+        warmup=warmup,
     )
 
 
 def stop_services(services: Services) -> None:
+    services.warmup.stop()
     try:
         services.executor.stop()
     finally:

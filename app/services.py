@@ -9,6 +9,7 @@ from app.executors.base import Executor
 from app.landscape_service import LandscapeService
 from app.settings import Settings
 from app.viewer.server import Viewer
+from app.warmup import PlannerWarmup
 
 
 @dataclass(frozen=True)
@@ -18,3 +19,4 @@ class Services:
     executor: Executor
     viewer: Viewer | None  # None when disabled or when its port could not be bound
     landscape: LandscapeService
+    warmup: PlannerWarmup

@@ -53,6 +53,7 @@ class Settings(BaseSettings):
     poll_s: float = Field(default=0.5, gt=0, le=60)
     worker_nice: int = Field(default=10, ge=0, le=19)  # batch simulations yield the CPU to the API
     max_sweep_runs: int = Field(default=2000, ge=1, le=100_000)
+    warm_planner_cache: bool = True  # build the planner cache in the background at start-up
     max_body_bytes: int = Field(default=1024 * 1024, ge=1024, le=64 * 1024 * 1024)
 
     @field_validator("api_token")

@@ -16,6 +16,8 @@ The X range to hold the roll over is where the *unrolled* level body would cut a
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 
@@ -111,7 +113,23 @@ def avoidance_plan(
     """Roll angle and X range for the ``avoid`` strategy (module docstring).
 
     ``direction`` +1 rolls left side up (alpha > 0), -1 the other way; the geometry is symmetric.
+    Only the shapes matter, not the beams' stiffness, damping or mass, so the plan is kept per
+    shape: a sweep over k computes it once.
     """
+    beams = dataclasses.replace(geometry.beams, k1=0.0, k2=0.0, damping=0.0, mass=0.0)
+    return _avoidance_plan(
+        geometry=Geometry(body=geometry.body, beams=beams),
+        margin=margin,
+        x_margin=x_margin,
+        direction=direction,
+        x_resolution=x_resolution,
+    )
+
+
+@functools.lru_cache(maxsize=32)
+def _avoidance_plan(
+    *, geometry: Geometry, margin: float, x_margin: float, direction: int, x_resolution: float
+) -> AvoidancePlan:
     if direction not in (1, -1):
         raise ValueError(f"direction must be +1 or -1, got {direction!r}")
     if not (math.isfinite(margin) and margin >= 0):

@@ -92,6 +92,23 @@ def test_version_names_the_installed_packages(db_url):
     assert versions["sqlalchemy"] == metadata.version("sqlalchemy")
 
 
+def test_health_says_whether_the_planner_cache_is_warm(db_url):
+    """The start-up warm-up runs in the background and says so: warming, then warm with what the
+    cache holds (the session's cache is already warm, so it only reads); off when disabled."""
+    with TestClient(create_app(_settings(db_url))) as client:
+        first = client.get("/api/health").json()
+        assert first["planner_cache"]["status"] in ("warming", "warm")
+        health = wait_for(
+            lambda: (h := client.get("/api/health").json())["warm"] and h, timeout_s=120
+        )
+    cache = health["planner_cache"]
+    assert cache["status"] == "warm" and cache["error"] is None and cache["wall_s"] > 0
+    assert cache["held"][0] == "geometry grid" and len(cache["held"]) == 3
+    with TestClient(create_app(_settings(db_url, warm_planner_cache=False))) as client:
+        health = client.get("/api/health").json()
+    assert health["warm"] is False and health["planner_cache"]["status"] == "off"
+
+
 def test_listing_filters_and_pages(db_url):
     with TestClient(create_app(_settings(db_url))) as client:
         for strategy in ["push", "push", "push_limited", "push", "push_limited"]:

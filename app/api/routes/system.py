@@ -31,7 +31,8 @@ def software_versions() -> dict[str, Any]:
 
 @router.get("/health")
 def health(session: SessionDep, services: ServicesDep) -> dict[str, Any]:
-    """Database reachable, queue depth by status, executor and worker processes (with pids)."""
+    """Database reachable, queue depth by status, executor and worker processes (with pids),
+    and whether the planner cache is warm (``app.warmup``)."""
     session.execute(text("SELECT 1"))
     viewer = services.viewer
     return {
@@ -40,6 +41,8 @@ def health(session: SessionDep, services: ServicesDep) -> dict[str, Any]:
         "queue": count_by_status(session),
         "executor": services.executor.describe(),
         "viewer": None if viewer is None else viewer.url,
+        "warm": services.warmup.warm,
+        "planner_cache": services.warmup.describe(),
     }
 
 

@@ -1,0 +1,90 @@
+"""The planner cache's warm-up at start-up: no silent cold start.
+
+On an empty cache the first force-feedback run would build the geometry grid and both critical
+stiffnesses itself, with nothing to show for it. The service instead starts ``python -m
+sim.warmup`` in a child process as it starts (the API process stays responsive), logs when it
+starts and ends, and reports its state in ``GET /api/health`` (``warm``, ``planner_cache``). A
+worker that claims a force-feedback run meanwhile waits on the cache's build lock
+(``planner.cache``) instead of building the same files again. On a warm cache it only reads them.
+"""
+
+from __future__ import annotations
+
+import logging
+import subprocess
+import sys
+import threading
+import time
+from typing import Any
+
+log = logging.getLogger("beamsense")
+
+
+class PlannerWarmup:
+    """State of the start-up warm-up: ``status`` is "warming", "warm", "failed" or "off"."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self.status = "off"
+        self.held: list[str] = []
+        self.error: str | None = None
+        self.started: float | None = None
+        self.wall_s: float | None = None
+        self._process: subprocess.Popen[str] | None = None
+        self._thread: threading.Thread | None = None
+
+    @property
+    def warm(self) -> bool:
+        return self.status == "warm"
+
+    def start(self) -> None:
+        """Start the child process and a thread that waits for it."""
+        with self._lock:
+            self.status, self.started = "warming", time.perf_counter()
+            self._process = subprocess.Popen(
+                [sys.executable, "-m", "sim.warmup"],
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                text=True,
+            )
+        log.info("planner cache: warming in the background (geometry grid, critical stiffness)")
+        self._thread = threading.Thread(target=self._wait, name="planner-warmup", daemon=True)
+        self._thread.start()
+
+    def _wait(self) -> None:
+        assert self._process is not None and self.started is not None
+        out, err = self._process.communicate()
+        with self._lock:
+            self.wall_s = time.perf_counter() - self.started
+            if self._process.returncode == 0:
+                self.status = "warm"
+                self.held = [line for line in out.splitlines() if not line.startswith("warm in")]
+            elif self.status != "off":
+                self.status = "failed"
+                self.error = (err.strip().splitlines() or [f"exit {self._process.returncode}"])[-1]
+        if self.status == "warm":
+            log.info("planner cache: warm after %.1f s (%s)", self.wall_s, "; ".join(self.held))
+        elif self.status == "failed":
+            log.error("planner cache: warm-up failed after %.1f s: %s", self.wall_s, self.error)
+
+    def stop(self) -> None:
+        """End the child process if it still runs (the service is stopping)."""
+        with self._lock:
+            process = self._process
+            if process is not None and process.poll() is None:
+                self.status = "off"
+                process.terminate()
+        if process is not None:
+            try:
+                process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                process.kill()
+
+    def describe(self) -> dict[str, Any]:
+        with self._lock:
+            return {
+                "status": self.status,
+                "held": list(self.held),
+                "error": self.error,
+                "wall_s": self.wall_s,
+            }
