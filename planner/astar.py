@@ -12,6 +12,7 @@ admissible h makes the result exactly optimal: A*'s cost equals Dijkstra's on th
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 import time
 
@@ -53,8 +54,7 @@ class _OpenSet:
     def __bool__(self) -> bool:
         return bool(self.heap)
 
-    def _add(self, b: int, part: tuple[np.ndarray, ...]) -> None:
-        fmin = float(part[2].min())
+    def _add(self, b: int, part: tuple[np.ndarray, ...], fmin: float) -> None:
         if b not in self.parts:
             self.parts[b] = []
             self.min_f[b] = fmin
@@ -67,13 +67,16 @@ class _OpenSet:
         b = np.floor(f / self.delta).astype(np.int64)
         lo, hi = int(b.min()), int(b.max())
         if lo == hi:
-            self._add(lo, (nodes, g, f, tie))
+            self._add(lo, (nodes, g, f, tie), float(f.min()))
             return
         order = np.argsort(b, kind="stable")
         b, nodes, g, f, tie = b[order], nodes[order], g[order], f[order], tie[order]
-        cuts = np.flatnonzero(np.diff(b)) + 1
-        for i, j in zip([0, *cuts.tolist()], [*cuts.tolist(), len(b)], strict=True):
-            self._add(int(b[i]), (nodes[i:j], g[i:j], f[i:j], tie[i:j]))
+        starts = np.concatenate([[0], np.flatnonzero(np.diff(b)) + 1])
+        fmins = np.minimum.reduceat(f, starts).tolist()  # each bucket's least f, in one pass
+        bounds = [*starts.tolist(), len(b)]
+        buckets = b[starts].tolist()
+        for k, (i, j) in enumerate(itertools.pairwise(bounds)):
+            self._add(buckets[k], (nodes[i:j], g[i:j], f[i:j], tie[i:j]), fmins[k])
 
     def lowest_f(self) -> float:
         """A lower bound of every open f (exact up to stale entries, which only raise it)."""
@@ -87,7 +90,11 @@ class _OpenSet:
         while self.heap and size < min_batch:
             b = self.heap[0]
             parts = self.parts[b]
-            cat = [np.concatenate([p[i] for p in parts]) for i in range(4)]
+            cat = (
+                parts[0]
+                if len(parts) == 1
+                else [np.concatenate(a) for a in zip(*parts, strict=True)]
+            )
             live = g_now[cat[0]] == cat[1]  # drop entries superseded by a better g
             nodes, g, f, tie = (a[live] for a in cat)
             want = min_batch - size

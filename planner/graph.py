@@ -46,6 +46,9 @@ ROLL_MODE_THRESHOLD = math.radians(30.0)  # a path is roll mode if its peak |alp
 ROLL_FLAG = 4  # third flag bit of a roll-mode search: the path has reached the roll threshold
 Mode = Literal["pitch", "roll"]
 _SLACK = 1e-12  # J, keeps h below the true cost despite rounding
+# successors' six directions, +X, -X, +alpha, -alpha, +beta, -beta: grid axis, a step back in X
+_DIRECTION_AXIS = np.array([0, 0, 1, 1, 2, 2])
+_DIRECTION_BACKWARD = np.array([False, True, False, False, False, False])
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,10 +129,8 @@ class SearchProblem:
         ix, rem = np.divmod(cells, na * nb)
         ia, ib = np.divmod(rem, nb)
         pos = np.arange(len(nodes))
-        tails, heads, costs = [], [], []
-        for axis, (stride, coord, size) in enumerate(
-            ((na * nb, ix, nx), (nb, ia, na), (1, ib, nb))
-        ):
+        tails, heads, counts = [], [], []
+        for stride, coord, size in ((na * nb, ix, nx), (nb, ia, na), (1, ib, nb)):
             for step in (1, -1):
                 ok = coord < size - 1 if step > 0 else coord > 0
                 head_cell = cells[ok] + step * stride
@@ -137,22 +138,23 @@ class SearchProblem:
                 head_cell = head_cell[keep]
                 src = pos[ok][keep]
                 hf = self.set_bits[head_cell] | (flags[src] & self.keep_bits[head_cell])
-                head = hf.astype(np.int64) * self.n_cells + head_cell
                 tails.append(src)
-                heads.append(head)
-                costs.append(self._costs(nodes[src], head, axis, axis == 0 and step < 0)[0])
-        return np.concatenate(tails), np.concatenate(heads), np.concatenate(costs)
+                heads.append(hf.astype(np.int64) * self.n_cells + head_cell)
+                counts.append(len(src))
+        # the costs of all six directions in one pass (directions in the loop's order)
+        tail, head = np.concatenate(tails), np.concatenate(heads)
+        axis = np.repeat(_DIRECTION_AXIS, counts)
+        backward = np.repeat(_DIRECTION_BACKWARD, counts)
+        return tail, head, self._costs(nodes[tail], head, axis, backward)[0]
 
     def _pushed_sq(self, tails: np.ndarray, heads: np.ndarray) -> np.ndarray:
         """sum over beams of max(0, theta(head) - theta(tail))^2: how far the body pushes the
         beams forward on each edge (a beam that is not engaged stands upright, theta = 0)."""
         assert self.theta is not None
         out = np.zeros(len(tails))
+        ends = [np.divmod(n, self.n_cells) for n in (tails, heads)]  # (flags, cell) of each end
         for i in range(2):
-            th = [
-                np.where((n // self.n_cells) & (1 << i), self.theta[i, n % self.n_cells], 0.0)
-                for n in (tails, heads)
-            ]
+            th = [np.where(flags & (1 << i), self.theta[i, cell], 0.0) for flags, cell in ends]
             out += np.square(np.maximum(th[1] - th[0], 0.0))
         return out
 
