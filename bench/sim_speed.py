@@ -1,66 +1,100 @@
-"""Simulation speed: the full run loop vs bare mj_step on the same model, side by side.
+"""Simulation speed: each strategy's full run loop against bare mj_step on the same trajectory.
 
-Prints physics steps/s of both (and their ratio; goal: the loop costs at most 2x bare stepping),
-the wall time of one stiff-beam push run and its real-time factor (goal: >= 200x on one core).
+For push, avoid and force feedback (the paper's eq 7 tracker) on stiff beams (k = 0.2), prints one
+run's time (median of ``--repeats``), bare ``mj_step`` replaying that run's actuator forces and
+torques tick by tick on the same model (the same contacts, so the same physics cost), and their
+ratio (goal: every strategy's loop within 2x of bare stepping). Times are this process's CPU
+time, i.e. on one core, so a shared machine's load does not decide them; the run's wall time is
+printed beside. Force feedback's time includes its planning at control start; the ratio without
+it is printed too (its share of the wall time). Then push's real-time factor on one core (goal: >= 200x).
 Usage: .venv/bin/python bench/sim_speed.py [--repeats N]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 
 import mujoco
 import numpy as np
 
-from sim.config import BeamsConfig, RunConfig
+from sim.config import BeamsConfig, ControlConfig, RunConfig
 from sim.loop import SUBSTEPS
+from sim.result import RunResult
 from sim.run import simulate
 from sim.world import YZ_KP, YZ_KV, build_world, servo_ctrl
 
+STRATEGIES = ("push", "avoid", "force_feedback")
 
-def bare(config: RunConfig, forces: np.ndarray) -> float:
+
+def config_of(strategy: str) -> RunConfig:
+    control = ControlConfig(tracker="eq7") if strategy == "force_feedback" else ControlConfig()
+    return RunConfig(strategy=strategy, beams=BeamsConfig(k1=0.2, k2=0.2), control=control)
+
+
+def bare(config: RunConfig, result: RunResult) -> float:
     """Seconds for bare mj_step(m, d, SUBSTEPS) per tick on the same model, replaying the run's
-    propulsive force so the body meets the beams the same way (same contacts, same cost)."""
+    actuator efforts (recorded at 500 Hz: the value at tick i acted during tick i - 1)."""
     world = build_world(config)
     m, d = world.model, world.new_data()
     d.ctrl[world.act_z] = servo_ctrl(world.body.centre_height, 0, YZ_KP, YZ_KV, 9.81)
-    ctrl, act = d.ctrl, world.act_x_motor
-    t0 = time.perf_counter()
-    for f in forces:
-        ctrl[act] = f
+    s = result.series
+    efforts = np.stack([s["force_x_n"], s["torque_roll_nm"], s["torque_pitch_nm"]], -1)[1:]
+    rows = efforts.tolist()
+    ctrl = d.ctrl
+    ax, ar, ap = world.act_x_motor, world.act_roll, world.act_pitch
+    t0 = time.process_time()
+    for fx, tr, tp in rows:
+        ctrl[ax], ctrl[ar], ctrl[ap] = fx, tr, tp
         mujoco.mj_step(m, d, SUBSTEPS)
-    return time.perf_counter() - t0
+    return time.process_time() - t0
+
+
+def timed(config: RunConfig) -> tuple[float, RunResult]:
+    """(CPU s, result) of one run."""
+    t0 = time.process_time()
+    result = simulate(config)
+    return time.process_time() - t0, result
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
-    config = RunConfig(strategy="push", beams=BeamsConfig(k1=0.2, k2=0.2))
-    simulate(config)  # warm up imports and caches
-    loop_s, sims = [], []
-    for _ in range(args.repeats):
-        result = simulate(config)
-        loop_s.append(result.wall_s)
-        sims.append(result.sim_time_s)
-    sim_time = sims[0]
-    ticks = round(sim_time / 0.002)
-    # force_x_n at tick i is the force applied during tick i - 1 (500 Hz recording).
-    forces = simulate(config.replace(record_hz=500.0)).series["force_x_n"][1:].tolist()
-    bare_s = [bare(config, forces) for _ in range(args.repeats)]
-    steps = ticks * SUBSTEPS
-    lw, bw = statistics.median(loop_s), statistics.median(bare_s)
+    print(f"load average at start: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     print(
-        f"stiff-beam push run: {sim_time:.2f} s simulated, {steps} physics steps "
-        f"(median of {args.repeats})"
+        f"{'strategy':16}{'sim s':>7}{'wall s':>8}{'run cpu s':>11}{'bare s':>9}{'ratio':>8}"
+        f"{'plan s':>8}{'w/o plan':>10}{'real-time x':>13}"
     )
-    print(f"{'':24}{'wall s':>10}{'steps/s':>12}{'real-time x':>14}")
-    print(f"{'bare mj_step loop':24}{bw:>10.4f}{steps / bw:>12.0f}{sim_time / bw:>14.0f}")
-    print(f"{'full run loop':24}{lw:>10.4f}{steps / lw:>12.0f}{sim_time / lw:>14.0f}")
-    print(f"loop / bare cost ratio: {lw / bw:.2f}x (goal <= 2x)")
-    print(f"real-time factor of the run: {sim_time / lw:.0f}x (goal >= 200x on one core)")
+    for strategy in STRATEGIES:
+        config = config_of(strategy)
+        simulate(config)  # warm up imports and caches
+        timings = [timed(config) for _ in range(args.repeats)]
+        runs = [r for _, r in timings]
+        wall = statistics.median(cpu for cpu, _ in timings)
+        wall_clock = statistics.median(r.wall_s for r in runs)
+        # planning's share of the run's wall time, applied to its CPU time
+        plan = wall * statistics.median(
+            float(r.extras.get("plan_wall_s") or 0.0) / r.wall_s for r in runs
+        )
+        replay = simulate(config.replace(record_hz=500.0))
+        bare_s = statistics.median(bare(config, replay) for _ in range(args.repeats))
+        sim_time = runs[0].sim_time_s
+        print(
+            f"{strategy:16}{sim_time:>7.2f}{wall_clock:>8.3f}{wall:>11.4f}{bare_s:>9.4f}"
+            f"{wall / bare_s:>7.2f}x{plan:>8.4f}{(wall - plan) / bare_s:>9.2f}x"
+            f"{sim_time / wall:>12.0f}x"
+        )
+        if strategy == "push":
+            push_rtf, bare_rtf = sim_time / wall, sim_time / bare_s
+    print("goal: run / bare <= 2x for every strategy")
+    print(
+        f"push real-time factor on one core: {push_rtf:.0f}x (goal >= 200x); "
+        f"bare mj_step on the same trajectory: {bare_rtf:.0f}x"
+    )
+    print(f"load average at end: {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":
