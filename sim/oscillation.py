@@ -11,6 +11,7 @@ estimation study would differ only by the slow, sub-millimetre vertical sines.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -50,9 +51,13 @@ class Oscillation:
     def active(self) -> bool:
         return self.lateral_amplitude > 0 or self.vertical_on
 
-    @property
+    @cached_property
     def vertical_on(self) -> bool:
         return bool(np.any(self.sine_amplitudes))
+
+    @cached_property
+    def _angular_frequencies(self) -> np.ndarray:
+        return 2 * np.pi * self.sine_frequencies
 
     def lateral(self, t: float) -> tuple[float, float]:
         """(y, dy/dt) of the triangle wave, peaks +-A; ``lateral_phase`` 0 starts at y = 0 rising."""
@@ -68,7 +73,7 @@ class Oscillation:
         """(z offset, dz/dt) of the sum of sines."""
         if not self.vertical_on:
             return 0.0, 0.0
-        w = 2 * np.pi * self.sine_frequencies
+        w = self._angular_frequencies  # the servos ask every control tick
         arg = w * t + self.sine_phases
         return float(self.sine_amplitudes @ np.sin(arg)), float(
             self.sine_amplitudes @ (w * np.cos(arg))
