@@ -4,14 +4,18 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
+import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
+from multiprocessing import get_context
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.cache import cached_geometry_grid
+from planner.cache import build_lock, cached_geometry_grid, geometry_grid_path
 from planner.geometry import (
     GridSpec,
     beam_angles,
@@ -186,6 +190,27 @@ def test_cache_round_trip_and_keys(tmp_path):
     files[0].write_bytes(b"not an npz")  # a corrupt file is rebuilt, not trusted
     c = cached_geometry_grid(GEO, COARSE, cache_dir=tmp_path)
     np.testing.assert_array_equal(c.theta_push, a.theta_push)
+
+
+def _cached_grid_mtime(cache_dir: str) -> int:
+    """In another process: the coarse grid through the cache; the file's mtime afterwards."""
+    cached_geometry_grid(GEO, COARSE, cache_dir=cache_dir)
+    return geometry_grid_path(GEO, COARSE, cache_dir=cache_dir).stat().st_mtime_ns
+
+
+def test_a_process_waits_for_the_build_in_progress_and_reads_it(tmp_path):
+    """While one process holds a file's build lock, another that needs the file waits, then
+    reads what the first wrote instead of building it again."""
+    path = geometry_grid_path(GEO, COARSE, cache_dir=tmp_path)
+    with ProcessPoolExecutor(1, mp_context=get_context("spawn")) as pool:
+        with build_lock(path):
+            waiting = pool.submit(_cached_grid_mtime, str(tmp_path))
+            time.sleep(1.0)
+            assert not waiting.done()  # blocked on the lock, not building
+            cached_geometry_grid(GEO, COARSE, cache_dir=tmp_path / "builder")  # the build ...
+            shutil.copy(geometry_grid_path(GEO, COARSE, cache_dir=tmp_path / "builder"), path)
+            written = path.stat().st_mtime_ns  # ... lands where the waiting process looks
+        assert waiting.result(timeout=120) == written  # read, not rebuilt
 
 
 def test_cache_dir_from_environment(tmp_path, monkeypatch):
