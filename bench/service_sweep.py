@@ -76,23 +76,31 @@ def cold_start(tmp: Path) -> None:
     server.start()
     t_up = time.perf_counter()
     with server.client() as client:
-        health = wait_for(
-            lambda: (h := client.get("/api/health").json())["warm"] and h, 300, interval_s=0.05
-        )
-        warm_s = time.perf_counter() - t_up
-        eq7_s, eq7 = run_to_result(client, FF_EQ7)
+        if "warm" in client.get("/api/health").json():
+            health = wait_for(
+                lambda: (h := client.get("/api/health").json())["warm"] and h, 300, interval_s=0.05
+            )
+            warm_s = time.perf_counter() - t_up
+            eq7_s, eq7 = run_to_result(client, FF_EQ7)
+        else:  # a service without the start-up warm-up
+            health = None
     server.stop()
     print(f"cold start (empty planner cache), load {load()}:")
-    print(f"  service answering -> health says warm: {warm_s:6.1f} s (goal < 10 s)")
-    print(f"    warm-up child's own time: {health['planner_cache']['wall_s']:.1f} s")
-    print(f"  then an eq 7 force-feedback run, POST -> result: {eq7_s:6.1f} s ({eq7}; goal < 5 s)")
+    if health is None:
+        print("  this service does not warm its cache at start-up (no 'warm' in /api/health)")
+    else:
+        print(f"  service answering -> health says warm: {warm_s:6.1f} s (goal < 10 s)")
+        print(f"    warm-up child's own time: {health['planner_cache']['wall_s']:.1f} s")
+        print(
+            f"  then an eq 7 force-feedback run, POST -> result: {eq7_s:6.1f} s ({eq7}; goal < 5 s)"
+        )
 
     server = serve(tmp, "cold-at-once", tmp / "cache-at-once")
     server.start()
     t_up = time.perf_counter()
     with server.client() as client:
         at_once_s, status = run_to_result(client, FF_EQ7)
-        warm = client.get("/api/health").json()["warm"]
+        warm = client.get("/api/health").json().get("warm")
     server.stop()
     print(
         f"  an eq 7 force-feedback run submitted as soon as it answers (another empty cache):"
@@ -107,7 +115,7 @@ def throughput(tmp: Path, runs: int, cache: Path) -> None:
     server = serve(tmp, "sweep", cache)
     server.start()
     with server.client() as client:
-        wait_for(lambda: client.get("/api/health").json()["warm"], 300)
+        wait_for(lambda: client.get("/api/health").json().get("warm", True), 300)
         t0 = time.perf_counter()
         sweep = client.post("/api/sweeps", json={"configs": [c.to_dict() for c in configs]})
         sweep_id = sweep.json()["id"]
