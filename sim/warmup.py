@@ -12,7 +12,11 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 
-from planner.cache import cached_critical_stiffness, cached_geometry_grid
+from planner.cache import (
+    cached_critical_stiffness,
+    cached_geometry_grid,
+    critical_stiffness_path,
+)
 from sim.config import ControlConfig
 from sim.strategies.force_feedback import plan_pace, warm_caches
 
@@ -25,8 +29,10 @@ def main() -> None:
     t0 = time.perf_counter()
     cached_geometry_grid()
     paces = [None, plan_pace(ControlConfig())]
-    with ProcessPoolExecutor(max_workers=len(paces), mp_context=get_context("spawn")) as pool:
-        list(pool.map(_critical, paces))
+    missing = [pace for pace in paces if not critical_stiffness_path(pace=pace).exists()]
+    if len(missing) > 1:  # a cold cache: both searches at once (a warm one is only read)
+        with ProcessPoolExecutor(len(missing), mp_context=get_context("spawn")) as pool:
+            list(pool.map(_critical, missing))
     for item in warm_caches():  # all read from the cache now
         print(item)
     print(f"warm in {time.perf_counter() - t0:.1f} s")
