@@ -18,7 +18,15 @@ TOKEN = "t" * 24
 
 
 def _settings(db_url: str, **kw) -> Settings:
-    base = {"database_url": db_url, "workers": 0, "viewer_enabled": False, "port": free_port()}
+    """Without the planner cache's start-up warm-up (a child process per app), but where a test
+    asks for it."""
+    base = {
+        "database_url": db_url,
+        "workers": 0,
+        "viewer_enabled": False,
+        "port": free_port(),
+        "warm_planner_cache": False,
+    }
     return Settings(**(base | kw))
 
 
@@ -95,7 +103,7 @@ def test_version_names_the_installed_packages(db_url):
 def test_health_says_whether_the_planner_cache_is_warm(db_url):
     """The start-up warm-up runs in the background and says so: warming, then warm with what the
     cache holds (the session's cache is already warm, so it only reads); off when disabled."""
-    with TestClient(create_app(_settings(db_url))) as client:
+    with TestClient(create_app(_settings(db_url, warm_planner_cache=True))) as client:
         first = client.get("/api/health").json()
         assert first["planner_cache"]["status"] in ("warming", "warm")
         health = wait_for(
@@ -104,7 +112,7 @@ def test_health_says_whether_the_planner_cache_is_warm(db_url):
     cache = health["planner_cache"]
     assert cache["status"] == "warm" and cache["error"] is None and cache["wall_s"] > 0
     assert cache["held"][0] == "geometry grid" and len(cache["held"]) == 3
-    with TestClient(create_app(_settings(db_url, warm_planner_cache=False))) as client:
+    with TestClient(create_app(_settings(db_url))) as client:
         health = client.get("/api/health").json()
     assert health["warm"] is False and health["planner_cache"]["status"] == "off"
 
