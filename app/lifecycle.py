@@ -10,6 +10,7 @@ from app.db import Database
 from app.executors.base import Executor, FrameSink, NoExecutor
 from app.landscape_service import LandscapeService
 from app.results_source import DatabaseResultsSource
+from app.retention import Retention
 from app.services import Services
 from app.settings import Settings
 from app.viewer.server import Viewer
@@ -82,6 +83,10 @@ def start_services(settings: Settings) -> Services:
         sink = viewer.publish_frame if viewer is not None else None
         executor = make_executor(settings, db, sink)
         executor.start()
+        retention = None
+        if settings.retention_days is not None:
+            retention = Retention(db, days=settings.retention_days)
+            retention.start()
     except BaseException:
         warmup.stop()
         if viewer is not None:
@@ -95,11 +100,14 @@ def start_services(settings: Settings) -> Services:
         viewer=viewer,
         landscape=LandscapeService(),
         warmup=warmup,
+        retention=retention,
     )
 
 
 def stop_services(services: Services) -> None:
     services.warmup.stop()
+    if services.retention is not None:
+        services.retention.stop()
     try:
         services.executor.stop()
     finally:

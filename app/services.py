@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from app.db import Database
 from app.executors.base import Executor
 from app.landscape_service import LandscapeService
+from app.retention import Retention
 from app.settings import Settings
 from app.viewer.server import Viewer
 from app.warmup import PlannerWarmup
@@ -20,3 +21,4 @@ class Services:
     viewer: Viewer | None  # None when disabled or when its port could not be bound
     landscape: LandscapeService
     warmup: PlannerWarmup
+    retention: Retention | None = None  # with BEAMSENSE_RETENTION_DAYS

@@ -60,6 +60,7 @@ class Settings(BaseSettings):
     max_sweep_runs: int = Field(default=2000, ge=1, le=100_000)
     warm_planner_cache: bool = True  # build the planner cache in the background at start-up
     max_body_bytes: int = Field(default=1024 * 1024, ge=1024, le=64 * 1024 * 1024)
+    retention_days: float | None = Field(default=None, gt=0, le=36_500)  # None: keep every run
 
     @field_validator("api_token")
     @classmethod
