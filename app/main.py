@@ -9,6 +9,8 @@ from anyio import to_thread
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
+from starlette.routing import Match, Mount
+from starlette.types import Scope
 
 from app.api.router import api_router, site_router
 from app.docs import describe_security, install_offline_docs
@@ -63,5 +65,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     install_offline_docs(app)
     describe_security(app, token_required=settings.api_token is not None)
     # The page at /, mounted last so that the API routes win.
-    app.mount("/", StaticFiles(directory=FRONTEND_DIR, html=True, check_dir=False), name="site")
+    site = StaticFiles(directory=FRONTEND_DIR, html=True, check_dir=False)
+    app.router.routes.append(SiteMount("/", app=site, name="site"))
     return app
+
+
+class SiteMount(Mount):
+    """The web page's files at ``/``, but never under ``/api/``: a method a route does not
+    take (``OPTIONS /api/runs``) is the router's 405 with that route's ``Allow``, not the static
+    files' ``Allow: GET, HEAD``."""
+
+    def matches(self, scope: Scope) -> tuple[Match, Scope]:
+        if scope["type"] == "http" and scope["path"].startswith("/api/"):
+            return Match.NONE, {}
+        return super().matches(scope)

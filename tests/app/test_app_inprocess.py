@@ -253,3 +253,13 @@ def test_foreign_hosts_and_origins_are_refused_before_any_route(db_url) -> None:
         assert client.get("/api/version").status_code == 200
         assert client.get("/api/version", headers={"Host": "testserver"}).status_code == 400
         assert client.get("/api/version", headers={"Host": "[::1]:8000"}).status_code == 200
+
+
+def test_a_method_a_route_does_not_take_is_the_routers_405(db_url) -> None:
+    with TestClient(create_app(_settings(db_url))) as client:
+        options = client.options("/api/runs")
+        assert options.status_code == 405
+        # Starlette's router names the first route on the path that matched (here POST)
+        assert "POST" in options.headers["allow"] and "HEAD" not in options.headers["allow"]
+        assert client.get("/").status_code == 200  # the page is still served at /
+        assert client.get("/api/no-such-route").status_code == 404
