@@ -32,11 +32,25 @@ def open_database(settings: Settings) -> Database:
     return db
 
 
+def api_base_url(settings: Settings) -> str | None:
+    """The API's URL as a browser on this machine reaches it; None when bound to every
+    interface (the host a browser would use is not known here)."""
+    if settings.host in ("0.0.0.0", "::", ""):
+        return None
+    host = f"[{settings.host}]" if ":" in settings.host else settings.host
+    return f"http://{host}:{settings.port}"
+
+
 def start_viewer(settings: Settings, db: Database) -> Viewer | None:
     """The viser viewer on its own port, or None if disabled or its port cannot be bound."""
     if not settings.viewer_enabled:
         return None
-    viewer = Viewer(host=settings.host, port=settings.viewer_port, source=DatabaseResultsSource(db))
+    viewer = Viewer(
+        host=settings.host,
+        port=settings.viewer_port,
+        source=DatabaseResultsSource(db),
+        api_url=api_base_url(settings),
+    )
     try:
         viewer.start()
     except OSError as err:  # e.g. the port is taken: the API and the queue still work

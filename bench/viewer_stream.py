@@ -9,6 +9,9 @@ protocol (msgpack, zstd-compressed, over a websocket): it answers the page-query
 sends a camera message, as a browser does (viser counts a client as connected from then). Bounded: each
 measurement lasts ``WINDOW_S`` and the script stops by itself.
 
+The landscape slice is on, as a tab has it by default: its map follows the body's X, and the
+script prints how often its image (``/slice/heatmap``) was resent per client.
+
     .venv/bin/python bench/viewer_stream.py
 """
 
@@ -72,6 +75,7 @@ class Counter:
     frames: int = 0
     bytes: int = 0
     updates: int = 0
+    slice_images: int = 0  # messages carrying /slice/heatmap (its image on every new X)
     first_update: float | None = None
     kinds: collections.Counter[str] = field(default_factory=collections.Counter)
 
@@ -108,15 +112,19 @@ async def client(url: str, counter: Counter, stop: asyncio.Event) -> None:
                         "request_uuid": message["request_uuid"],
                     }
                     await ws.send(msgspec.msgpack.encode(reply))
+                elif message.get("name") == "/slice/heatmap" and kind != "ImageMessage":
+                    counter.slice_images += 1
                 elif kind == "SetPositionMessage" and message.get("name") == "/robot/body":
                     counter.updates += 1
                     if counter.first_update is None:
                         counter.first_update = time.monotonic()
 
 
-async def measure(url: str, n_clients: int) -> tuple[list[tuple[float, float]], dict[str, float]]:
-    """(updates/s, bytes/s) per client over WINDOW_S once all clients are playing, and the first
-    client's messages/s by type."""
+async def measure(
+    url: str, n_clients: int
+) -> tuple[list[tuple[float, float, float]], dict[str, float]]:
+    """(updates/s, bytes/s, slice images/s) per client over WINDOW_S once all clients are
+    playing, and the first client's messages/s by type."""
     stop = asyncio.Event()
     counters = [Counter() for _ in range(n_clients)]
     tasks = [asyncio.create_task(client(url, c, stop)) for c in counters]
@@ -127,14 +135,14 @@ async def measure(url: str, n_clients: int) -> tuple[list[tuple[float, float]], 
                 raise RuntimeError("clients did not start receiving the replay")
             await asyncio.sleep(0.05)
         await asyncio.sleep(0.5)  # past the first scene sync
-        start = [(c.updates, c.bytes) for c in counters]
+        start = [(c.updates, c.bytes, c.slice_images) for c in counters]
         kinds0 = collections.Counter(counters[0].kinds)
         t0 = time.monotonic()
         await asyncio.sleep(WINDOW_S)
         dt = time.monotonic() - t0
         rates = [
-            ((c.updates - u0) / dt, (c.bytes - b0) / dt)
-            for c, (u0, b0) in zip(counters, start, strict=True)
+            ((c.updates - u0) / dt, (c.bytes - b0) / dt, (c.slice_images - s0) / dt)
+            for c, (u0, b0, s0) in zip(counters, start, strict=True)
         ]
         kinds = {k: (n - kinds0[k]) / dt for k, n in counters[0].kinds.items() if n > kinds0[k]}
         return rates, kinds
@@ -158,12 +166,14 @@ def main() -> None:
             per_client, kinds = asyncio.run(measure(url, n))
         finally:
             viewer.stop()
-        rates = [u for u, _ in per_client]
-        kbps = statistics.mean(b for _, b in per_client) / 1e3
+        rates = [u for u, _, _ in per_client]
+        kbps = statistics.mean(b for _, b, _ in per_client) / 1e3
+        slices = statistics.mean(s for _, _, s in per_client)
         goal = "meets" if min(rates) >= 30 else "MISSES"
         print(
             f"{n:>7} {min(rates):>11.1f} / {statistics.mean(rates):<10.1f} "
-            f"{kbps:>24.1f}   ({goal} >= 30 updates/s per client)"
+            f"{kbps:>24.1f}   ({goal} >= 30 updates/s per client; slice on, "
+            f"{slices:.1f} slice images/s per client)"
         )
         if n == 1:
             top = sorted(kinds.items(), key=lambda kv: -kv[1])[:8]

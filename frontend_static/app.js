@@ -21,6 +21,7 @@ async function main() {
     next: $("runs-next"),
     count: $("runs-count"),
     message: $("runs-message"),
+    compare: $("runs-compare"),
   });
   runs.start(1000);
 

@@ -1,10 +1,18 @@
 // The runs list: newest first, filtered, paged, polled for live status and progress.
 // Rows are keyed by run id and updated in place, so links stay clickable while polling.
+// Runs ticked in the first column open together in the 3D viewer (/viewer?run=A&run=B).
 
 import { api, el, showMessage } from "./api.js";
 
 const PAGE = 20;
 const ACTIVE = new Set(["queued", "running"]);
+// A run's downloads, served under /api/runs/{id}/ (docs/api.md).
+const EXPORTS = [["CSV", "series.csv"], ["NPZ", "series.npz"], ["MJCF", "mjcf.zip"]];
+
+// The viewer showing ``ids`` together: the first as the tab's run, the others compared with it.
+export function viewerUrl(ids) {
+  return "/viewer?" + ids.map((id) => `run=${encodeURIComponent(id)}`).join("&");
+}
 
 function num(v, digits = 4) {
   return v === null || v === undefined ? "–" : (+v).toPrecision(digits).replace(/\.?0+$/, "");
@@ -17,8 +25,13 @@ function when(iso) {
 }
 
 export class RunsTable {
-  constructor({ table, status, strategy, prev, next, count, message }) {
+  constructor({ table, status, strategy, prev, next, count, message, compare }) {
     this.tbody = table.querySelector("tbody");
+    this.selected = new Set();
+    this.compareButton = compare;
+    compare.addEventListener("click", () => {
+      window.open(viewerUrl([...this.selected]), "_blank", "noopener");
+    });
     this.filters = { status, strategy };
     this.countEl = count;
     this.message = message;
@@ -83,8 +96,10 @@ export class RunsTable {
       if (!seen.has(id)) {
         row.tr.remove();
         this.rows.delete(id);
+        this.selected.delete(id);
       }
     }
+    this.showSelection();
     const last = Math.min(this.offset + page.data.length, page.count);
     this.countEl.textContent = page.count
       ? `${this.offset + 1}–${last} of ${page.count}`
@@ -96,11 +111,18 @@ export class RunsTable {
   makeRow(run) {
     const cells = {};
     const tr = el("tr", { dataset: { runId: run.id } });
-    for (const name of ["id", "strategy", "pace", "k", "status", "progress", "outcome", "energy", "created", "links"]) {
+    for (const name of ["select", "id", "strategy", "pace", "k", "status", "progress", "outcome", "energy", "created", "links"]) {
       cells[name] = el("td", { class: name });
       tr.append(cells[name]);
     }
     cells.id.append(el("code", { textContent: run.id }));
+    const pick = el("input", { type: "checkbox", class: "compare-pick", title: "compare in 3D" });
+    pick.addEventListener("change", () => {
+      if (pick.checked) this.selected.add(run.id);
+      else this.selected.delete(run.id);
+      this.showSelection();
+    });
+    cells.select.append(pick);
     cells.energy.classList.add("num");
     const bar = el("progress", { max: 1, value: 0 });
     const barText = el("span", { class: "muted" });
@@ -128,8 +150,19 @@ export class RunsTable {
       }
       this.refresh();
     });
-    cells.links.append(view, json, cancel);
-    return { tr, cells, bar, barText, json, cancel };
+    const exports = el("span", { class: "exports" });
+    EXPORTS.forEach(([name, path], i) => {
+      if (i) exports.append(" · ");
+      exports.append(el("a", { href: `/api/runs/${encodeURIComponent(run.id)}/${path}`, textContent: name, class: `export-${name.toLowerCase()}` }));
+    });
+    cells.links.append(view, json, exports, cancel);
+    return { tr, cells, bar, barText, json, exports, pick, cancel };
+  }
+
+  showSelection() {
+    const n = this.selected.size;
+    this.compareButton.disabled = n < 2;
+    this.compareButton.textContent = n < 2 ? "compare selected in 3D" : `compare ${n} runs in 3D`;
   }
 
   update(row, run) {
@@ -150,6 +183,8 @@ export class RunsTable {
     c.energy.textContent = summary.energy_mj === undefined ? "" : num(summary.energy_mj);
     c.created.textContent = when(run.created_at);
     row.json.hidden = run.status !== "succeeded";
+    row.exports.hidden = run.status !== "succeeded";
+    row.pick.disabled = run.status !== "succeeded";
     row.cancel.hidden = !active;
   }
 }

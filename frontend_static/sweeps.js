@@ -3,6 +3,9 @@
 
 import uPlot from "./vendor/uplot/uPlot.esm.js";
 import { ApiError, api, el, showMessage } from "./api.js";
+import { viewerUrl } from "./runs_table.js";
+
+const COMPARE_MAX = 4; // runs the sweep's "compare" link opens together
 
 // Suggestions only: the service checks the name and lists the valid ones if it is unknown.
 const STUDY_SUGGESTIONS = ["table1", "table2", "table3", "table4", "fig6", "fig8", "ksweep"];
@@ -159,7 +162,7 @@ export class Sweeps {
         ...sweep.columns.map((c) => {
           const v = row[c];
           if (c === "run_id") {
-            return el("td", {}, el("a", { href: `/viewer?run=${v}`, target: "_blank", rel: "noopener", textContent: v }));
+            return el("td", {}, el("a", { href: viewerUrl([v]), target: "_blank", rel: "noopener", textContent: v }));
           }
           const text = v === null || v === undefined ? "" : typeof v === "number" ? String(+v.toPrecision(5)) : String(v);
           return el("td", { class: typeof v === "number" ? "num" : "", textContent: text });
@@ -192,10 +195,15 @@ export class Sweeps {
     const yName = document.getElementById("sweep-y").value;
     if (!sweep || !xName || !yName) return;
     const points = sweep.table
-      .map((r) => [r[xName], r[yName]])
+      .map((r) => [r[xName], r[yName], r.run_id])
       .filter(([x, y]) => typeof x === "number" && typeof y === "number")
       .sort((a, b) => a[0] - b[0]);
     const data = [points.map((p) => p[0]), points.map((p) => p[1])];
+    this.pointRuns = points.map((p) => p[2]);
+    const compare = document.getElementById("sweep-compare");
+    const ids = this.pointRuns.filter(Boolean).slice(0, COMPARE_MAX);
+    compare.hidden = ids.length < 2;
+    compare.href = viewerUrl(ids);
     const opts = {
       width: Math.max(300, host.clientWidth || 420),
       height: 220,
@@ -214,6 +222,7 @@ export class Sweeps {
         { label: yName, stroke: "#1f6feb", paths: () => null, points: { show: true, size: 7, fill: "#1f6feb" } },
       ],
       legend: { show: false },
+      hooks: { draw: [(u) => this.placeLinks(u)] },
     };
     if (this.plot && this.plot.__key === `${xName}|${yName}`) {
       this.plot.setData(data);
@@ -222,5 +231,27 @@ export class Sweeps {
     if (this.plot) this.plot.destroy();
     this.plot = new uPlot(opts, data, host);
     this.plot.__key = `${xName}|${yName}`;
+  }
+
+  // One link per plotted point, laid over it: clicking a point opens its run in the viewer.
+  placeLinks(u) {
+    const layer = u.over;
+    for (const a of layer.querySelectorAll("a.plot-point")) a.remove();
+    const [xs, ys] = [u.data[0], u.data[1]];
+    xs.forEach((x, i) => {
+      const runId = this.pointRuns[i];
+      if (!runId) return;
+      const a = el("a", {
+        href: viewerUrl([runId]),
+        target: "_blank",
+        rel: "noopener",
+        class: "plot-point",
+        title: `run ${runId}: open in 3D`,
+        dataset: { runId },
+      });
+      a.style.left = `${u.valToPos(x, "x")}px`;
+      a.style.top = `${u.valToPos(ys[i], "y")}px`;
+      layer.append(a);
+    });
   }
 }

@@ -2,8 +2,11 @@
 
 The layer draws, under ``/landscape`` (placed beside the robot, axes labelled):
 
-- ``/landscape/cloud``: the landscape's lowest-energy states (a chosen fraction, so the valleys
-  show through), coloured by energy (low = dark blue);
+- ``/landscape/iso0`` .. ``iso2``: isosurfaces at a few energy levels (relative to the run's
+  start), translucent, coloured by level on the slice's ramp;
+- ``/landscape/cloud``: optionally, the landscape's lowest-energy states (a chosen fraction, so
+  the valleys show through), coloured by energy (low = dark blue);
+- ``/landscape/slice_plane``: where the slice (``app.viewer.slice_layer``) cuts the box;
 - ``/landscape/plan``: the planned path (``result["plan"]["path"]``), when the strategy planned;
 - ``/landscape/executed``: the executed path (series x_m, roll_rad, pitch_rad) up to now;
 - ``/landscape/now``: a marker at the current state.
@@ -21,11 +24,15 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
+from app.viewer.isosurface import Isosurface
+from app.viewer.landscape_slice import RAMP, ramp_colors
 from app.viewer.landscape_source import LandscapeCloud
 from app.viewer.polyline import add_polyline, set_polyline
 
 PLAN_COLOR = (20, 160, 60)
 EXECUTED_COLOR = (220, 40, 40)
+N_SURFACES = 3  # isosurface handles per tab (app.viewer.isosurface.LEVEL_FRACTIONS)
+SURFACE_OPACITY = 0.3
 
 
 @dataclass(frozen=True)
@@ -55,12 +62,7 @@ def energy_colors(energy: np.ndarray) -> np.ndarray:
     e = np.asarray(energy, dtype=float)
     lo, hi = np.nanmin(e), np.nanmax(e)
     u = np.zeros_like(e) if hi <= lo else (e - lo) / (hi - lo)
-    stops = np.array(
-        [[48, 18, 120], [33, 110, 160], [40, 170, 120], [150, 210, 60], [250, 230, 40]]
-    )
-    pos = np.linspace(0.0, 1.0, len(stops))
-    rgb = np.stack([np.interp(u, pos, stops[:, c]) for c in range(3)], axis=1)
-    return rgb.round().astype(np.uint8)
+    return ramp_colors(u)
 
 
 class LandscapeLayer:
@@ -79,6 +81,40 @@ class LandscapeLayer:
         self.now = scene.add_icosphere(
             "/landscape/now", radius=0.008, color=(255, 60, 60), visible=False
         )
+        empty = np.zeros((3, 3), dtype=np.float32)
+        self.surfaces = [
+            scene.add_mesh_simple(
+                f"/landscape/iso{i}",
+                vertices=empty,
+                faces=np.array([[0, 1, 2]], dtype=np.uint32),
+                color=(int(RAMP[1 + i][0]), int(RAMP[1 + i][1]), int(RAMP[1 + i][2])),
+                opacity=SURFACE_OPACITY,
+                side="double",
+                cast_shadow=False,
+                receive_shadow=False,
+                visible=False,
+            )
+            for i in range(N_SURFACES)
+        ]
+        s = frame.half_size
+        self.slice_plane = scene.add_box(
+            "/landscape/slice_plane",
+            color=(120, 120, 120),
+            dimensions=(0.002, 2 * s, 2 * s),
+            opacity=0.25,
+            cast_shadow=False,
+            receive_shadow=False,
+            visible=False,
+        )
+        self.iso_legend = scene.add_label(
+            "/landscape/iso_legend",
+            "",
+            position=(-s, 0.0, -s - 0.03),
+            font_screen_scale=0.6,
+            anchor="top-left",
+        )
+        self.show_points = False
+        self.show_surfaces = True
         self.title = scene.add_label(
             "/landscape/title",
             "PE landscape: no data",
@@ -124,6 +160,38 @@ class LandscapeLayer:
                     font_screen_scale=0.6,
                 )
 
+    def set_style(self, *, points: bool, surfaces: bool) -> None:
+        """Which of the two 3D drawings show: the point cloud, the isosurfaces (or both)."""
+        self.show_points, self.show_surfaces = points, surfaces
+        if self.cloud is not None:
+            self.cloud.visible = points
+        for mesh in self.surfaces:
+            mesh.visible = surfaces and mesh.vertices.shape[0] > 3
+        self.iso_legend.visible = surfaces
+
+    def set_surfaces(self, surfaces: tuple[Isosurface, ...]) -> None:
+        """The isosurfaces (up to N_SURFACES, lowest level first), vertices in configuration
+        coordinates; none hides them."""
+        for i, mesh in enumerate(self.surfaces):
+            if i < len(surfaces):
+                mesh.vertices = self.frame.to_scene(surfaces[i].vertices)
+                mesh.faces = surfaces[i].faces
+                mesh.visible = self.show_surfaces
+            elif mesh.visible:
+                mesh.visible = False
+        levels = ", ".join(f"{s.level_mj:+.0f}" for s in surfaces[: len(self.surfaces)])
+        self.iso_legend.text = f"isosurfaces at E - E_start = {levels} mJ" if levels else ""
+
+    def set_slice_x(self, x: float | None) -> None:
+        """Where the slice cuts the box (None: hidden)."""
+        if x is None or not self.frame.x_range[0] <= x <= self.frame.x_range[1]:
+            if self.slice_plane.visible:
+                self.slice_plane.visible = False
+            return
+        px = float(self.frame.to_scene(np.array([x, 0.0, 0.0]))[0, 0])
+        self.slice_plane.position = (px, 0.0, 0.0)
+        self.slice_plane.visible = True
+
     def set_cloud(self, cloud: LandscapeCloud | None, fraction: float) -> str:
         """Show ``cloud`` (the lowest ``fraction`` of the landscape's states), or nothing.
         Returns a one-line description for the panel."""
@@ -143,16 +211,17 @@ class LandscapeLayer:
                 colors=colors,
                 point_size=0.0022,
                 point_shape="circle",
+                visible=self.show_points,
             )
         else:
             self.cloud.points = points
             self.cloud.colors = colors
-            self.cloud.visible = True
+            self.cloud.visible = self.show_points
         self.title.text = f"PE landscape, {cloud.label} k = {cloud.k1:.3g}, {cloud.k2:.3g} N m/rad"
         return (
             f"Landscape: {cloud.label} k1 = {cloud.k1:.3g}, k2 = {cloud.k2:.3g} N m/rad; lowest "
             f"{fraction:.0%} of states, {len(e)} drawn, E {e.min() * 1e3:.0f} to "
-            f"{e.max() * 1e3:.0f} mJ. Green: plan, red: executed path."
+            f"{e.max() * 1e3:.0f} mJ (absolute). Green: plan, red: executed path."
         )
 
     def set_plan(self, path: np.ndarray | None) -> None:

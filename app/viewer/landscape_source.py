@@ -1,9 +1,11 @@
 """Where the viewer's landscape and plan come from: ``planner.landscape`` and the result JSON.
 
 The cloud is ``planner.landscape.landscape_summary`` (docs/landscape.md): the lowest fraction of
-the grid's states by energy, thinned to ``max_points``. When it cannot be built (say, the
-planner's cache cannot be written), the viewer says so and draws the frame, the paths and the
-marker without it.
+the grid's states by energy, thinned to ``max_points``. The view (:class:`LandscapeView`) is the
+whole display-energy grid relative to the run's start, with every X's slice image and basins and
+the isosurfaces, computed once per run on the session's thread pool. When either cannot be built
+(say, the planner's cache cannot be written), the viewer says so and draws the frames, the paths
+and the markers without it.
 """
 
 from __future__ import annotations
@@ -14,8 +16,16 @@ from typing import Any
 
 import numpy as np
 
+from app.viewer.isosurface import Isosurface, isosurfaces
+from app.viewer.landscape_slice import (
+    Basin,
+    LandscapeVolume,
+    relative_volume,
+    slice_basins,
+    slice_images,
+)
 from planner.cache import cached_geometry_grid
-from planner.landscape import build_landscape, landscape_summary
+from planner.landscape import build_landscape, display_energy, landscape_summary
 
 log = logging.getLogger(__name__)
 
@@ -73,4 +83,45 @@ def landscape_cloud(
         k1=k1,
         k2=k2,
         label=label,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class LandscapeView:
+    """What the slice and the isosurfaces draw for one run: the relative ``volume``, its
+    ``images`` (nX, nB, nA, 3) uint8 and ``basins`` per X, and the ``surfaces``."""
+
+    volume: LandscapeVolume
+    images: np.ndarray
+    basins: tuple[tuple[Basin, ...], ...]
+    surfaces: tuple[Isosurface, ...]
+
+
+def landscape_view(
+    k1: float, k2: float, label: str, start: tuple[float, float, float]
+) -> LandscapeView | None:
+    """The view for (k1, k2), energies relative to the grid state nearest ``start`` (X m,
+    alpha rad, beta rad), or None (logged) if it cannot be built."""
+    try:
+        geometry_grid = cached_geometry_grid()
+        energy = display_energy(build_landscape(geometry_grid, k1=k1, k2=k2))
+    except Exception as exc:  # the viewer goes on without the slice and says why in its log
+        log.info("landscape view unavailable for k=(%s, %s): %s", k1, k2, exc)
+        return None
+    grid = geometry_grid.grid
+    volume = relative_volume(
+        x=grid.x,
+        alpha=grid.alpha,
+        beta=grid.beta,
+        energy_j=energy,
+        start=start,
+        k1=k1,
+        k2=k2,
+        label=label,
+    )
+    return LandscapeView(
+        volume=volume,
+        images=slice_images(volume),
+        basins=slice_basins(volume),
+        surfaces=isosurfaces(volume),
     )

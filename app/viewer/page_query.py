@@ -1,4 +1,4 @@
-"""Reading a viser client's page URL query (``?run=ID``) from the server.
+"""Reading a viser client's page URL query (``?run=ID``, repeated to compare runs) from the server.
 
 viser (1.1.1) tells the server nothing about the page URL: the websocket handshake goes to the
 page's path with the query stripped, and no message carries ``location``. It does have two
@@ -24,8 +24,9 @@ log = logging.getLogger(__name__)
 LOCAL_STORAGE_PREFIX = "viser-user:"  # viser's namespace for ClientHandle.local_storage keys
 
 
-def page_query(client: viser.ClientHandle, *, timeout_s: float = 5.0) -> dict[str, str]:
-    """The page URL's query parameters of ``client`` (first value of each), or {}."""
+def page_query(client: viser.ClientHandle, *, timeout_s: float = 5.0) -> dict[str, list[str]]:
+    """The page URL's query parameters of ``client`` (every value of each, in order: ``?run=A&run=B``
+    compares two runs), or {}."""
     key = f"beamsense.query.{uuid.uuid4().hex[:8]}"
     script = (
         f"try {{ localStorage.setItem({json.dumps(LOCAL_STORAGE_PREFIX + key)}, "
@@ -42,4 +43,4 @@ def page_query(client: viser.ClientHandle, *, timeout_s: float = 5.0) -> dict[st
         return {}
     if not search:
         return {}
-    return {k: v[0] for k, v in parse_qs(search.lstrip("?")).items() if v}
+    return {k: v for k, v in parse_qs(search.lstrip("?")).items() if v}

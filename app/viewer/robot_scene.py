@@ -10,6 +10,9 @@ poses and arrow endpoints. Node names are stable (tests read them from the page'
 - ``/robot/force1``, ``/robot/force2``: the force of each beam on the body, drawn from the
   contact point, ``scale_m_per_n`` metres per newton; hidden while the beam is not in contact.
 - ``/robot/trail``: the body centre's path up to the current time.
+
+A compared run's robot is the same layer under another root (``/ghost1`` ...), translucent and
+without the ground.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ BODY_COLOR = (70, 110, 200)
 BEAM_COLORS = ((214, 120, 40), (190, 80, 150))  # beam 1 (left), beam 2 (right)
 FORCE_COLOR = (220, 30, 30)
 TRAIL_COLOR = (40, 40, 40)
+GHOST_COLOR = (150, 150, 165)  # a compared run's body: grey, translucent
 
 
 class RobotScene:
@@ -40,51 +44,64 @@ class RobotScene:
         body: BodyParams | None = None,
         beams: BeamParams | None = None,
         scale_m_per_n: float = 0.05,
+        root: str = "/robot",
+        opacity: float | None = None,
     ) -> None:
         body = body or BodyParams()
         beams = beams or BeamParams()
         self._beams = beams
         self.scale_m_per_n = scale_m_per_n
-        scene.add_grid(
-            "/ground",
-            width=0.8,
-            height=0.5,
-            cell_size=0.02,
-            section_size=0.1,
-            position=(0.05, 0.0, 0.0),
-            plane_color=(235, 238, 230),
-            plane_opacity=0.6,
-        )
+        ghost = root != "/robot"
+        if not ghost:
+            scene.add_grid(
+                "/ground",
+                width=0.8,
+                height=0.5,
+                cell_size=0.02,
+                section_size=0.1,
+                position=(0.05, 0.0, 0.0),
+                plane_color=(235, 238, 230),
+                plane_opacity=0.6,
+            )
+        self.root = scene.add_frame(root, show_axes=False)
         self.body = scene.add_frame(
-            "/robot/body", show_axes=False, position=(0.0, 0.0, body.centre_height)
+            f"{root}/body", show_axes=False, position=(0.0, 0.0, body.centre_height)
         )
         scene.add_icosphere(
-            "/robot/body/shell",
+            f"{root}/body/shell",
             radius=1.0,
             scale=body.semi_axes,
-            color=BODY_COLOR,
+            color=GHOST_COLOR if ghost else BODY_COLOR,
             subdivisions=4,
+            opacity=opacity,
+            cast_shadow=not ghost,
         )
         scene.add_icosphere(
-            "/robot/body/nose", radius=0.008, color=(250, 220, 40), position=(body.a, 0.0, 0.0)
+            f"{root}/body/nose",
+            radius=0.008,
+            color=(250, 220, 40),
+            position=(body.a, 0.0, 0.0),
+            opacity=opacity,
         )
         self.beams: list[viser.FrameHandle] = []
         for i in (1, 2):
             hinge = scene.add_frame(
-                f"/robot/beam{i}",
+                f"{root}/beam{i}",
                 show_axes=False,
                 position=(beams.hinge_x, beams.centre_y(i), 0.0),
             )
             scene.add_box(
-                f"/robot/beam{i}/plate",
+                f"{root}/beam{i}/plate",
                 dimensions=(beams.thickness, beams.width, beams.length),
                 position=(0.0, 0.0, beams.length / 2),
                 color=BEAM_COLORS[i - 1],
+                opacity=opacity,
+                cast_shadow=not ghost,
             )
             self.beams.append(hinge)
         self.forces: list[viser.ArrowsHandle] = [
             scene.add_arrows(
-                f"/robot/force{i}",
+                f"{root}/force{i}",
                 points=np.zeros((1, 2, 3), dtype=np.float32),
                 colors=FORCE_COLOR,
                 shaft_radius=0.0025,
@@ -94,7 +111,7 @@ class RobotScene:
             )
             for i in (1, 2)
         ]
-        self.trail = add_polyline(scene, "/robot/trail", color=TRAIL_COLOR, thickness=2.0)
+        self.trail = add_polyline(scene, f"{root}/trail", color=TRAIL_COLOR, thickness=2.0)
 
     def set_gap(self, gap_m: float) -> None:
         """Move the hinges for a run's beam gap d (inner edges 2 (d/2) apart)."""

@@ -16,19 +16,27 @@ import viser
 
 from app.viewer.page_query import page_query
 from app.viewer.runs import RunHub, RunSource
-from app.viewer.session import Session
+from app.viewer.session import CAMERA_PRESETS, Session
 
 log = logging.getLogger(__name__)
 
-CAMERA_POSITION = (0.10, -0.66, 0.34)
-CAMERA_LOOK_AT = (0.06, 0.16, 0.17)
-
 
 class Viewer:
-    def __init__(self, *, host: str, port: int, source: RunSource, tick_hz: float = 45.0) -> None:
+    def __init__(
+        self,
+        *,
+        host: str,
+        port: int,
+        source: RunSource,
+        tick_hz: float = 45.0,
+        api_url: str | None = None,
+    ) -> None:
+        """``api_url``: the service's base URL, for the summary's download links (None: no
+        links, as when serving result files)."""
         if tick_hz <= 0:
             raise ValueError(f"tick_hz must be > 0, got {tick_hz!r}")
         self.host = host
+        self.api_url = api_url
         self.port = port
         self.hub = RunHub(source)
         self.tick_hz = tick_hz
@@ -55,8 +63,9 @@ class Viewer:
         server.scene.add_light_hemisphere(
             "/light/sky", sky_color=(255, 255, 255), ground_color=(160, 150, 140), intensity=1.6
         )
-        server.initial_camera.position = CAMERA_POSITION
-        server.initial_camera.look_at = CAMERA_LOOK_AT
+        overview = CAMERA_PRESETS["overview"]
+        server.initial_camera.position = overview.position
+        server.initial_camera.look_at = overview.look_at
         server.on_client_connect(self._connect)
         server.on_client_disconnect(self._disconnect)
         self._server = server
@@ -90,15 +99,17 @@ class Viewer:
 
     def _connect(self, client: viser.ClientHandle) -> None:
         assert self._executor is not None
-        session = Session(client, self.hub, self._executor)
+        session = Session(client, self.hub, self._executor, api_url=self.api_url)
         with self._sessions_lock:
             self._sessions[client.client_id] = session
-        run_id = page_query(client).get("run")
-        if not run_id:
+        run_ids = page_query(client).get("run", [])
+        if not run_ids:
             latest = self.hub.list_runs(1)
-            run_id = str(latest[0]["id"]) if latest else None
-        if run_id:
-            session.open_run(run_id)
+            run_ids = [str(latest[0]["id"])] if latest else []
+        if len(run_ids) > 1:
+            session.compare(run_ids)
+        elif run_ids:
+            session.open_run(run_ids[0])
         else:
             session.refresh_runs()
 

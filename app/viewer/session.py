@@ -4,7 +4,8 @@ A :class:`Session` holds its tab's :class:`~app.viewer.playback.Playback` (the c
 :class:`~app.viewer.run_view.RunView` (what is drawn). GUI callbacks (viser's thread pool) change
 the state under the session's lock; the viewer's playback thread calls :meth:`Session.tick` at a
 fixed rate under the same lock. Anything that may block (loading a result, the landscape, the
-run list) runs on the viewer's executor, never in a tick (docs/viewer.md).
+run list, the compared runs, the landscape's slices and isosurfaces) runs on the viewer's
+executor, never in a tick (docs/viewer.md).
 """
 
 from __future__ import annotations
@@ -15,25 +16,47 @@ from collections.abc import Callable
 from concurrent.futures import Executor, Future
 from typing import Any, TypeVar
 
+import numpy as np
 import viser
 
-from app.viewer.landscape_source import LandscapeCloud, landscape_cloud, plan_path, run_stiffness
+from app.viewer.camera import presets
+from app.viewer.landscape_layer import ConfigFrame
+from app.viewer.landscape_source import (
+    LandscapeCloud,
+    LandscapeView,
+    landscape_cloud,
+    landscape_view,
+    plan_path,
+    run_stiffness,
+)
+from app.viewer.moments import run_moments
 from app.viewer.periodic import Periodic
 from app.viewer.playback import Playback
 from app.viewer.run_view import PLOT_PERIOD_S, RunView
 from app.viewer.runs import RunHub, StoredRun
-from app.viewer.summary import live_markdown, result_markdown
+from app.viewer.slice_layer import ORIGIN as SLICE_ORIGIN
+from app.viewer.summary import compare_markdown, export_links, live_markdown, result_markdown
 from app.viewer.track import Track
 
 POLL_PERIOD_S = 0.5  # a live or pending run: has its result been stored yet?
 LIST_PERIOD_S = 5.0
+MAX_COMPARED = 3  # runs shown beside the tab's own
+CAMERA_PRESETS = presets(landscape_centre=ConfigFrame().origin, slice_centre=SLICE_ORIGIN)
 R = TypeVar("R")
 
 
 class Session:
-    def __init__(self, client: viser.ClientHandle, hub: RunHub, executor: Executor) -> None:
+    def __init__(
+        self,
+        client: viser.ClientHandle,
+        hub: RunHub,
+        executor: Executor,
+        *,
+        api_url: str | None = None,
+    ) -> None:
         self.client = client
         self.hub = hub
+        self.api_url = api_url
         self._executor = executor
         self._lock = threading.RLock()
         self.run_id: str | None = None
@@ -42,6 +65,8 @@ class Session:
         self.playback = Playback()
         self.fraction = 0.1  # of the landscape's states shown, lowest energy first
         self.show_landscape = True
+        self.style = "isosurfaces"
+        self.compared: list[tuple[str, StoredRun]] = []
         self._cloud: LandscapeCloud | None = None
         self._periodic = Periodic("poll", "list", "row")
         self._summary_state = (-1, -1.0)  # live track version and time of the last summary
@@ -61,9 +86,17 @@ class Session:
             self.run_id = run_id
             panel = self.view.panel
             panel.set_run_id(run_id)
+            if self.compared:
+                self.compared = []
+                self.view.set_compared([])
+                panel.set_compared([])
             self._cloud = None
             self.view.landscape.set_cloud(None, self.fraction)
             self.view.landscape.set_plan(None)
+            self.view.slice.set_plan(None)
+            self.view.set_landscape_view(None)
+            self.view.moments = ()
+            panel.set_moments(())
             if stored is not None:
                 self.playback.open_stored()
                 self._show_stored(stored)
@@ -84,11 +117,15 @@ class Session:
     def _show_stored(self, stored: StoredRun) -> None:
         assert self.run_id is not None
         self.result, self.track = stored.result, stored.track
-        self.view.panel.summary.content = result_markdown(self.run_id, stored.result)
+        self._show_summary()
         gap = ((stored.result.get("config") or {}).get("beams") or {}).get("gap")
         if gap is not None:
             self.view.robot.set_gap(float(gap))
-        self.view.landscape.set_plan(plan_path(stored.result))
+        plan = plan_path(stored.result)
+        self.view.landscape.set_plan(plan)
+        self.view.slice.set_plan(plan)
+        self.view.moments = run_moments(stored.result)
+        self.view.panel.set_moments(self.view.moments)
         self._set_status()
         self._load_landscape(stored.result)
 
@@ -103,11 +140,42 @@ class Session:
             text = f"Run `{self.run_id}`: stored result, {n} samples."
         self.view.panel.status.content = text
 
+    def _show_summary(self) -> None:
+        """The run's summary, or with compared runs the table of all of them; each run's
+        downloads under it."""
+        if self.run_id is None or self.result is None:
+            return
+        runs = [(self.run_id, self.result), *((rid, s.result) for rid, s in self.compared)]
+        body = (
+            compare_markdown(runs) if len(runs) > 1 else result_markdown(self.run_id, self.result)
+        )
+        links = [
+            f"{rid}: {line}" if len(runs) > 1 else line
+            for rid, _ in runs
+            if (line := export_links(rid, self.api_url))
+        ]
+        self.view.panel.summary.content = "\n\n".join([body, *links])
+
+    def _start_state(self) -> tuple[float, float, float]:
+        """Where the run began (X, roll, pitch): the slice's energies are relative to it.
+        Before any sample, the level body at the grid's first X."""
+        sample = self.track.sample(0) if self.track is not None else None
+        if sample is None or not np.isfinite((sample.position[0], sample.roll, sample.pitch)).all():
+            return (ConfigFrame().x_range[0], 0.0, 0.0)
+        return (sample.position[0], sample.roll, sample.pitch)
+
     def _load_landscape(self, result: dict[str, Any]) -> None:
         k = run_stiffness(result)
         if k is None:
             return
         run_id, fraction = self.run_id, self.fraction
+        start = self._start_state()
+
+        def view_done(future: Future[LandscapeView | None]) -> None:
+            with self._lock:
+                if self.run_id != run_id:
+                    return
+                self.view.set_landscape_view(None if future.exception() else future.result())
 
         def done(future: Future[LandscapeCloud | None]) -> None:
             with self._lock:
@@ -117,11 +185,56 @@ class Session:
                 self._apply_landscape()
 
         self._executor.submit(landscape_cloud, *k, fraction).add_done_callback(done)
+        self._executor.submit(landscape_view, *k, start).add_done_callback(view_done)
 
     def _apply_landscape(self) -> None:
         landscape = self.view.landscape
         landscape.root.visible = self.show_landscape
+        self.view.slice.root.visible = self.show_landscape
         self.view.panel.landscape_note.content = landscape.set_cloud(self._cloud, self.fraction)
+        landscape.set_style(
+            points=self.style in ("points", "both"), surfaces=self.style != "points"
+        )
+
+    def compare(self, run_ids: list[str]) -> None:
+        """Show ``run_ids[0]`` with the stored runs ``run_ids[1:]`` (up to MAX_COMPARED) as
+        ghosts on its time axis, plots overlaid and the summary as a table."""
+        self.open_run(run_ids[0])
+        others = [r for r in run_ids[1:] if r != run_ids[0]][:MAX_COMPARED]
+        if not others:
+            return
+        primary = run_ids[0]
+
+        def load() -> list[tuple[str, StoredRun]]:
+            found = [(r, self.hub.stored(r)) for r in others]
+            return [(r, s) for r, s in found if s is not None]
+
+        self._submit("compare", load, lambda runs: self._got_compared(primary, runs))
+
+    def _got_compared(self, primary: str, runs: list[tuple[str, StoredRun]]) -> None:
+        with self._lock:
+            if self.run_id != primary:
+                return
+            self.compared = runs
+            self.view.set_compared([s.track for _, s in runs])
+            self.view.panel.set_compared([r for r, _ in runs])
+            self._show_summary()
+            note = ", ".join(f"`{r}`" for r, _ in runs) or "none of them stored"
+            self.view.panel.status.content += f" Compared with {note} (grey ghosts)."
+
+    def set_camera(self, preset: str) -> None:
+        with self._lock:
+            name = preset.lower()
+            self.view.set_camera(None if name == "follow" else CAMERA_PRESETS[name])
+
+    def set_slice_x(self, x: float | None) -> None:
+        with self._lock:
+            self.view.set_slice_pin(x)
+
+    def set_landscape_style(self, style: str) -> None:
+        with self._lock:
+            self.style = style
+            self._apply_landscape()
 
     def refresh_runs(self) -> None:
         self._submit("list", lambda: self.hub.list_runs(20), self._got_runs)
@@ -135,7 +248,7 @@ class Session:
     def toggle_play(self) -> None:
         with self._lock:
             if self.track is not None:
-                self.playback.toggle(self.track.duration_s)
+                self.playback.toggle(self._duration_s())
 
     def seek(self, t_s: float) -> None:
         with self._lock:
@@ -159,6 +272,7 @@ class Session:
             changed = fraction != self.fraction
             self.show_landscape, self.fraction = landscape, fraction
             self.view.landscape.root.visible = landscape
+            self.view.slice.root.visible = landscape
             if changed and self.result is not None:
                 self._load_landscape(self.result)
             self.view.set_trail_layer(trail)
@@ -172,7 +286,7 @@ class Session:
             self._poll(now)
             track = self.track if self.track is not None and self.track.n > 0 else None
             if track is not None:
-                self.playback.advance(dt_s, track.duration_s)
+                self.playback.advance(dt_s, self._duration_s())
                 if self.live:
                     self._refresh_live_summary(track, now)
             self.view.update(track, self.playback, now)
@@ -216,6 +330,11 @@ class Session:
                 self.refresh_runs()  # its status in the picker changed too
 
     # -- helpers ----------------------------------------------------------------------------
+
+    def _duration_s(self) -> float:
+        """The shared time axis: to the end of the longest shown run."""
+        own = self.track.duration_s if self.track is not None else 0.0
+        return max([own, *(stored.track.duration_s for _, stored in self.compared)])
 
     def _submit(self, key: str, fn: Callable[[], R], then: Callable[[R], None]) -> None:
         """Run ``fn`` on the executor unless a ``key`` job is pending; ``then(result)`` after."""

@@ -80,3 +80,57 @@ def _classification(classification: Any) -> str:
             f"{k} {_fmt(v) if isinstance(v, float) else v}" for k, v in classification.items()
         )
     return str(classification)
+
+
+EXPORTS = (("CSV", "series.csv"), ("NPZ", "series.npz"), ("MJCF", "mjcf.zip"))
+
+
+def export_links(run_id: str, api_url: str | None) -> str:
+    """The run's downloads (``/api/runs/{id}/series.csv``, ``series.npz``, ``mjcf.zip``) as
+    markdown links on the API at ``api_url``; empty when the viewer has no API (result files)."""
+    if not api_url:
+        return ""
+    base = f"{api_url.rstrip('/')}/api/runs/{run_id}"
+    return "**Download:** " + " · ".join(f"[{name}]({base}/{path})" for name, path in EXPORTS)
+
+
+def compare_markdown(runs: list[tuple[str, dict[str, Any]]]) -> str:
+    """The compared runs side by side: one column per run (named A, B, ... as in the plots),
+    one row per summary figure."""
+    if not runs:
+        return ""
+
+    def row(name: str, cell: Any) -> str:
+        return f"| {name} | " + " | ".join(cell(result) for _, result in runs) + " |"
+
+    def get(*path: str) -> Any:
+        def read(result: dict[str, Any]) -> Any:
+            value: Any = result
+            for key in path:
+                value = (value or {}).get(key) if isinstance(value, dict) else None
+            return value
+
+        return read
+
+    def k_cell(i: int) -> Any:
+        def cell(result: dict[str, Any]) -> str:
+            true_k = get("config", "beams", f"k{i}")(result)
+            hat = get("estimate", f"k{i}")(result)
+            return f"{_fmt(true_k)} / {_fmt(hat)}"
+
+        return cell
+
+    names = "ABCDEFGH"
+    lines = [
+        "| | " + " | ".join(f"{names[i]} `{run_id}`" for i, (run_id, _) in enumerate(runs)) + " |",
+        "|---|" + "---|" * len(runs),
+        row("strategy", lambda r: str(get("config", "strategy")(r) or "?")),
+        row("outcome", lambda r: str(r.get("outcome") or "?")),
+        row("mode", lambda r: str(r.get("mode") or "-")),
+        row("energy (mJ)", lambda r: _fmt(get("energy", "total_mj")(r), ".4g")),
+        row("sim time (s)", lambda r: _fmt(get("summary", "sim_time_s")(r), ".3g")),
+        row("peak force (N)", lambda r: _fmt(get("summary", "peak_contact_force_n")(r), ".3g")),
+        row("k1 true / est.", k_cell(1)),
+        row("k2 true / est.", k_cell(2)),
+    ]
+    return "\n".join(lines)

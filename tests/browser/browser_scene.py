@@ -139,3 +139,76 @@ def pause(page: Page) -> None:
         with contextlib.suppress(PlaywrightTimeoutError):
             button.click(timeout=3000)
     expect(page.get_by_role("button", name="Play")).to_be_visible(timeout=30_000)
+
+
+NODES_JS = """
+(names) => {
+  const m = window.__viserMutable;
+  const tree = window.__viserSceneTree;
+  if (!m || !tree) return null;
+  const state = tree.getState();
+  const out = {};
+  for (const name of names) {
+    const node = m.nodeRefFromName[name], s = state[name];
+    if (!s) { out[name] = null; continue; }
+    const props = s.message.props || {};
+    let hash = null;
+    if (props._data) {  // an image's encoded bytes: FNV-1a, to tell one texture from another
+      hash = 2166136261;
+      for (const b of props._data) hash = Math.imul(hash ^ b, 16777619) >>> 0;
+    }
+    out[name] = {  // a label is drawn as HTML, with no three.js object of its own
+      position: node ? node.position.toArray() : null,
+      visible: !!((node ? node.visible : s.visibility) && s.effectiveVisibility),
+      text: props.text === undefined ? null : props.text,
+      image_hash: hash,
+    };
+  }
+  return out;
+}
+"""
+
+
+@dataclass(frozen=True)
+class Node:
+    """One scene node as the page has it: its position in its parent's frame, whether it
+    shows, a label's text and an image's content hash."""
+
+    position: tuple[float, float, float] | None
+    visible: bool
+    text: str | None
+    image_hash: int | None
+
+
+def read_nodes(page: Page, *names: str) -> dict[str, Node | None]:
+    """The named scene nodes as the page has them (None for a node it does not have)."""
+    raw = page.evaluate(NODES_JS, list(names)) or {}
+    return {
+        name: None
+        if raw.get(name) is None
+        else Node(
+            position=None if raw[name]["position"] is None else tuple(raw[name]["position"]),
+            visible=raw[name]["visible"],
+            text=raw[name]["text"],
+            image_hash=raw[name]["image_hash"],
+        )
+        for name in names
+    }
+
+
+CAMERA_JS = """
+() => {
+  const m = window.__viserMutable;
+  if (!m || !m.camera || !m.nodeRefFromName['']) return null;
+  // three.js is +Y up; viser's world (+Z up) is the scene root's frame.
+  const root = m.nodeRefFromName[''];
+  root.updateWorldMatrix(true, false);
+  return root.worldToLocal(m.camera.position.clone()).toArray();
+}
+"""
+
+
+def camera_position(page: Page) -> tuple[float, float, float] | None:
+    """The page's camera position in viser's world frame (+Z up, metres)."""
+    raw = page.evaluate(CAMERA_JS)
+    return None if raw is None else (raw[0], raw[1], raw[2])

@@ -123,6 +123,13 @@ def test_sweep_table_and_plot(
     k1_col = header.index("beams.k1")
     k1s = sorted(float(r.locator("td").nth(k1_col).inner_text()) for r in rows.all())
     assert k1s == [0.05, 0.3]
+    # Each point on the plot links to its run in the viewer.
+    run_col = header.index("run_id")
+    run_ids = {r.locator("td").nth(run_col).inner_text().strip() for r in rows.all()}
+    points = page.locator("#sweep-plot a.plot-point")
+    expect(points).to_have_count(2)
+    hrefs = {points.nth(i).get_attribute("href") for i in range(2)}
+    assert hrefs == {f"/viewer?run={r}" for r in run_ids}
     csv = httpx.get(service.url + page.locator("#sweep-csv").get_attribute("href")).text
     assert csv.splitlines()[0].startswith("index,run_id,status")
     assert len(csv.strip().splitlines()) == 3

@@ -1,4 +1,5 @@
-"""GET /viewer?run=ID: redirect to the 3D viewer (its own port) showing that run."""
+"""GET /viewer?run=ID: redirect to the 3D viewer (its own port) showing that run;
+``?run=A&run=B`` opens A with B compared beside it."""
 
 from __future__ import annotations
 
@@ -17,9 +18,9 @@ router = APIRouter(tags=["viewer"])
 def open_viewer(
     services: ServicesDep,
     request: Request,
-    run: Annotated[str | None, Query(max_length=64)] = None,
+    run: Annotated[list[str] | None, Query(max_length=64)] = None,
 ) -> RedirectResponse:
-    """307 to the viewer's URL with ``?run=ID`` appended."""
+    """307 to the viewer's URL with ``?run=ID`` appended (every ``run`` given, in order)."""
     viewer = services.viewer
     if viewer is None:
         raise HTTPException(503, "the 3D viewer is not running (BEAMSENSE_VIEWER_ENABLED=false?)")
@@ -29,5 +30,5 @@ def open_viewer(
         # Bound to every interface: send the browser to the host it reached the API on.
         url = urlunsplit(parts._replace(netloc=f"{request.url.hostname}:{parts.port}"))
     if run:
-        url += ("&" if "?" in url else "?") + urlencode({"run": run})
+        url += ("&" if "?" in url else "?") + urlencode([("run", r) for r in run[:8]])
     return RedirectResponse(url, status_code=307)
