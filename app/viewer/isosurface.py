@@ -45,7 +45,7 @@ def isosurfaces(
     volume: LandscapeVolume,
     *,
     fractions: tuple[float, ...] = LEVEL_FRACTIONS,
-    stride: int = 2,
+    stride: int = 3,
 ) -> tuple[Isosurface, ...]:
     """One closed surface per level of :func:`iso_levels` (a level with no crossing is left
     out), vertices in configuration coordinates inside the grid's box."""

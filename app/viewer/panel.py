@@ -106,7 +106,8 @@ class Panel:
             )
             self.slice_note = gui.add_markdown(
                 "Roll left to right, pitch bottom to top; green: plan, red: executed path. "
-                "Moving the slider pins the slice there."
+                "Moving the slider pins the slice at its X (the slice's title names the X "
+                "shown); the box returns it to the body's."
             )
         with gui.add_folder("Layers"):
             self.force_scale = gui.add_slider(
@@ -198,10 +199,6 @@ class Panel:
 
     def set_compared(self, run_ids: list[str]) -> None:
         set_value(self.compare_ids, " ".join(run_ids))
-
-    def show_slice_x(self, x: float) -> None:
-        """The slice slider at ``x`` (while the slice follows the body)."""
-        set_value(self.slice_x, round(x, 3))
 
     def set_moments(self, moments: tuple[Moment, ...]) -> None:
         """The run's moments as marks on the time slider (unlabelled: they can lie a tenth of a

@@ -21,12 +21,12 @@ import viser
 import viser.uplot as uplot
 
 from app.viewer.moments import Moment
+from app.viewer.summary import RUN_NAMES
 from app.viewer.track import Track, decimate
 
 COLORS = ("#d62728", "#1f77b4", "#2ca02c", "#9467bd")
 CURSOR_COLOR = "#222222"
 MOMENT_COLORS = ("#e377c2", "#ff7f0e", "#17becf")  # first contact, estimate, control start
-RUN_NAMES = "ABCDEFGH"  # compared runs in the legend and the summary table
 
 Columns = dict[str, np.ndarray]
 

@@ -27,6 +27,7 @@ TRAIL_PERIOD_S = 0.2  # trail and executed path
 SLIDER_PERIOD_S = 0.1
 PLOT_PERIOD_S = 0.5
 SLICE_PERIOD_S = 0.2  # a new slice image at most this often (each is a texture)
+MARKER_PERIOD_S = 0.1  # the slice's state marker: a message per tab, so not every pose
 PATH_POINTS = 120  # trail and executed path, decimated: each redraw resends the polyline
 GHOST_OPACITY = 0.35
 FOLLOW_MIN_MOVE_M = 1e-3  # the follow camera moves when the body has moved this far
@@ -41,8 +42,9 @@ class RunView:
         self.landscape_view: LandscapeView | None = None
         self.compared: list[Track] = []
         self.moments: tuple[Moment, ...] = ()
-        self._periodic = Periodic("trail", "slider", "plot", "slice")
+        self._periodic = Periodic("trail", "slider", "plot", "slice", "marker")
         self._shown = -1  # sample index of the body's pose
+        self._marker_shown = -1  # and of the slice's state marker
         self._ghosts_shown: list[int] = []
         self._trail_shown = -1
         self._plotted: tuple[object, ...] = ()  # what the plots hold: tracks, versions, moments
@@ -57,7 +59,7 @@ class RunView:
 
     def invalidate(self) -> None:
         """Redraw everything at the next update (another run, a seek, a new force scale)."""
-        self._shown = self._trail_shown = -1
+        self._shown = self._trail_shown = self._marker_shown = -1
         self._ghosts_shown = [-1] * len(self.compared)
         self._plotted = ()
         self._cursor = -1.0
@@ -137,6 +139,11 @@ class RunView:
                 if sample is not None:
                     self._show_sample(sample)
                     self._shown = i
+            if i != self._marker_shown and self._periodic.due("marker", now, MARKER_PERIOD_S):
+                sample = track.sample(i)
+                if sample is not None:
+                    self.slice.set_now(sample.roll, sample.pitch)
+                    self._marker_shown = i
             self._update_ghosts(t_s)
             if self._periodic.due("slice", now, SLICE_PERIOD_S):
                 self._update_slice(track, i)
@@ -164,7 +171,6 @@ class RunView:
     def _show_sample(self, sample: Sample) -> None:
         self.robot.update(sample)
         self.landscape.set_now((sample.position[0], sample.roll, sample.pitch))
-        self.slice.set_now(sample.roll, sample.pitch)
         if self.follow_camera and np.isfinite(sample.position).all():
             at = np.asarray(sample.position)
             if self._camera_at is None or np.abs(at - self._camera_at).max() > FOLLOW_MIN_MOVE_M:
@@ -204,5 +210,3 @@ class RunView:
             pinned=self.slice_pin is not None,
         )
         self.landscape.set_slice_x(float(view.volume.x[index]))
-        if self.slice_pin is None:
-            self.panel.show_slice_x(float(view.volume.x[index]))

@@ -83,6 +83,7 @@ def _classification(classification: Any) -> str:
 
 
 EXPORTS = (("CSV", "series.csv"), ("NPZ", "series.npz"), ("MJCF", "mjcf.zip"))
+RUN_NAMES = "ABCDEFGH"  # compared runs, in the table and the plots' legends
 
 
 def export_links(run_id: str, api_url: str | None) -> str:
@@ -120,9 +121,10 @@ def compare_markdown(runs: list[tuple[str, dict[str, Any]]]) -> str:
 
         return cell
 
-    names = "ABCDEFGH"
     lines = [
-        "| | " + " | ".join(f"{names[i]} `{run_id}`" for i, (run_id, _) in enumerate(runs)) + " |",
+        "| | "
+        + " | ".join(f"{RUN_NAMES[i]} `{run_id}`" for i, (run_id, _) in enumerate(runs))
+        + " |",
         "|---|" + "---|" * len(runs),
         row("strategy", lambda r: str(get("config", "strategy")(r) or "?")),
         row("outcome", lambda r: str(r.get("outcome") or "?")),

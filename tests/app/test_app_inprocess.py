@@ -184,11 +184,15 @@ def test_viewer_gets_live_frames_and_stored_runs(db_url):
         time.sleep(0.3)  # the drain thread publishes the last frames
         track = viewer.hub.live(run_id)
         r = client.get("/viewer", params={"run": run_id}, follow_redirects=False)
+        compared = client.get(
+            "/viewer", params=[("run", run_id), ("run", "other")], follow_redirects=False
+        )
         source = viewer.hub.source
         listed = source.list_runs(10)
         stored = source.load_result(run_id)
     assert track is not None and track.n >= 100  # 1.5 s at 100 Hz, streamed live
     assert r.status_code == 307 and r.headers["location"] == f"{viewer.url}?run={run_id}"
+    assert compared.headers["location"] == f"{viewer.url}?run={run_id}&run=other"
     assert listed[0]["id"] == run_id and listed[0]["status"] == "succeeded"
     assert {"strategy", "created_at", "energy_mj", "outcome"} <= set(listed[0])
     assert stored is not None and stored["config"]["pace"] == "realtime"

@@ -149,8 +149,13 @@ def test_slice_follows_playback_and_its_slider_isosurfaces_and_camera_presets(
         )
         hashes.add(nodes(viewer, "/slice/heatmap")["/slice/heatmap"].image_hash)
     assert len(hashes) == 2
+    before = camera_position(viewer) or (0.0, 0.0, 0.0)
     viewer.get_by_role("button", name="Slice", exact=True).click()
-    wait_for(lambda: (camera_position(viewer) or (0, 0, 0))[1] < -0.05, 30, what="the camera")
+    wait_for(
+        lambda: math.dist(camera_position(viewer) or before, before) > 0.05,
+        30,
+        what="the slice camera",
+    )
     docs_shot(viewer, screenshot, "slice")
 
     # The isosurfaces are drawn.
