@@ -3,8 +3,9 @@
 Marching cubes (scikit-image) on the relative energy volume of
 :class:`~app.viewer.landscape_slice.LandscapeVolume`. The volume is padded with a value above
 every level, so each surface closes where its valley meets the grid's edge instead of ending
-open; it is strided (every ``stride``-th state per axis) so a surface stays a few thousand
-triangles, what a tab can receive at once. Pure numpy (no viser).
+open; it is strided (every ``stride``-th state per axis) so the surfaces stay a few thousand
+triangles each: a page rendering without a GPU slows with every triangle it draws. Pure numpy
+(no viser).
 """
 
 from __future__ import annotations

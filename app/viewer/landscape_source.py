@@ -10,6 +10,7 @@ and the markers without it.
 
 from __future__ import annotations
 
+import functools
 import logging
 from dataclasses import dataclass
 from typing import Any
@@ -103,11 +104,20 @@ def landscape_view(
     """The view for (k1, k2), energies relative to the grid state nearest ``start`` (X m,
     alpha rad, beta rad), or None (logged) if it cannot be built."""
     try:
-        geometry_grid = cached_geometry_grid()
-        energy = display_energy(build_landscape(geometry_grid, k1=k1, k2=k2))
+        return _landscape_view(k1, k2, label, start)
     except Exception as exc:  # the viewer goes on without the slice and says why in its log
         log.info("landscape view unavailable for k=(%s, %s): %s", k1, k2, exc)
         return None
+
+
+@functools.lru_cache(maxsize=8)
+def _landscape_view(
+    k1: float, k2: float, label: str, start: tuple[float, float, float]
+) -> LandscapeView:
+    """:func:`landscape_view`, kept for the last few runs (every tab that opens a run needs the
+    same one, and it is never modified); a failure raises, so it is not kept."""
+    geometry_grid = cached_geometry_grid()
+    energy = display_energy(build_landscape(geometry_grid, k1=k1, k2=k2))
     grid = geometry_grid.grid
     volume = relative_volume(
         x=grid.x,
