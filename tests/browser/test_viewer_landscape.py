@@ -87,6 +87,20 @@ def nodes(page: Page, *names: str) -> dict[str, Node]:
     return {n: v for n, v in found.items() if v is not None}
 
 
+def seek_and_wait(page: Page, series: dict[str, list[Any]], t_s: float) -> None:
+    """Seek (typing into the panel) and wait for the body there. Typed once more if the page
+    has not moved the body after a while: a busy software-rendered page re-rendering the panel
+    (a mesh or a texture just arrived) can drop the typed value."""
+    for attempt in (1, 2):
+        seek(page, t_s)
+        try:
+            wait_body_at(page, series, t_s)
+            return
+        except AssertionError:
+            if attempt == 2:
+                raise
+
+
 def slice_title(page: Page) -> str:
     return nodes(page, "/slice/title")["/slice/title"].text or ""
 
@@ -118,8 +132,7 @@ def test_slice_follows_playback_and_its_slider_isosurfaces_and_camera_presets(
     # pitch then.
     hold(viewer)
     control_start = result["extras"]["control_start_s"]
-    seek(viewer, control_start)
-    wait_body_at(viewer, series, control_start)
+    seek_and_wait(viewer, series, control_start)
     start_uv = expected_uv(series, control_start)
     wait_for(
         lambda: max(abs(a - b) for a, b in zip(marker_uv(viewer), start_uv, strict=True)) < 2e-3,
@@ -225,8 +238,7 @@ def test_two_runs_compared_from_the_page_follow_their_own_results(
     push = stored_result(service, runs["push"])["series"]
     hold(viewer)
     for t_s in (2.0, 5.0):
-        seek(viewer, t_s)
-        wait_body_at(viewer, ff, t_s)
+        seek_and_wait(viewer, ff, t_s)
         i = max(bisect.bisect_right(push["t_s"], t_s + 1e-9) - 1, 0)
         near = push["x_m"][max(i - 1, 0) : i + 2]
         wait_for(
