@@ -76,9 +76,10 @@ class RunView:
             self.robot.trail.visible = False
         self._trail_shown = -1
 
-    def set_compared(self, tracks: list[Track]) -> None:
+    def set_compared(self, tracks: list[Track], gaps: list[float | None] | None = None) -> None:
         """Compared runs' tracks, drawn as ghosts on the same time axis (creating their robots
-        the first time they are needed)."""
+        the first time they are needed), each ghost's beams at its run's gap (m; None: the
+        default)."""
         with self.client.atomic():
             while len(self.ghosts) < len(tracks):
                 self.ghosts.append(
@@ -91,6 +92,9 @@ class RunView:
                 )
             for i, ghost in enumerate(self.ghosts):
                 ghost.root.visible = i < len(tracks)
+                gap = gaps[i] if gaps and i < len(gaps) else None
+                if gap is not None:
+                    ghost.set_gap(gap)
         self.compared = tracks
         self.invalidate()
 

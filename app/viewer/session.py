@@ -118,9 +118,9 @@ class Session:
         assert self.run_id is not None
         self.result, self.track = stored.result, stored.track
         self._show_summary()
-        gap = ((stored.result.get("config") or {}).get("beams") or {}).get("gap")
+        gap = _beam_gap(stored.result)
         if gap is not None:
-            self.view.robot.set_gap(float(gap))
+            self.view.robot.set_gap(gap)
         plan = plan_path(stored.result)
         self.view.landscape.set_plan(plan)
         self.view.slice.set_plan(plan)
@@ -216,7 +216,9 @@ class Session:
             if self.run_id != primary:
                 return
             self.compared = runs
-            self.view.set_compared([s.track for _, s in runs])
+            self.view.set_compared(
+                [s.track for _, s in runs], [_beam_gap(s.result) for _, s in runs]
+            )
             self.view.panel.set_compared([r for r, _ in runs])
             self._show_summary()
             note = ", ".join(f"`{r}`" for r, _ in runs) or "none of them stored"
@@ -344,3 +346,9 @@ class Session:
         future = self._executor.submit(fn)
         self._pending[key] = future
         future.add_done_callback(lambda f: None if f.exception() else then(f.result()))
+
+
+def _beam_gap(result: dict[str, Any]) -> float | None:
+    """The run's configured beam gap d (m), or None for the default."""
+    gap = ((result.get("config") or {}).get("beams") or {}).get("gap")
+    return None if gap is None else float(gap)

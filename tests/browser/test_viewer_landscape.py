@@ -142,12 +142,19 @@ def test_slice_follows_playback_and_its_slider_isosurfaces_and_camera_presets(
     title_before = slice_title(viewer)
     image_before = nodes(viewer, "/slice/heatmap")["/slice/heatmap"].image_hash
 
-    # Playback advances X: the slice follows it (another X, another map) and the marker rolls
-    # with the body towards the roll basin (negative roll: left on the map).
+    # Playing on, the marker rolls with the body towards the roll basin (negative roll: left on
+    # the map; the body turns in place first), and as X advances the slice follows it (another
+    # X, another map).
     viewer.get_by_role("button", name="Play").click()
     wait_for(lambda: marker_uv(viewer)[0] < -0.03, 60, what="the marker to roll with the body")
-    assert slice_title(viewer) != title_before
-    assert nodes(viewer, "/slice/heatmap")["/slice/heatmap"].image_hash != image_before
+    wait_for(
+        lambda: (
+            slice_title(viewer) != title_before
+            and nodes(viewer, "/slice/heatmap")["/slice/heatmap"].image_hash != image_before
+        ),
+        60,
+        what="the slice to follow the body's X",
+    )
 
     # The X slider pins the slice: its title names the X, and each X draws another map.
     hashes = set()
