@@ -9,7 +9,7 @@ NEWEST_PYTHON ?= $(firstword $(lastword $(sort $(wildcard $(HOME)/.pyenv/version
 NEWEST_VENV := .venv-newest
 NEWEST_TESTS := tests/planner tests/test_architecture.py tests/sim/test_export.py
 
-.PHONY: install serve test test-newest lint format bench reproduce clean
+.PHONY: install serve test test-newest lint format bench reproduce screenshots clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -48,6 +48,9 @@ format: install
 
 bench: install
 	@for b in bench/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+
+screenshots: install  # docs/viewer/*.png, from the browser test that takes them
+	BEAMSENSE_REDRAW_DOCS=1 $(PY) -m pytest tests/browser/test_viewer_landscape.py
 
 reproduce: install
 	$(VENV)/bin/beamsense reproduce all --out reports/latest

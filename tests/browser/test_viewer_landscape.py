@@ -1,14 +1,16 @@
 """The viewer's landscape slice, isosurfaces, camera presets and run comparison, read from the
 viewer page (viser's client-side scene tree and three.js objects; see browser_scene).
 
-The screenshots of docs/viewer.md (``docs/viewer/*.png``) are taken here, so every run of the
-suite redraws them from what the page shows.
+The screenshots of docs/viewer.md are taken here on every run (into the test output); with
+``BEAMSENSE_REDRAW_DOCS=1`` (``make screenshots``) they are also copied to ``docs/viewer/*.png``,
+so an ordinary run of the suite leaves the tree as it was.
 """
 
 from __future__ import annotations
 
 import bisect
 import math
+import os
 import re
 import shutil
 import time
@@ -68,8 +70,10 @@ def docs_shot(page: Page, screenshot: Screenshot, name: str) -> None:
     dismiss_notifications(page)
     page.add_style_tag(content=".mantine-Notifications-root { display: none !important; }")
     time.sleep(1.0)  # a frame or two with the last pose and camera
-    DOCS.mkdir(parents=True, exist_ok=True)
-    shutil.copy(screenshot(page, name), DOCS / f"{name}.png")
+    shot = screenshot(page, name)
+    if os.environ.get("BEAMSENSE_REDRAW_DOCS") == "1":
+        DOCS.mkdir(parents=True, exist_ok=True)
+        shutil.copy(shot, DOCS / f"{name}.png")
 
 
 def open_viewer(page: Page, service: LiveService, *run_ids: str) -> Page:
