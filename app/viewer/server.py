@@ -54,10 +54,16 @@ class Viewer:
         return f"http://{self.host}:{port}"
 
     def start(self) -> None:
+        """Serve on ``port``. Raises OSError when it is taken: viser would quietly move to the
+        next free port, where nobody who read the configured one would look."""
         if self._server is not None:
             return
-        self._executor = ThreadPoolExecutor(max_workers=4, thread_name_prefix="viewer-io")
         server = viser.ViserServer(host=self.host, port=self.port, label="beamsense", verbose=False)
+        if self.port != 0 and server.get_port() != self.port:
+            moved = server.get_port()
+            server.stop()
+            raise OSError(f"port {self.port} is taken (viser would have moved to {moved})")
+        self._executor = ThreadPoolExecutor(max_workers=4, thread_name_prefix="viewer-io")
         # No HDRI environment: its prefiltering blocks a software-rendered page for seconds.
         server.scene.configure_environment_map(None)
         server.scene.add_light_hemisphere(

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+import socket
 import time
 from importlib import metadata
 
@@ -267,3 +269,17 @@ def test_a_method_a_route_does_not_take_is_the_routers_405(db_url) -> None:
         assert "POST" in options.headers["allow"] and "HEAD" not in options.headers["allow"]
         assert client.get("/").status_code == 200  # the page is still served at /
         assert client.get("/api/no-such-route").status_code == 404
+
+
+def test_a_taken_viewer_port_is_refused_not_moved(db_url, caplog) -> None:
+    """viser would move to the next free port, away from the configured one: the service says
+    so and runs without its viewer (health: viewer null)."""
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        settings = _settings(db_url, viewer_enabled=True, viewer_port=port)
+        with caplog.at_level(logging.ERROR), TestClient(create_app(settings)) as client:
+            assert client.get("/api/health").json()["viewer"] is None
+            assert client.get("/viewer").status_code == 503
+    assert f"port {port} is taken" in caplog.text
