@@ -12,6 +12,7 @@ Usage: .venv/bin/python bench/service_load.py [--seconds 20] [--rate 50]
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import queue
 import statistics
@@ -95,6 +96,47 @@ def submission_latency(tmp: Path, *, workers: int, rate: float, seconds: float) 
         f"  workers={workers}: {n} POSTs in {wall:.1f} s ({n / wall:.1f}/s), errors {errors}; "
         f"p50 {percentile(ms, 50):.1f} ms  p99 {percentile(ms, 99):.1f} ms  "
         f"max {max(ms):.1f} ms  mean {statistics.fmean(ms):.1f} ms"
+    )
+
+
+def health_under_oversized_sweeps(tmp: Path, *, bodies: int = 3) -> str:
+    """``bodies`` sweeps of 100,000 configs (400 kB each) posted at once while one client asks
+    /api/health in a loop: the sweeps' 422 times and health's latency meanwhile."""
+    server = ServerProcess(
+        database_url=f"sqlite:///{tmp / 'oversized.db'}", port=free_port(), workers=0
+    )
+    server.start()
+    body = json.dumps({"configs": [{}] * 100_000}).encode()
+    refused: list[tuple[int, float]] = []
+
+    def submit() -> None:
+        with httpx.Client(base_url=server.url, timeout=60) as client:
+            start = time.perf_counter()
+            r = client.post(
+                "/api/sweeps", content=body, headers={"content-type": "application/json"}
+            )
+            refused.append((r.status_code, time.perf_counter() - start))
+
+    health: list[float] = []
+    try:
+        with httpx.Client(base_url=server.url, timeout=10) as client:
+            client.get("/api/health")
+            threads = [threading.Thread(target=submit) for _ in range(bodies)]
+            for t in threads:
+                t.start()
+            while any(t.is_alive() for t in threads):
+                start = time.perf_counter()
+                client.get("/api/health")
+                health.append(1e3 * (time.perf_counter() - start))
+            for t in threads:
+                t.join()
+    finally:
+        server.stop()
+    statuses = sorted({status for status, _ in refused})
+    return (
+        f"  {bodies} x 100,000 configs: status {statuses}, answered in "
+        f"{max(s for _, s in refused) * 1e3:.0f} ms at most; health meanwhile ({len(health)} "
+        f"requests): p50 {percentile(health, 50):.1f} ms  max {max(health):.1f} ms"
     )
 
 
@@ -182,6 +224,9 @@ def main() -> None:
         print(submission_latency(tmp, workers=0, rate=args.rate, seconds=args.seconds))
         print(submission_latency(tmp, workers=2, rate=args.rate, seconds=args.seconds))
         print("   goal: p99 < 50 ms")
+        print("1b. oversized sweeps refused before validation")
+        print(health_under_oversized_sweeps(tmp))
+        print("   goal: health < 50 ms meanwhile")
         print("2. queue claim+complete rate (SQLite WAL, worker connection synchronous=NORMAL)")
         print(queue_rate(tmp))
         print("   goal: >= 500 jobs/s")
