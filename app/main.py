@@ -19,6 +19,7 @@ from app.lifecycle import start_services, stop_services
 from app.migrate import REPO_ROOT
 from app.request_guard import RequestGuard
 from app.settings import Settings
+from app.sweep_guard import SweepBodyGuard
 from sim.versions import package_version
 
 FRONTEND_DIR = REPO_ROOT / "frontend_static"
@@ -47,6 +48,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.settings = settings
     install_error_handlers(app)
+    # Inside the size limit: a sweep's body is counted once it is known to fit (app.sweep_guard).
+    app.add_middleware(SweepBodyGuard, max_runs=settings.max_sweep_runs)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     if settings.cors_origins:
         app.add_middleware(

@@ -14,6 +14,7 @@ from pydantic import ValidationError
 
 from app.main import create_app
 from app.settings import Settings
+from sim.config import RunConfig
 from sim.studies import study_configs, study_names
 
 TOKEN = "t" * 24
@@ -283,3 +284,24 @@ def test_a_taken_viewer_port_is_refused_not_moved(db_url, caplog) -> None:
             assert client.get("/api/health").json()["viewer"] is None
             assert client.get("/viewer").status_code == 503
     assert f"port {port} is taken" in caplog.text
+
+
+def test_a_sweep_body_is_counted_before_it_is_parsed(db_url) -> None:
+    """A body with more JSON objects than a sweep of the cap can hold is refused from a byte
+    count; a full sweep at the cap still passes the count and is checked as before."""
+    full = RunConfig(strategy="push").to_dict()
+    with TestClient(create_app(_settings(db_url, max_sweep_runs=10))) as client:
+        assert client.post("/api/sweeps", json={"configs": [full] * 10}).status_code == 202
+        over = client.post("/api/sweeps", json={"configs": [full] * 11})
+        assert over.status_code == 422 and "limit is 10" in over.json()["detail"][0]["message"]
+        braces = client.post("/api/sweeps", json={"configs": [{}] * 5000, "name": "{" * 200})
+        assert braces.status_code == 422 and braces.json()["detail"][0]["field"] == "configs"
+        streamed = client.post(
+            "/api/sweeps",
+            content=(b"x" * 65536 for _ in range(20)),  # chunked, over the 1 MiB body limit
+            headers={"content-type": "application/json"},
+        )
+        assert (
+            streamed.status_code == 413 and "too large" in streamed.json()["detail"][0]["message"]
+        )
+        assert client.get("/api/sweeps").json()["count"] == 1
