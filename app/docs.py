@@ -49,21 +49,28 @@ def install_offline_docs(app: FastAPI) -> None:
         )
 
 
-def describe_security(app: FastAPI, *, token_required: bool) -> None:
-    """The OpenAPI document says what this server does: with a token configured, writes
-    declare the bearer scheme (the Authorize button); without one they take no credentials,
-    so the document declares none, rather than a requirement the server does not enforce."""
-    if token_required:
-        return
+def describe_server(app: FastAPI, *, token_required: bool, max_sweep_runs: int) -> None:
+    """The OpenAPI document says what this server does, not what the code allows at most:
+
+    - with a token configured, writes declare the bearer scheme (the Authorize button); without
+      one they take no credentials, so the document declares none, rather than a requirement
+      the server does not enforce;
+    - a sweep's ``configs`` and each grid list carry this server's cap
+      (``BEAMSENSE_MAX_SWEEP_RUNS``) as ``maxItems``, the cap it enforces before validation.
+    """
     generate = app.openapi
 
     def openapi() -> dict[str, Any]:
         if app.openapi_schema is None:
             schema = generate()
-            for operations in schema.get("paths", {}).values():
-                for operation in operations.values():
-                    operation.pop("security", None)
-            schema.get("components", {}).pop("securitySchemes", None)
+            if not token_required:
+                for operations in schema.get("paths", {}).values():
+                    for operation in operations.values():
+                        operation.pop("security", None)
+                schema.get("components", {}).pop("securitySchemes", None)
+            sweep = schema["components"]["schemas"]["SweepCreate"]["properties"]
+            sweep["configs"]["anyOf"][0]["maxItems"] = max_sweep_runs
+            sweep["grid"]["anyOf"][0]["additionalProperties"]["maxItems"] = max_sweep_runs
             app.openapi_schema = schema
         return app.openapi_schema
 

@@ -13,7 +13,7 @@ from starlette.routing import Match, Mount
 from starlette.types import Scope
 
 from app.api.router import api_router, site_router
-from app.docs import describe_security, install_offline_docs
+from app.docs import describe_server, install_offline_docs
 from app.errors import BodySizeLimit, install_error_handlers
 from app.lifecycle import start_services, stop_services
 from app.migrate import REPO_ROOT
@@ -66,7 +66,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(api_router)
     app.include_router(site_router)
     install_offline_docs(app)
-    describe_security(app, token_required=settings.api_token is not None)
+    describe_server(
+        app, token_required=settings.api_token is not None, max_sweep_runs=settings.max_sweep_runs
+    )
     # The page at /, mounted last so that the API routes win.
     site = StaticFiles(directory=FRONTEND_DIR, html=True, check_dir=False)
     app.router.routes.append(SiteMount("/", app=site, name="site"))

@@ -305,3 +305,11 @@ def test_a_sweep_body_is_counted_before_it_is_parsed(db_url) -> None:
             streamed.status_code == 413 and "too large" in streamed.json()["detail"][0]["message"]
         )
         assert client.get("/api/sweeps").json()["count"] == 1
+
+
+def test_the_openapi_document_states_this_servers_sweep_cap(db_url) -> None:
+    with TestClient(create_app(_settings(db_url, max_sweep_runs=10))) as client:
+        sweep = client.get("/openapi.json").json()["components"]["schemas"]["SweepCreate"]
+        assert sweep["properties"]["configs"]["anyOf"][0]["maxItems"] == 10
+        grid = sweep["properties"]["grid"]["anyOf"][0]["additionalProperties"]
+        assert grid["maxItems"] == 10
