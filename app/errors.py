@@ -180,16 +180,16 @@ class BodySizeLimit:
         return f"request body too large: the limit is {self.max_bytes} bytes"
 
     async def _reject(self, send: Send) -> None:
-        body = json.dumps(error_body(self._too_large())).encode()
-        await send(
-            {
-                "type": "http.response.start",
-                "status": 413,
-                "headers": [
-                    (b"content-type", b"application/json"),
-                    (b"content-length", str(len(body)).encode()),
-                    (b"connection", b"close"),
-                ],
-            }
-        )
-        await send({"type": "http.response.body", "body": body})
+        await send_error(send, 413, self._too_large(), close=True)
+
+
+async def send_error(
+    send: Send, status: int, message: str, field: str | None = None, *, close: bool = False
+) -> None:
+    """The API's error shape sent straight from ASGI middleware, before any route runs."""
+    body = json.dumps(error_body(message, field)).encode()
+    headers = [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]
+    if close:
+        headers.append((b"connection", b"close"))
+    await send({"type": "http.response.start", "status": status, "headers": headers})
+    await send({"type": "http.response.body", "body": body})

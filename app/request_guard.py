@@ -14,11 +14,12 @@ A service on 127.0.0.1 is still reachable from any web page the user opens: a pa
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterable
 
 from starlette.datastructures import Headers
 from starlette.types import ASGIApp, Receive, Scope, Send
+
+from app.errors import send_error
 
 SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
 LOOPBACK_NAMES = ("localhost", "127.0.0.1", "::1")
@@ -48,34 +49,18 @@ class RequestGuard:
         headers = Headers(scope=scope)
         host = headers.get("host", "")
         if "*" not in self.hosts and host_name(host) not in self.hosts:
-            await _refuse(send, 400, "Host", f"{host!r} is not a name of this server")
+            await send_error(send, 400, f"{host!r} is not a name of this server", "Host")
             return
         origin = headers.get("origin")
         if scope["type"] == "http" and scope["method"] not in SAFE_METHODS and origin is not None:
             own = f"{scope.get('scheme', 'http')}://{host}".lower()
             if origin.rstrip("/").lower() not in self.origins | {own}:
-                await _refuse(
+                await send_error(
                     send,
                     403,
-                    "Origin",
                     f"writes from {origin!r} are refused: not this server's origin nor one of "
                     "BEAMSENSE_CORS_ORIGINS",
+                    "Origin",
                 )
                 return
         await self.app(scope, receive, send)
-
-
-async def _refuse(send: Send, status: int, field: str, message: str) -> None:
-    """The API's error shape (app.errors), sent before any route or body is read."""
-    body = json.dumps({"detail": [{"field": field, "message": message}]}).encode()
-    await send(
-        {
-            "type": "http.response.start",
-            "status": status,
-            "headers": [
-                (b"content-type", b"application/json"),
-                (b"content-length", str(len(body)).encode()),
-            ],
-        }
-    )
-    await send({"type": "http.response.body", "body": body})

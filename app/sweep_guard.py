@@ -10,12 +10,11 @@ for braces inside strings) cannot be a valid sweep and is refused from a byte co
 from __future__ import annotations
 
 import dataclasses
-import json
 
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from app.errors import error_body
+from app.errors import send_error
 from sim.config import RunConfig
 
 # a run config and each of its sections (beams, oscillation, ...) is one JSON object
@@ -57,14 +56,14 @@ class SweepBodyGuard:
                 if not message.get("more_body", False):
                     break
         except StarletteHTTPException as err:  # the body-size limit, raised while streaming
-            await _answer(send, err.status_code, str(err.detail), None)
+            await send_error(send, err.status_code, str(err.detail))
             return
         body = b"".join(chunks)
         if body.count(b"{") > self.limit:
             why = (
                 f"the sweep would have more than {self.max_runs} runs; the limit is {self.max_runs}"
             )
-            await _answer(send, 422, why, "configs")
+            await send_error(send, 422, why, "configs")
             return
         replayed = False
 
@@ -76,18 +75,3 @@ class SweepBodyGuard:
             return await receive()
 
         await self.app(scope, replay, send)
-
-
-async def _answer(send: Send, status: int, message: str, field: str | None) -> None:
-    body = json.dumps(error_body(message, field=field)).encode()
-    await send(
-        {
-            "type": "http.response.start",
-            "status": status,
-            "headers": [
-                (b"content-type", b"application/json"),
-                (b"content-length", str(len(body)).encode()),
-            ],
-        }
-    )
-    await send({"type": "http.response.body", "body": body})
