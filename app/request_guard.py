@@ -22,7 +22,6 @@ from starlette.types import ASGIApp, Receive, Scope, Send
 from app.errors import send_error
 
 SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
-LOOPBACK_NAMES = ("localhost", "127.0.0.1", "::1")
 
 
 def host_name(host_header: str) -> str:

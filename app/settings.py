@@ -9,14 +9,15 @@ from typing import Literal
 from pydantic import AliasChoices, Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from app.request_guard import LOOPBACK_NAMES
-
 
 def _cores() -> int:
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not Linux
         return os.cpu_count() or 1
+
+
+LOOPBACK_NAMES = ("localhost", "127.0.0.1", "::1")  # the Host names a loopback API answers to
 
 
 def _is_loopback(host: str) -> bool:
