@@ -46,7 +46,7 @@ class BeamParams:
 
     Beam i's plate, in its own frame (hinge on the ground at (hinge_x, centre_y(i), 0), rotated by
     theta_i about +Y), occupies x in [-h/2, h/2], y in centre_y(i) +- w/2, z in [0, L]: the hinge
-    runs along the plate's mid-thickness at its base. The body, coming from -X, meets the rear face
+    runs along the plate's mid-thickness at its base. The gap is centred at Y = ``offset_y``. The body, coming from -X, meets the rear face
     x = -h/2 (or the top edge z = L). Spring torque -k theta - c_d omega (eq 3); the beam's own
     weight adds +(1/2) m g L sin theta.
     """
@@ -57,6 +57,7 @@ class BeamParams:
     mass: float = 0.001  # m, kg (each)
     gap: float = 0.138  # d, between the inner edges, m
     hinge_x: float = 0.0  # X of both hinge axes, m
+    offset_y: float = 0.0  # Y of the gap's centre, m (the body's path is Y = 0)
     k1: float = 0.2  # stiffness of beam 1 (left, +Y), N m/rad
     k2: float = 0.2  # stiffness of beam 2 (right, -Y), N m/rad
     damping: float = 0.01  # c_d, N m s/rad
@@ -66,7 +67,7 @@ class BeamParams:
         if i not in (1, 2):
             raise ValueError(f"beam index must be 1 or 2, got {i!r}")
         half = self.gap / 2 + self.width / 2
-        return half if i == 1 else -half
+        return self.offset_y + (half if i == 1 else -half)
 
     @property
     def stiffness(self) -> tuple[float, float]:
@@ -85,6 +86,8 @@ class Geometry:
         beams = dataclasses.asdict(self.beams)
         for name in ("k1", "k2", "damping", "mass"):
             beams.pop(name)
+        if beams["offset_y"] == 0.0:  # a centred gap keeps the key it had before offsets
+            beams.pop("offset_y")
         body = dataclasses.asdict(self.body)
         for name in ("mass", "inertia"):
             body.pop(name)

@@ -37,6 +37,16 @@ def _field_help(f: ConfigField) -> str:
     return f"{f.help} ({where})"
 
 
+def _json_list(text: str) -> list[Any]:
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise argparse.ArgumentTypeError(f"not JSON: {e}") from None
+    if not isinstance(value, list):
+        raise argparse.ArgumentTypeError(f"expected a JSON list, got {type(value).__name__}")
+    return value
+
+
 def add_config_flags(parser: argparse.ArgumentParser) -> None:
     """One flag per config field (``sim.config.config_fields``), its dest the field's path: a
     value for numbers and strings (bounds and units in the help, checked by the config), a
@@ -49,6 +59,14 @@ def add_config_flags(parser: argparse.ArgumentParser) -> None:
             )
         elif f.choices is not None:
             parser.add_argument(flag, dest=f.path, choices=f.choices, help=_field_help(f))
+        elif isinstance(f.default, tuple):
+            parser.add_argument(
+                flag,
+                dest=f.path,
+                type=_json_list,
+                metavar="JSON",
+                help=f"{f.help} ({f.path}; default [])",
+            )
         else:
             kind = int if isinstance(f.default, int) else float if f.bounds else str
             parser.add_argument(flag, dest=f.path, type=kind, metavar="X", help=_field_help(f))

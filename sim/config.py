@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from sim.protocol import CONTROL_RATE_HZ
+from sim.protocol import CONTROL_RATE_HZ, MAX_ROWS, ROW_SPACING_MIN
 
 STRATEGIES = ("push", "push_limited", "avoid", "force_feedback", "optimal")
 ESTIMATORS = ("direct", "nelder_mead")
@@ -36,6 +36,42 @@ class BeamsConfig:
     k2: float = param(0.2, "stiffness of beam 2 (right, -Y)")
     damping: float = param(0.01, "the beams' torsion damping c_d")
     gap: float = param(0.138, "gap d between the beams' inner edges")
+    offset_y: float = param(
+        0.0, "lateral offset of the gap's centre from the robot's path (+Y left)", flag="offset-y"
+    )
+
+
+@dataclass(frozen=True)
+class RowConfig:
+    """One row of a beam field (sim.field): a pair of beams like the ``beams`` section's, and
+    the distance from its hinges to the next row's."""
+
+    k1: float = param(0.2, "stiffness of the row's left beam (+Y)")
+    k2: float = param(0.2, "stiffness of the row's right beam (-Y)")
+    gap: float = param(0.138, "gap between the row's beams' inner edges")
+    offset_y: float = param(0.0, "lateral offset of the row's gap centre (+Y left)")
+    spacing: float = param(0.45, "from this row's hinges to the next row's (unused on the last)")
+
+
+@dataclass(frozen=True)
+class FieldConfig:
+    """A field of beam rows (sim.field, docs/model.md#beam-fields): explicit ``rows``, or
+    ``count`` rows drawn with each beam's k log-uniform in [k_min, k_max] from ``seed``, at the
+    ``beams`` section's gap, ``spacing`` apart. Neither: the ``beams`` section is the one row."""
+
+    rows: tuple[RowConfig, ...] = field(
+        default=(),
+        metadata={
+            "help": "explicit rows, a JSON list of row objects (k1, k2, gap, offset_y, spacing)",
+            "flag": "field",
+            "item": RowConfig,
+        },
+    )
+    count: int = param(0, "rows to draw at random (0: none)", flag="field-rows")
+    k_min: float = param(0.005, "least stiffness a drawn beam may have", flag="field-k-min")
+    k_max: float = param(1.0, "greatest stiffness a drawn beam may have", flag="field-k-max")
+    spacing: float = param(0.45, "hinge-to-hinge distance of drawn rows", flag="field-spacing")
+    seed: int = param(0, "seed of the drawn rows' stiffness", flag="field-seed")
 
 
 @dataclass(frozen=True)
@@ -129,11 +165,12 @@ class RunConfig:
     control: ControlConfig = field(default_factory=ControlConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)
     optimal: OptimalConfig = field(default_factory=OptimalConfig)
+    field: FieldConfig = dataclasses.field(default_factory=FieldConfig)
     estimator: str = param("direct", "eq 5's solver: direct (convex) or nelder_mead (the paper's)")
     seed: int = param(0, "seed of the oscillation and of the estimator's random starts")
     pace: str = param("fast", "fast, or realtime (wall-clock pace, streamed to the viewer)")
     time_limit_s: float = param(
-        20.0, "the run ends stuck at this simulated time", flag="time-limit"
+        20.0, "the run ends stuck at this simulated time, per row of beams", flag="time-limit"
     )
     record_hz: float = param(
         100.0, "time-series sampling rate of the result; divides the control rate"
@@ -193,6 +230,17 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "beams.k2": (0.001, 5.0),
     "beams.damping": (0.0, 1.0),
     "beams.gap": (0.05, 0.3),
+    "beams.offset_y": (-0.03, 0.03),
+    "field.rows.k1": (0.001, 5.0),
+    "field.rows.k2": (0.001, 5.0),
+    "field.rows.gap": (0.05, 0.3),
+    "field.rows.offset_y": (-0.03, 0.03),
+    "field.rows.spacing": (ROW_SPACING_MIN, 2.0),
+    "field.count": (0, MAX_ROWS),
+    "field.k_min": (0.001, 5.0),
+    "field.k_max": (0.001, 5.0),
+    "field.spacing": (ROW_SPACING_MIN, 2.0),
+    "field.seed": (0, 2**31 - 1),
     "oscillation.lateral_amplitude_mm": (0.0, 10.0),
     "oscillation.frequency_hz": (0.1, 20.0),
     "sensing.sensing_time_s": (0.025, 1.0),
@@ -221,6 +269,16 @@ UNITS: dict[str, str] = {
     "beams.k2": "N m/rad",
     "beams.damping": "N m s/rad",
     "beams.gap": "m",
+    "beams.offset_y": "m",
+    "field.rows.k1": "N m/rad",
+    "field.rows.k2": "N m/rad",
+    "field.rows.gap": "m",
+    "field.rows.offset_y": "m",
+    "field.rows.spacing": "m",
+    "field.count": "rows",
+    "field.k_min": "N m/rad",
+    "field.k_max": "N m/rad",
+    "field.spacing": "m",
     "oscillation.lateral_amplitude_mm": "mm",
     "oscillation.frequency_hz": "Hz",
     "sensing.sensing_time_s": "s",
@@ -290,9 +348,24 @@ def _build(cls: type, data: Any, prefix: str) -> Any:
         default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
         if dataclasses.is_dataclass(default):
             kwargs[name] = _build(type(default), value, f"{path}.")
+        elif "item" in f.metadata:
+            kwargs[name] = _build_list(f.metadata["item"], value, path)
         else:
             kwargs[name] = _coerce(value, default, path)
     return cls(**kwargs)
+
+
+def _build_list(item: type, data: Any, path: str) -> tuple[Any, ...]:
+    """A list of ``item`` sections (JSON objects), at most MAX_ROWS of them."""
+    if isinstance(data, tuple):
+        data = list(data)
+    if not isinstance(data, list):
+        raise ConfigError(path, f"expected a list, got {type(data).__name__}")
+    if len(data) > MAX_ROWS:
+        raise ConfigError(path, f"at most {MAX_ROWS} rows, got {len(data)}")
+    return tuple(
+        x if isinstance(x, item) else _build(item, x, f"{path}[{i}].") for i, x in enumerate(data)
+    )
 
 
 def _coerce(value: Any, default: Any, path: str) -> Any:
@@ -324,15 +397,27 @@ def _get(config: RunConfig, path: str) -> Any:
     return node
 
 
+ROW_PREFIX = "field.rows."  # BOUNDS' entries for each row of field.rows
+
+
+def _check_bound(where: str, value: Any, path: str) -> None:
+    low, high = BOUNDS[path]
+    if not math.isfinite(value):
+        raise ConfigError(where, f"must be a finite number, got {value!r}")
+    if not low <= value <= high:
+        unit = UNITS.get(path, "")
+        raise ConfigError(where, f"must be in [{low}, {high}] {unit}, got {value!r}".strip())
+
+
 def validate(config: RunConfig) -> None:
     """Raise :class:`ConfigError` naming the first field out of its bounds or choices."""
-    for path, (low, high) in BOUNDS.items():
-        value = _get(config, path)
-        if not math.isfinite(value):
-            raise ConfigError(path, f"must be a finite number, got {value!r}")
-        if not low <= value <= high:
-            unit = UNITS.get(path, "")
-            raise ConfigError(path, f"must be in [{low}, {high}] {unit}, got {value!r}".strip())
+    for path in BOUNDS:
+        if path.startswith(ROW_PREFIX):
+            leaf = path[len(ROW_PREFIX) :]
+            for i, row in enumerate(config.field.rows):
+                _check_bound(f"field.rows[{i}].{leaf}", getattr(row, leaf), path)
+        else:
+            _check_bound(path, _get(config, path), path)
     for path, choices in CHOICES.items():
         value = _get(config, path)
         if value not in choices:
@@ -349,3 +434,8 @@ def validate(config: RunConfig) -> None:
             f"must be >= sensing.sensing_time_s={config.sensing.sensing_time_s}, "
             f"got {config.control.sensorimotor_delay_s!r}",
         )
+    f = config.field
+    if f.rows and f.count:
+        raise ConfigError("field.count", f"must be 0 with explicit field.rows, got {f.count!r}")
+    if f.k_min > f.k_max:
+        raise ConfigError("field.k_min", f"must be <= field.k_max={f.k_max}, got {f.k_min!r}")

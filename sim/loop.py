@@ -3,6 +3,10 @@
 
 Per control tick (0.002 s): observe -> strategy.control -> actuate (+ oscillation servos) ->
 mj_step x2 -> account energy (eq 8) -> sense/record -> check the end of the run.
+
+In a beam field (``sim.field``) the loop keeps, per row, the first contact, the force log and the
+energy's marks, and the strategy observes the current row only, in the row's frame: a field is
+crossed as a sequence of one-row runs, each starting from the state the last one left.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import mujoco
 import numpy as np
 
 from sim.config import RunConfig, validate
+from sim.field import row_at
 from sim.hooks import RunCancelled, RunHooks
 from sim.oscillation import Oscillation
 from sim.protocol import (
@@ -30,12 +35,11 @@ from sim.protocol import (
     TRAVERSED_X,
     UPRIGHT,
 )
-from sim.result import SERIES_SCALARS, SERIES_VECTORS, Energy, RunResult
+from sim.result import Energy, RunResult, series_names
 from sim.sensing import ForceLog, Observation
-from sim.strategies.base import Command, Strategy
+from sim.strategies.base import Command, Strategy, StrategyReport
 from sim.versions import versions
 from sim.world import (
-    BEAMS,
     BODY,
     PITCH,
     ROLL,
@@ -46,6 +50,7 @@ from sim.world import (
     XServo,
     Y,
     Z,
+    row_beams,
     servo_ctrl,
     world_contact_forces,
 )
@@ -59,18 +64,30 @@ SETTLE_S = 3.0  # s a coasting run leaves pushed-over beams to come back upright
 MAX_REALTIME_LAG = 0.5  # s a realtime run may fall behind the wall clock before it re-anchors
 
 
-def traversal_fraction(x: float) -> float:
-    """How far body position ``x`` is along the run, from START_X (0) to TRAVERSED_X (1)."""
-    return min(1.0, max(0.0, (x - START_X) / (TRAVERSED_X - START_X)))
+def traversal_fraction(x: float, last_hinge_x: float = 0.0) -> float:
+    """How far body position ``x`` is along the run, from START_X (0) to TRAVERSED_X past the
+    last row's hinges (1)."""
+    end = last_hinge_x + TRAVERSED_X
+    return min(1.0, max(0.0, (x - START_X) / (end - START_X)))
 
 
 class _Recorder:
     """Preallocated series at ``record_hz``."""
 
-    def __init__(self, capacity: int):
+    def __init__(self, capacity: int, n_beams: int):
         self.n = 0
-        self.scalars = {name: np.full(capacity, np.nan) for name in SERIES_SCALARS}
-        self.vectors = {name: np.full((capacity, 3), np.nan) for name in SERIES_VECTORS}
+        scalars, vectors = series_names(n_beams)
+        self.scalars = {name: np.full(capacity, np.nan) for name in scalars}
+        self.vectors = {name: np.full((capacity, 3), np.nan) for name in vectors}
+        self.beams = [
+            (
+                self.scalars[f"theta{i}_rad"],
+                self.scalars[f"omega{i}_rad_s"],
+                self.vectors[f"contact{i}_force_n"],
+                self.vectors[f"contact{i}_point_m"],
+            )
+            for i in range(1, n_beams + 1)
+        ]
 
     def row(self) -> int:
         i = self.n
@@ -117,13 +134,22 @@ class Loop:
         self.model = world.model
         self.data = world.new_data()
         self.energy = [0.0, 0.0, 0.0]  # J: x, roll, pitch
-        self.first_contact_t: float | None = None
-        self.energy_marks: dict[str, float] = {}  # phase -> total energy (J) when it began
-        self.sensor = ForceLog(config.sensing.rate_hz)
+        self.rows = world.rows
+        self.hinges = [r.hinge_x for r in world.rows]
+        self.row = 0  # the row the body is at (sim.field.row_at)
+        self.first_contact_t: float | None = None  # the current row's
+        self.row_contact_t: list[float | None] = [None] * world.n_rows
+        self.row_marks: list[dict[str, float]] = [{"start": 0.0}]  # per row: phase -> J
+        self.energy_marks = self.row_marks[0]  # the current row's: phase -> J when it began
+        self.row_observed = True  # whether the strategy has been shown the current row
+        self.sensors = [ForceLog(config.sensing.rate_hz) for _ in world.rows]
+        self.sensor = self.sensors[0]
+        self.beams = row_beams(0)
         self.record_every = round(CONTROL_RATE_HZ / config.record_hz)
-        ticks = math.ceil(config.time_limit_s / CONTROL_DT)
+        ticks = math.ceil(config.time_limit_s * world.n_rows / CONTROL_DT)
+        self.time_limit_s = config.time_limit_s * world.n_rows
         self.max_ticks = ticks
-        self.recorder = _Recorder(ticks // self.record_every + 2)
+        self.recorder = _Recorder(ticks // self.record_every + 2, world.n_beams)
         self.x_history: list[tuple[float, float]] = []
         self.x_servo = XServo(x_ref=START_X)
         self.force_limit = FORCE_LIMIT if world.limited else None
@@ -151,21 +177,39 @@ class Loop:
             mujoco.mj_forward(self.model, d)
             self.x_servo.x_ref = float(d.qpos[X])
             self.first_contact_t = start.first_contact_t
+            self.row_contact_t[0] = start.first_contact_t
             self.x_history = list(start.x_history)
             self.max_ticks = max(0, ticks - round(start.t / CONTROL_DT))
 
     # -- one tick -------------------------------------------------------------------------------
     def observe(self) -> Observation:
         qpos, qvel = self.qpos.copy(), self.qvel.copy()  # one copy each; fields are views of it
+        if self.row:
+            qpos[X] -= self.hinges[self.row]  # the row's frame
         return Observation(
             t=self.data.time,
             q=qpos[BODY],
             qd=qvel[BODY],
-            theta=qpos[BEAMS],
-            omega=qvel[BEAMS],
+            theta=qpos[self.beams],
+            omega=qvel[self.beams],
             first_contact_t=self.first_contact_t,
             sensor=self.sensor,
+            row=self.row,
         )
+
+    def next_row(self) -> None:
+        """Move to the row the body has reached, if it is the next (``sim.field.row_at``)."""
+        row = row_at(self.hinges, float(self.qpos[X]), self.row)
+        if row == self.row:
+            return
+        self.row = row
+        self.first_contact_t = None
+        self.sensor = self.sensors[row]
+        self.beams = row_beams(row)
+        while len(self.row_marks) <= row:
+            self.row_marks.append({"start": sum(self.energy)})
+        self.energy_marks = self.row_marks[row]
+        self.row_observed = False  # the strategy has not yet seen the row
 
     def actuate(self, cmd: Command, t: float) -> None:
         w, ctrl = self.world, self.ctrl
@@ -210,23 +254,21 @@ class Loop:
         i = r.row()
         s, v = r.scalars, r.vectors
         q, qd, f = d.qpos, d.qvel, d.qfrc_actuator
-        theta, omega = q[BEAMS], qd[BEAMS]
         s["t_s"][i] = d.time
         s["x_m"][i], s["y_m"][i], s["z_m"][i] = q[X], q[Y], q[Z]
         s["roll_rad"][i], s["pitch_rad"][i] = q[ROLL], q[PITCH]
         s["vx_m_s"][i], s["roll_rate_rad_s"][i] = qd[X], qd[ROLL]
         s["pitch_rate_rad_s"][i] = qd[PITCH]
-        s["theta1_rad"][i], s["theta2_rad"][i] = theta
-        s["omega1_rad_s"][i], s["omega2_rad_s"][i] = omega
+        for j, (theta, omega, force, point) in enumerate(r.beams):
+            theta[i], omega[i] = q[5 + j], qd[5 + j]
+            force[i], point[i] = forces[j, 0], forces[j, 1]
         s["force_x_n"][i], s["torque_roll_nm"][i] = f[X], f[ROLL]
         s["torque_pitch_nm"][i] = f[PITCH]
         s["power_x_w"][i], s["power_roll_w"][i], s["power_pitch_w"][i] = power
         s["energy_mj"][i] = 1e3 * sum(self.energy)
-        total = forces[0, 0] + forces[1, 0]
+        total = forces[:, 0].sum(axis=0)
         s["contact_force_n"][i] = float(np.linalg.norm(total))
         v["force_total_n"][i] = total
-        v["contact1_force_n"][i], v["contact1_point_m"][i] = forces[0, 0], forces[0, 1]
-        v["contact2_force_n"][i], v["contact2_point_m"][i] = forces[1, 0], forces[1, 1]
         if self.hooks.frame is None:
             return {}
         frame: dict[str, Any] = {k: float(a[i]) for k, a in s.items()}
@@ -253,8 +295,8 @@ class Loop:
     def finished(self) -> tuple[str, str] | None:
         d = self.data
         t, x = d.time, float(d.qpos[X])
-        theta = d.qpos[BEAMS]
-        if x >= TRAVERSED_X and d.ncon == 0 and np.all(np.abs(theta) < UPRIGHT):
+        theta = d.qpos[5:]
+        if x >= self.hinges[-1] + TRAVERSED_X and d.ncon == 0 and np.all(np.abs(theta) < UPRIGHT):
             return "traversed", f"passed the beams at t = {t:.2f} s"
         if self.settle and self.idle and self.coasting_clear():
             return "traversed", f"coasting clear of the beams at t = {t:.2f} s (settled)"
@@ -277,53 +319,88 @@ class Loop:
         forward fast enough to pass the line in time, the beams not swinging toward it and
         (unless already upright) given time to settle. For searches that only need the
         energy (``settle``); their best is then run in full."""
-        d, beams, body = self.data, self.world.beams, self.world.body
+        d, beams, body = self.data, self.world.rows[-1], self.world.body
+        if self.row + 1 < self.world.n_rows:
+            return False
         x, vx = float(d.qpos[X]), float(d.qvel[X])
-        theta, omega = d.qpos[BEAMS], d.qvel[BEAMS]
+        theta, omega = d.qpos[self.beams], d.qvel[self.beams]
         front = beams.hinge_x + beams.length * math.sin(float(np.max(theta))) + beams.thickness
         if d.ncon or vx <= 0.0 or x - body.a <= front or np.any(omega > 1e-9):
             return False
-        arrival = d.time + max(0.0, TRAVERSED_X - x) / vx
+        arrival = d.time + max(0.0, beams.hinge_x + TRAVERSED_X - x) / vx
         settle_s = 0.0 if np.all(np.abs(theta) < UPRIGHT) else SETTLE_S
-        return arrival + settle_s <= self.config.time_limit_s and vx * STUCK_WINDOW > STUCK_ADVANCE
+        return arrival + settle_s <= self.time_limit_s and vx * STUCK_WINDOW > STUCK_ADVANCE
 
     def energy_by_phase(self) -> dict[str, float]:
-        """Total eq 8 energy (mJ) per protocol phase; see :class:`sim.result.Energy`."""
+        """Total eq 8 energy (mJ) per protocol phase, summed over the rows; see
+        :class:`sim.result.Energy`."""
+        phases: dict[str, float] = {}
+        for row in self.energy_by_row():
+            for k, v in row["by_phase_mj"].items():
+                phases[k] = phases.get(k, 0.0) + v
+        if "sensing_and_delay" in phases:  # in protocol order
+            phases = {k: phases.get(k, 0.0) for k in ("approach", "sensing_and_delay", "traversal")}
+        return phases
+
+    def energy_by_row(self) -> list[dict[str, Any]]:
+        """Per row reached: its eq 8 energy (mJ), from its start to the next row's, and that
+        split into the protocol's phases."""
+        out = []
         total = sum(self.energy)
-        contact = self.energy_marks.get("contact", total)
-        control = self.energy_marks.get("control")
-        phases = {"approach": contact}
-        if control is None:
-            phases["traversal"] = total - contact
-        else:
-            phases["sensing_and_delay"] = control - contact
-            phases["traversal"] = total - control
-        return {k: 1e3 * v for k, v in phases.items()}
+        for r, marks in enumerate(self.row_marks):
+            end = self.row_marks[r + 1]["start"] if r + 1 < len(self.row_marks) else total
+            start = marks["start"]
+            contact = marks.get("contact", end)
+            control = marks.get("control")
+            phases = {"approach": contact - start}
+            if control is None:
+                phases["traversal"] = end - contact
+            else:
+                phases["sensing_and_delay"] = control - contact
+                phases["traversal"] = end - control
+            out.append(
+                {
+                    "energy_mj": 1e3 * (end - start),
+                    "by_phase_mj": {k: 1e3 * v for k, v in phases.items()},
+                }
+            )
+        return out
 
     def run(self) -> tuple[str, str]:
         d, m, hooks = self.data, self.model, self.hooks
         realtime = self.config.pace == "realtime"
         wall0 = time.perf_counter()
-        no_contact = np.zeros((2, 2, 3))
+        no_contact = np.zeros((self.world.n_beams, 2, 3))
         no_contact[:, 1] = np.nan
+        field = self.world.n_rows > 1
+        last_hinge = self.hinges[-1]
         power = (0.0, 0.0, 0.0)
         forces = no_contact
         for tick in range(self.max_ticks + 1):
             t = d.time
+            if field:
+                self.next_row()
             in_contact = d.ncon > 0
             if in_contact and self.first_contact_t is None:
                 self.first_contact_t = t
+                self.row_contact_t[self.row] = t
                 self.sensor.start(t)
                 self.energy_marks["contact"] = sum(self.energy)
-            if "control" not in self.energy_marks and self.strategy.control_start() is not None:
+            if (
+                self.row_observed
+                and "control" not in self.energy_marks
+                and self.strategy.control_start() is not None
+            ):
                 self.energy_marks["control"] = sum(self.energy)
             recording = tick % self.record_every == 0
             sensing = self.sensor.due(t)
             if recording or sensing:
                 forces = world_contact_forces(self.world, d) if in_contact else no_contact
                 if sensing:
+                    pose = d.qpos[BODY].copy()
+                    pose[X] -= self.hinges[self.row]  # the row's frame
                     self.sensor.add(
-                        t, forces[0, 0] + forces[1, 0], d.qpos[BODY], d.qpos[BEAMS], d.qvel[BEAMS]
+                        t, forces[:, 0].sum(axis=0), pose, d.qpos[self.beams], d.qvel[self.beams]
                     )
             if recording:
                 frame = self.record(power, forces)
@@ -340,7 +417,7 @@ class Loop:
                 if hooks.cancelled is not None and hooks.cancelled():
                     raise RunCancelled(f"cancelled at t = {t:.2f} s")
                 if hooks.progress is not None:
-                    hooks.progress(t, traversal_fraction(float(d.qpos[X])))
+                    hooks.progress(t, traversal_fraction(float(d.qpos[X]), last_hinge))
                 if realtime:
                     lag = t - (time.perf_counter() - wall0)
                     if lag > 0:
@@ -351,6 +428,7 @@ class Loop:
             if tick == self.max_ticks:
                 break
             cmd = self.strategy.control(self.observe())
+            self.row_observed = True
             if self.settle:
                 self.idle = (
                     cmd.x_velocity is None
@@ -362,7 +440,7 @@ class Loop:
             mujoco.mj_step(m, d, SUBSTEPS)
             power = self.account()
         x = float(d.qpos[X])
-        return "stuck", f"time limit {self.config.time_limit_s:g} s reached at X = {x:.3f} m"
+        return "stuck", f"time limit {self.time_limit_s:g} s reached at X = {x:.3f} m"
 
 
 def run_strategy(
@@ -390,6 +468,30 @@ def run_strategy(
     loop = Loop(world, config, strategy, oscillation, hooks, start, settle)
     outcome, reason = loop.run()
     report = strategy.report()
+    by_row = loop.energy_by_row()
+    row_reports = report.rows or [report]
+    rows = []
+    for r, beams in enumerate(loop.world.rows):
+        inner = row_reports[r] if r < len(row_reports) else StrategyReport()
+        rows.append(
+            {
+                "index": r,
+                "hinge_x_m": beams.hinge_x,
+                "offset_y_m": beams.offset_y,
+                "gap_m": beams.gap,
+                "k1": beams.k1,
+                "k2": beams.k2,
+                "reached": r < len(by_row),
+                **(by_row[r] if r < len(by_row) else {"energy_mj": 0.0, "by_phase_mj": {}}),
+                "first_contact_s": loop.row_contact_t[r],
+                "mode": inner.mode,
+                "estimate": inner.estimate,
+                "classification": inner.classification,
+                "plan": inner.plan,
+                "extras": inner.extras,
+            }
+        )
+    field = loop.world.n_rows > 1
     return RunResult(
         config=config.to_dict(),
         versions=versions(),
@@ -400,14 +502,16 @@ def run_strategy(
             roll_mj=1e3 * loop.energy[1],
             pitch_mj=1e3 * loop.energy[2],
             by_phase_mj=loop.energy_by_phase(),
+            by_row_mj=[row["energy_mj"] for row in rows],
         ),
         series=loop.recorder.arrays(),
         wall_s=time.perf_counter() - wall_start,
         sim_time_s=float(loop.data.time),
-        first_contact_s=loop.first_contact_t,
-        estimate=report.estimate,
-        classification=report.classification,
+        first_contact_s=loop.row_contact_t[0],
+        estimate=None if field else report.estimate,
+        classification=None if field else report.classification,
         mode=report.mode,
-        plan=report.plan,
+        plan=None if field else report.plan,
         extras=report.extras,
+        rows=rows,
     )

@@ -15,7 +15,16 @@ TRAVERSED_X = 0.25  # m: past the beams (with no contact and both beams back upr
 UPRIGHT = math.radians(5.0)  # beams back within 5 degrees
 STUCK_WINDOW = 2.0  # s: stuck when X advanced less than STUCK_ADVANCE over this window
 STUCK_ADVANCE = 0.005  # m
+# Beam fields (docs/model.md#beam-fields): rows at least TRAVERSED_X - START_X (plus a margin)
+# apart, so the body is past one row's line before it is at the next row's start and no two rows
+# are ever touched at once; each row's sensing and planning are then the one-row protocol's.
+ROW_SPACING_MIN = 0.40  # m, hinge to hinge
+MAX_ROWS = 12
 
+if ROW_SPACING_MIN <= TRAVERSED_X - START_X:
+    raise RuntimeError(
+        f"rows {ROW_SPACING_MIN} m apart would overlap runs of {START_X}..{TRAVERSED_X}"
+    )
 if abs(CONTROL_DT * CONTROL_RATE_HZ - 1.0) > 1e-12:
     raise RuntimeError(f"CONTROL_RATE_HZ {CONTROL_RATE_HZ} must be 1 / CONTROL_DT {CONTROL_DT}")
 if abs(round(CONTROL_DT / TIMESTEP) * TIMESTEP - CONTROL_DT) > 1e-12:

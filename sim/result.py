@@ -14,7 +14,7 @@ import numpy as np
 if TYPE_CHECKING:
     import pandas
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: beam fields (per-beam series past beam 2, ``rows``, energy by row)
 OUTCOMES = ("traversed", "stuck", "failed")
 
 # Names of the recorded time series, units in the names. Vectors are (N, 3) world-frame arrays.
@@ -49,6 +49,32 @@ SERIES_VECTORS = (
     "contact2_force_n",
 )
 AXES = ("x", "y", "z")
+
+
+def beam_series(n_beams: int) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The series of a world's beams past the first two (a field's later rows), scalars and
+    vectors, numbered as the beams are (``sim.world``): theta3_rad, omega3_rad_s, ...,
+    contact3_point_m, contact3_force_n, ..."""
+    extra = range(3, n_beams + 1)
+    scalars = tuple(n for i in extra for n in (f"theta{i}_rad", f"omega{i}_rad_s"))
+    vectors = tuple(n for i in extra for n in (f"contact{i}_point_m", f"contact{i}_force_n"))
+    return scalars, vectors
+
+
+def series_names(n_beams: int = 2) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """Every series of a run in a world of ``n_beams`` beams: (scalars, vectors)."""
+    scalars, vectors = beam_series(n_beams)
+    return SERIES_SCALARS + scalars, SERIES_VECTORS + vectors
+
+
+def n_beams_of(series: dict[str, Any]) -> int:
+    """How many beams a result's series describe (2 for the paper's, 2 per row for fields)."""
+    n = 2
+    while f"theta{n + 1}_rad" in series:
+        n += 1
+    return n
+
+
 # The unit each series name ends in (longest suffix first), for exports that name units apart.
 UNIT_SUFFIXES = (
     ("_rad_s", "rad/s"),
@@ -93,12 +119,15 @@ def flat_series(series: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
 class Energy:
     """Eq 8 per actuator, mJ. ``by_phase_mj``: the total split at the protocol's marks, in order:
     ``approach`` (start to first contact), ``sensing_and_delay`` (first contact to control start,
-    strategies with a control start only), ``traversal`` (the rest; a run without contact is all approach)."""
+    strategies with a control start only), ``traversal`` (the rest; a run without contact is all
+    approach); in a field, each phase summed over the rows. ``by_row_mj``: the total split at
+    the rows' starts (``sim.field.row_at``), one entry per row."""
 
     x_mj: float
     roll_mj: float
     pitch_mj: float
     by_phase_mj: dict[str, float] | None = None
+    by_row_mj: list[float] | None = None
 
     @property
     def total_mj(self) -> float:
@@ -109,6 +138,7 @@ class Energy:
             "total_mj": self.total_mj,
             "by_actuator_mj": {"x": self.x_mj, "roll": self.roll_mj, "pitch": self.pitch_mj},
             "by_phase_mj": self.by_phase_mj,
+            "by_row_mj": self.by_row_mj,
         }
 
 
@@ -130,6 +160,7 @@ class RunResult:
     mode: str | None = None
     plan: dict[str, Any] | None = None
     extras: dict[str, Any] = field(default_factory=dict)  # strategy-specific figures
+    rows: list[dict[str, Any]] | None = None  # per row: its beams, energy, mode, estimate, plan
     run_id: str | None = None  # set by the service: the job it was run for
     created_at: str | None = None  # ISO 8601 UTC, when the service accepted the run
 
@@ -154,6 +185,8 @@ class RunResult:
             "mode": self.mode,
             "k1_hat": None if self.estimate is None else self.estimate.get("k1"),
             "k2_hat": None if self.estimate is None else self.estimate.get("k2"),
+            "rows": 1 if self.rows is None else len(self.rows),
+            "row_modes": None if self.rows is None else [r.get("mode") for r in self.rows],
         }
 
     def to_json(self) -> dict[str, Any]:
@@ -170,6 +203,7 @@ class RunResult:
             "classification": self.classification,
             "mode": self.mode,
             "plan": self.plan,
+            "rows": self.rows,
             "summary": self.summary(),
             "extras": self.extras,
             "series": {name: _jsonable(arr) for name, arr in self.series.items()},
@@ -199,6 +233,7 @@ class RunResult:
                 roll_mj=by_actuator["roll"],
                 pitch_mj=by_actuator["pitch"],
                 by_phase_mj=energy.get("by_phase_mj"),
+                by_row_mj=energy.get("by_row_mj"),
             ),
             series={k: np.array(v, dtype=float) for k, v in data["series"].items()},
             wall_s=data["wall_s"],
@@ -209,6 +244,7 @@ class RunResult:
             mode=data.get("mode"),
             plan=data.get("plan"),
             extras=data.get("extras") or {},
+            rows=data.get("rows"),
             run_id=data.get("run_id"),
             created_at=data.get("created_at"),
         )

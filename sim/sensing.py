@@ -16,7 +16,10 @@ from sim.world import PITCH, ROLL, X
 class Observation(NamedTuple):
     """The state a strategy sees at one control tick (true values; sensing errors are applied by
     the model that consumes them, e.g. ``position_error="y_zero"``). A NamedTuple: built 500
-    times per simulated second, it must be cheap."""
+    times per simulated second, it must be cheap.
+
+    In a field (``sim.field``) it is the current row's: X from that row's hinges, its two beams,
+    its first contact and its force log; ``row`` is the row's index."""
 
     t: float  # s
     q: np.ndarray  # (5,) X, Y, Z (m), roll, pitch (rad)
@@ -25,6 +28,7 @@ class Observation(NamedTuple):
     omega: np.ndarray  # (2,) beam rates, rad/s
     first_contact_t: float | None
     sensor: ForceLog
+    row: int = 0
 
     @property
     def x(self) -> float:

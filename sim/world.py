@@ -1,10 +1,11 @@
-"""The MuJoCo world: the ellipsoidal robot with 5 DOF, two hinged spring beams, actuators.
+"""The MuJoCo world: the ellipsoidal robot with 5 DOF, rows of two hinged spring beams, actuators.
 
 Built from the frozen parameters in :mod:`planner.params` and a :class:`sim.config.RunConfig`.
 
 Degrees of freedom (qpos indices): slide X, Y, Z (world frame, absolute coordinates of the body's
 geometric centre), hinge roll about world X, hinge pitch about the body y axis (MuJoCo applies a
-body's joints in order, so R = Rx(roll) Ry(pitch)), then beam 1 and beam 2 deflections theta_i.
+body's joints in order, so R = Rx(roll) Ry(pitch)), then the beams' deflections theta_i: beams
+2r + 1 (left) and 2r + 2 (right) are row r's (``sim.field``); one row is the paper's two beams.
 
 Actuators:
 - ``x_motor``: the propulsive force F_X on X. The loop computes it each control tick, either from
@@ -30,6 +31,7 @@ lever, is somewhat softer).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -39,6 +41,7 @@ import numpy as np
 
 from planner.params import GRAVITY, BeamParams, BodyParams
 from sim.config import RunConfig
+from sim.field import field_rows
 from sim.protocol import CONTROL_DT, FORCE_LIMIT, START_X, TIMESTEP, TORQUE_LIMIT
 
 IMPEDANCE = 0.9  # d of the contact's soft constraint (solimp dmin = dmax)
@@ -49,11 +52,16 @@ X_KP, X_KV = 2000.0, 200.0
 YZ_KP, YZ_KV = 2.0e4, 300.0
 
 # Generalised coordinates, in the order the MJCF declares the joints (checked by build_world):
-# the body's pose q = (X, Y, Z, roll, pitch), then the beams' deflections (theta1, theta2).
+# the body's pose q = (X, Y, Z, roll, pitch), then the beams' deflections (theta1, theta2, ...).
 X, Y, Z, ROLL, PITCH = range(5)
 BODY = slice(0, 5)
-BEAMS = slice(5, 7)
-JOINTS = ("x", "y", "z", "roll", "pitch", "theta1", "theta2")
+BEAMS = slice(5, 7)  # the first row's beams (the only ones of a one-row world)
+JOINTS = ("x", "y", "z", "roll", "pitch", "theta1", "theta2")  # a one-row world's
+
+
+def row_beams(row: int) -> slice:
+    """qpos/qvel indices of row ``row``'s two beams."""
+    return slice(5 + 2 * row, 7 + 2 * row)
 
 
 @dataclass(frozen=True)
@@ -62,16 +70,17 @@ class World:
 
     model: mujoco.MjModel
     body: BodyParams
-    beams: BeamParams
+    beams: BeamParams  # the first row's (world frame)
     limited: bool
     body_geom: int
-    beam_geoms: tuple[int, int]
-    beam_bodies: tuple[int, int]
+    beam_geoms: tuple[int, ...]  # every beam's, in the order of qpos
+    beam_bodies: tuple[int, ...]
     act_x_motor: int
     act_y: int
     act_z: int
     act_roll: int
     act_pitch: int
+    rows: tuple[BeamParams, ...] = ()  # every row's beams, world frame (hinge_x set)
 
     def new_data(self) -> mujoco.MjData:
         """State at the run's start: level body at rest at X0, beams upright."""
@@ -80,6 +89,19 @@ class World:
         data.qpos[Z] = self.body.centre_height
         mujoco.mj_forward(self.model, data)
         return data
+
+    @property
+    def n_beams(self) -> int:
+        return len(self.beam_geoms)
+
+    @property
+    def n_rows(self) -> int:
+        return len(self.rows)
+
+    def row_params(self, row: int) -> BeamParams:
+        """Row ``row``'s beams in the row's own frame (hinges at X = 0): what a strategy for
+        that row plans with."""
+        return dataclasses.replace(self.rows[row], hinge_x=0.0)
 
 
 def body_rates(data: mujoco.MjData) -> np.ndarray:
@@ -93,8 +115,19 @@ def beam_angles(data: mujoco.MjData) -> np.ndarray:
 
 
 def beam_params(config: RunConfig) -> BeamParams:
-    b = config.beams
-    return BeamParams(k1=b.k1, k2=b.k2, damping=b.damping, gap=b.gap)
+    """The first row's beams (world frame)."""
+    return field_beam_params(config)[0]
+
+
+def field_beam_params(config: RunConfig) -> tuple[BeamParams, ...]:
+    """Every row's beams (``sim.field``), world frame: hinges at each row's X."""
+    damping = config.beams.damping
+    return tuple(
+        BeamParams(
+            k1=r.k1, k2=r.k2, damping=damping, gap=r.gap, offset_y=r.offset_y, hinge_x=r.hinge_x
+        )
+        for r in field_rows(config)
+    )
 
 
 def contact_solref(
@@ -111,28 +144,34 @@ def contact_solref(
 def build_mjcf(config: RunConfig, body: BodyParams | None = None) -> str:
     """MJCF text of the world for ``config`` (all angles in radians)."""
     body = body or BodyParams()
-    beams = beam_params(config)
+    rows = field_beam_params(config)
     limited = force_limited(config)
     K, B = contact_solref(
-        config.contact.stiffness_n_per_m, config.contact.damping_ratio, body, beams
+        config.contact.stiffness_n_per_m, config.contact.damping_ratio, body, rows[0]
     )
     ix, iy, iz = body.inertia
     fl = f'actuatorfrclimited="true" actuatorfrcrange="{-FORCE_LIMIT} {FORCE_LIMIT}"'
     tl = f'actuatorfrclimited="true" actuatorfrcrange="{-TORQUE_LIMIT} {TORQUE_LIMIT}"'
     x_lim = fl if limited else ""
     t_lim = tl if limited else ""
-    h, w, L = beams.thickness, beams.width, beams.length
-    beam_xml = []
-    for i in (1, 2):
-        y = beams.centre_y(i)
-        k = beams.k1 if i == 1 else beams.k2
-        beam_xml.append(f"""
+    beam_xml, pair_xml = [], []
+    for r, beams in enumerate(rows):
+        h, w, L = beams.thickness, beams.width, beams.length
+        for side in (1, 2):
+            i = 2 * r + side
+            y = beams.centre_y(side)
+            k = beams.k1 if side == 1 else beams.k2
+            beam_xml.append(f"""
     <body name="beam{i}" pos="{beams.hinge_x} {y} 0">
       <joint name="theta{i}" type="hinge" axis="0 1 0" stiffness="{k}" springref="0"
              damping="{beams.damping}" limited="true" range="0 {math.pi / 2}"/>
       <geom name="beam{i}" type="box" size="{h / 2} {w / 2} {L / 2}" pos="0 0 {L / 2}"
             mass="{beams.mass}" rgba="0.35 0.7 0.3 1"/>
     </body>""")
+            pair_xml.append(f"""
+    <pair geom1="body" geom2="beam{i}" condim="1" solref="{K} {B}"
+          solimp="{IMPEDANCE} {IMPEDANCE} 0.001 0.5 2"/>""")
+    ground = max(1.0, rows[-1].hinge_x + 1.0)
     return f"""<mujoco model="beamsense">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{TIMESTEP}" integrator="implicitfast" gravity="0 0 {-GRAVITY}"/>
@@ -140,7 +179,7 @@ def build_mjcf(config: RunConfig, body: BodyParams | None = None) -> str:
     <geom contype="0" conaffinity="0" condim="1"/>
   </default>
   <worldbody>
-    <geom name="ground" type="plane" size="1 1 0.01" rgba="0.8 0.8 0.8 1"/>
+    <geom name="ground" type="plane" size="{ground:g} 1 0.01" rgba="0.8 0.8 0.8 1"/>
     <body name="robot" pos="0 0 0">
       <joint name="x" type="slide" axis="1 0 0" {x_lim}/>
       <joint name="y" type="slide" axis="0 1 0"/>
@@ -152,11 +191,7 @@ def build_mjcf(config: RunConfig, body: BodyParams | None = None) -> str:
       <inertial pos="0 0 {-body.com_offset}" mass="{body.mass}" diaginertia="{ix} {iy} {iz}"/>
     </body>{"".join(beam_xml)}
   </worldbody>
-  <contact>
-    <pair geom1="body" geom2="beam1" condim="1" solref="{K} {B}"
-          solimp="{IMPEDANCE} {IMPEDANCE} 0.001 0.5 2"/>
-    <pair geom1="body" geom2="beam2" condim="1" solref="{K} {B}"
-          solimp="{IMPEDANCE} {IMPEDANCE} 0.001 0.5 2"/>
+  <contact>{"".join(pair_xml)}
   </contact>
   <actuator>
     <motor name="x_motor" joint="x" gear="1"/>
@@ -193,18 +228,22 @@ def build_world(config: RunConfig, body: BodyParams | None = None) -> World:
     model = compiled_model(build_mjcf(config, body))
     name = mujoco.mj_name2id
     J = mujoco.mjtObj.mjOBJ_JOINT
-    adr = [int(model.jnt_qposadr[name(model, J, j)]) for j in JOINTS]
-    if adr != list(range(len(JOINTS))) or model.nq != len(JOINTS):
-        raise RuntimeError(f"joints {JOINTS} must be qpos 0..6 in order, got addresses {adr}")
+    rows = field_beam_params(config)
+    beams = tuple(f"beam{i}" for i in range(1, 2 * len(rows) + 1))
+    joints = JOINTS[:5] + tuple(f"theta{i}" for i in range(1, len(beams) + 1))
+    adr = [int(model.jnt_qposadr[name(model, J, j)]) for j in joints]
+    if adr != list(range(len(joints))) or model.nq != len(joints):
+        raise RuntimeError(f"joints {joints} must be qpos 0.. in order, got addresses {adr}")
     G, A, B = mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_ACTUATOR, mujoco.mjtObj.mjOBJ_BODY
     return World(
         model=model,
         body=body,
-        beams=beam_params(config),
+        beams=rows[0],
+        rows=rows,
         limited=force_limited(config),
         body_geom=name(model, G, "body"),
-        beam_geoms=(name(model, G, "beam1"), name(model, G, "beam2")),
-        beam_bodies=(name(model, B, "beam1"), name(model, B, "beam2")),
+        beam_geoms=tuple(name(model, G, b) for b in beams),
+        beam_bodies=tuple(name(model, B, b) for b in beams),
         act_x_motor=name(model, A, "x_motor"),
         act_y=name(model, A, "y_servo"),
         act_z=name(model, A, "z_servo"),
@@ -252,8 +291,9 @@ def servo_ctrl(target: float, velocity: float, kp: float, kv: float, feedforward
 def world_contact_forces(world: World, data: mujoco.MjData) -> np.ndarray:
     """Per-beam contact force ON THE BODY and contact point, world frame.
 
-    Returns an array (2, 2, 3): [beam][0] force (N), [beam][1] point (m, NaN without contact)."""
-    out = np.zeros((2, 2, 3))
+    Returns an array (n_beams, 2, 3): [beam][0] force (N), [beam][1] point (m, NaN without
+    contact)."""
+    out = np.zeros((world.n_beams, 2, 3))
     out[:, 1, :] = np.nan
     wrench = np.zeros(6)
     for i in range(data.ncon):
@@ -261,7 +301,7 @@ def world_contact_forces(world: World, data: mujoco.MjData) -> np.ndarray:
         geoms = (con.geom1, con.geom2)
         if world.body_geom not in geoms:
             continue
-        j = 0 if world.beam_geoms[0] in geoms else 1
+        j = world.beam_geoms.index(con.geom2 if con.geom1 == world.body_geom else con.geom1)
         mujoco.mj_contactForce(world.model, data, i, wrench)
         # Contact frame rows: normal first; force is in the contact frame, on geom2 from geom1
         # along the normal (normal points from geom1 to geom2).

@@ -19,7 +19,8 @@ Vectors = list[list[float | None]]
 
 Series = create_model(  # type: ignore[call-overload]
     "Series",
-    __config__=ConfigDict(extra="forbid"),
+    # a field's later beams add theta3_rad, omega3_rad_s, contact3_point_m, ... (beam_series)
+    __config__=ConfigDict(extra="allow"),
     **{
         name: (Scalars, Field(description=f"({series_unit(name)}) one value per sample"))
         for name in SERIES_SCALARS
@@ -41,6 +42,7 @@ class EnergyOut(BaseModel):
     total_mj: float
     by_actuator_mj: dict[Literal["x", "roll", "pitch"], float]
     by_phase_mj: dict[str, float] | None
+    by_row_mj: list[float] | None = Field(None, description="the total split by row of beams")
 
 
 class ResultFile(BaseModel):
@@ -60,6 +62,10 @@ class ResultFile(BaseModel):
     classification: dict[str, str] | None
     mode: str | None = Field(description="the mode chosen: pitch or roll")
     plan: dict[str, Any] | None = Field(description="the planned path on the landscape (eq 6)")
+    rows: list[dict[str, Any]] | None = Field(
+        None,
+        description="per row of beams: its beams, energy, mode, estimate, classification, plan",
+    )
     summary: dict[str, Any] = Field(description="scalar figures, as in the run listing")
     extras: dict[str, Any] = Field(description="strategy-specific figures")
     series: Series  # type: ignore[valid-type]

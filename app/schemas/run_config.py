@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, create_model
 
 from sim.config import BOUNDS, CHOICES, UNITS, ConfigError, RunConfig
+from sim.protocol import MAX_ROWS
 
 
 class InvalidField(ValueError):
@@ -74,6 +75,12 @@ def _model_for(cls: type, prefix: str) -> type[BaseModel]:
         if dataclasses.is_dataclass(default):
             sub = _model_for(type(default), f"{path}.")
             fields[f.name] = (sub, Field(default_factory=sub))
+        elif "item" in f.metadata:
+            item = _model_for(f.metadata["item"], f"{path}.")
+            fields[f.name] = (
+                list[item],  # type: ignore[valid-type]
+                Field(default_factory=list, max_length=MAX_ROWS, description=f.metadata["help"]),
+            )
         else:
             fields[f.name] = (
                 _field_type(path, default),

@@ -39,13 +39,15 @@ PUSH = Command()
 class StrategyReport:
     """What a strategy adds to the result JSON (docs/api.md): its locomotor ``mode``
     (``"pitch"``, ``"roll"``, ``"avoid"``) and, where it made them, its stiffness ``estimate``,
-    per-beam ``classification``, ``plan``, and ``extras`` (strategy-specific figures)."""
+    per-beam ``classification``, ``plan``, and ``extras`` (strategy-specific figures); in a
+    field, ``rows`` holds each row's report (``sim.strategies.field``)."""
 
     mode: str | None = None
     estimate: dict[str, Any] | None = None
     classification: dict[str, Any] | None = None
     plan: dict[str, Any] | None = None
     extras: dict[str, Any] = field(default_factory=dict)
+    rows: list[StrategyReport] | None = None
 
 
 class Strategy(ABC):

@@ -7,14 +7,16 @@ from collections.abc import Callable
 from planner.avoidance import avoidance_plan
 from planner.params import Geometry
 from sim.config import STRATEGIES, RunConfig
+from sim.field import field_rows, row_config
 from sim.optimal.search import Optimum, family_controller, optimise
 from sim.optimal.store import load_optimum, store_optimum
 from sim.strategies.avoid import Avoid
 from sim.strategies.base import Strategy
+from sim.strategies.field import RowByRow
 from sim.strategies.force_feedback import ForceFeedback
 from sim.strategies.optimal import Optimal
 from sim.strategies.push import Push
-from sim.world import World
+from sim.world import World, build_world
 
 
 def _push(config: RunConfig, world: World) -> Strategy:
@@ -63,10 +65,20 @@ if set(FACTORIES) != set(STRATEGIES):
 
 
 def make_strategy(config: RunConfig, world: World) -> Strategy:
+    """The config's strategy on ``world``; on a field of several rows, row by row
+    (:class:`sim.strategies.field.RowByRow`), each row's made from its one-row config."""
     try:
         factory = FACTORIES[config.strategy]
     except KeyError:
         raise ValueError(
             f"unknown strategy {config.strategy!r}; valid: {sorted(FACTORIES)}"
         ) from None
-    return factory(config, world)
+    if world.n_rows == 1:
+        return factory(config, world)
+    rows = field_rows(config)
+
+    def make_row(r: int) -> Strategy:
+        one_row = row_config(config, rows[r])
+        return factory(one_row, build_world(one_row, world.body))
+
+    return RowByRow(make_row=make_row, name=config.strategy)

@@ -20,7 +20,7 @@ import httpx
 import pytest
 from live_server import wait_for
 
-from sim.result import OUTCOMES, SERIES_SCALARS, SERIES_VECTORS
+from sim.result import OUTCOMES, SCHEMA_VERSION, SERIES_SCALARS, SERIES_VECTORS
 
 SHORT = {"strategy": "push", "time_limit_s": 3}
 
@@ -192,7 +192,7 @@ def test_submit_poll_download(server):
             f'attachment; filename="beamsense-run-{run_id}.json"'
         )
         result = json.loads(r.content)  # standard JSON: no NaN literals
-    assert result["schema_version"] == 1
+    assert result["schema_version"] == SCHEMA_VERSION
     assert result["config"] == run["config"]
     assert result["config"]["strategy"] == "push" and result["config"]["time_limit_s"] == 3
     assert result["outcome"] in OUTCOMES

@@ -15,6 +15,7 @@ from pydantic import ValidationError
 from app.main import create_app
 from app.settings import Settings
 from sim.config import RunConfig
+from sim.result import SCHEMA_VERSION
 from sim.studies import study_configs, study_names
 
 TOKEN = "t" * 24
@@ -91,7 +92,7 @@ def test_docs_are_served_offline(db_url):
         schema = client.get("/openapi.json").json()
         k1 = schema["components"]["schemas"]["BeamsConfigIn"]["properties"]["k1"]
         assert (k1["minimum"], k1["maximum"]) == (0.001, 5.0)  # from sim.config.BOUNDS
-        assert client.get("/api/version").json()["result_schema_version"] == 1
+        assert client.get("/api/version").json()["result_schema_version"] == SCHEMA_VERSION
 
 
 def test_version_names_the_installed_packages(db_url):

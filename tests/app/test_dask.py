@@ -14,6 +14,7 @@ from app.jobqueue import enqueue
 from app.models import Job
 from app.settings import Settings
 from sim.config import RunConfig
+from sim.result import SCHEMA_VERSION
 
 
 @pytest.fixture(scope="module")
@@ -65,7 +66,7 @@ def test_dask_executor_runs_and_cancels(cluster, tmp_path):
         server.stop()
     assert [r["status"] for r in runs] == ["succeeded"] * 3
     assert all(r["attempt_history"][0]["worker"].startswith("dask@") for r in runs)
-    assert result["config"]["seed"] == 0 and result["schema_version"] == 1
+    assert result["config"]["seed"] == 0 and result["schema_version"] == SCHEMA_VERSION
     assert cancelled["status"] == "cancelled"
     assert health["kind"] == "dask" and len(health["workers"]) == 1
 

@@ -24,6 +24,8 @@ import psutil
 import pytest
 from live_server import REPO, ServerProcess, free_port, terminate, wait_for
 
+from sim.result import SCHEMA_VERSION
+
 DASK = Path(sys.executable).with_name("dask")  # the CLI that dask[distributed] installs
 
 
@@ -197,7 +199,7 @@ def test_sweep_runs_on_a_separate_scheduler_and_worker(cluster, tmp_path):
         disposition = response.headers["content-disposition"]
         assert f'filename="beamsense-run-{run["id"]}.json"' in disposition
         result = response.json()
-        assert result["schema_version"] == 1
+        assert result["schema_version"] == SCHEMA_VERSION
         assert result["config"]["strategy"] == "push" and result["config"]["time_limit_s"] == 3
         assert result["config"]["beams"]["k1"] == run["config"]["beams"]["k1"]
         assert result["config"]["seed"] == run["config"]["seed"]

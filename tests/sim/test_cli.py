@@ -7,7 +7,8 @@ import sys
 import pytest
 
 from sim.cli import build_parser, config_from_args
-from sim.config import RunConfig, config_fields
+from sim.config import RowConfig, RunConfig, config_fields
+from sim.result import SCHEMA_VERSION
 
 
 def _run(*args):
@@ -22,7 +23,7 @@ def test_run_prints_a_summary_and_writes_json(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "outcome       traversed" in proc.stdout
     data = json.loads(out.read_text())
-    assert data["schema_version"] == 1
+    assert data["schema_version"] == SCHEMA_VERSION
     assert data["config"]["beams"]["k1"] == 0.01 and data["config"]["beams"]["k2"] == 0.01
     assert data["outcome"] == "traversed"
     assert data["versions"]["mujoco"]
@@ -73,6 +74,8 @@ def _other_value(field):
     switch)."""
     if isinstance(field.default, bool):
         return None
+    if isinstance(field.default, tuple):
+        return '[{"k1": 0.5, "spacing": 0.6}, {}]'
     if field.choices is not None:
         return next(c for c in field.choices if c != field.default)
     low, high = field.bounds
@@ -91,6 +94,9 @@ def test_every_config_field_has_a_flag_that_reaches_the_config(field):
     for part in field.path.split("."):
         node = getattr(node, part)
     assert node != field.default
+    if isinstance(field.default, tuple):
+        assert node == (RowConfig(k1=0.5, spacing=0.6), RowConfig())
+        return
     assert node == (not field.default if word is None else type(field.default)(word))
 
 
@@ -135,6 +141,7 @@ def test_help_gives_each_fields_default() -> None:
     for f in config_fields():
         if not isinstance(f.default, bool):
             shown = f"{f.default:g}" if isinstance(f.default, float) else str(f.default)
+            shown = "[]" if f.default == () else shown
             assert f"default {shown}" in help_text, f.path
 
 

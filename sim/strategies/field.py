@@ -1,0 +1,47 @@
+"""Row by row (docs/strategies.md#beam-fields): a strategy for a beam field made of one strategy
+per row, each made from the row's one-row config and world (``sim.field.row_config``) when the
+body reaches the row. The loop hands it the current row's observation, in the row's frame, so
+each row's strategy runs the paper's protocol on its row: force feedback senses, estimates,
+classifies, plans and tracks at each row in turn, from the state the last row left."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from sim.sensing import Observation
+from sim.strategies.base import Command, Strategy, StrategyReport
+
+MIXED = "mixed"  # the field's mode when its rows were crossed in different modes
+
+
+@dataclass
+class RowByRow(Strategy):
+    """One strategy per row, made by ``make_row(row)`` on the row's first observation."""
+
+    make_row: Callable[[int], Strategy]
+    name: str = "row_by_row"
+    rows: list[Strategy] = field(default_factory=list)
+
+    def current(self, row: int) -> Strategy:
+        while len(self.rows) <= row:
+            self.rows.append(self.make_row(len(self.rows)))
+        return self.rows[row]
+
+    def control(self, obs: Observation) -> Command:
+        return self.current(obs.row).control(obs)
+
+    def control_start(self) -> float | None:
+        """The current row's control start (the loop marks each row's phases)."""
+        return self.rows[-1].control_start() if self.rows else None
+
+    def deliberate_pause(self, t: float) -> bool:
+        return bool(self.rows) and self.rows[-1].deliberate_pause(t)
+
+    def report(self) -> StrategyReport:
+        reports = [s.report() for s in self.rows]
+        modes = {r.mode for r in reports}
+        return StrategyReport(
+            mode=modes.pop() if len(modes) == 1 else MIXED if reports else None,
+            rows=reports,
+        )
