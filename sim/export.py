@@ -22,11 +22,19 @@ from typing import Any
 import numpy as np
 
 from sim.config import RunConfig
-from sim.result import RunResult, series_unit
+from sim.result import RunResult, n_beams_of, series_unit
 from sim.world import JOINTS, build_mjcf
 
-# The series holding each joint's position, in the order of sim.world.JOINTS.
+# The series holding each joint's position, in the order of sim.world.JOINTS (a one-row world;
+# a field's later beams follow as theta3_rad, ...: joint_names).
 JOINT_SERIES = ("x_m", "y_m", "z_m", "roll_rad", "pitch_rad", "theta1_rad", "theta2_rad")
+
+
+def joint_names(result: RunResult) -> tuple[str, ...]:
+    """The run's world's joints in qpos order: JOINTS, then a field's later beams."""
+    return JOINTS + tuple(f"theta{i}" for i in range(3, n_beams_of(result.series) + 1))
+
+
 MAX_KEYFRAMES = 1000  # keyframes in the bundled model; trajectory.npz keeps every sample
 
 
@@ -57,8 +65,9 @@ def series_npz(result: RunResult) -> bytes:
 
 
 def trajectory(result: RunResult) -> tuple[np.ndarray, np.ndarray]:
-    """(t (N,), qpos (N, 7)): the recorded joint positions in the model's qpos order."""
-    return result.series["t_s"], np.column_stack([result.series[s] for s in JOINT_SERIES])
+    """(t (N,), qpos (N, 5 + beams)): the recorded joint positions in the model's qpos order."""
+    names = JOINT_SERIES + tuple(f"theta{i}_rad" for i in range(3, n_beams_of(result.series) + 1))
+    return result.series["t_s"], np.column_stack([result.series[s] for s in names])
 
 
 def replay_mjcf(result: RunResult, *, max_keyframes: int = MAX_KEYFRAMES) -> str:
@@ -105,7 +114,7 @@ BUNDLE_README = """A beamsense run {run_id}: its MuJoCo model and recorded traje
 
 model.xml        the run's world (MJCF), with the trajectory as keyframes:
                  python -m mujoco.viewer --mjcf=model.xml, then the Key slider
-trajectory.npz   t_s (N,) and qpos (N, 7) in the joint order {joints}
+trajectory.npz   t_s (N,) and qpos (N, {nq}) in the joint order {joints}
 replay.py        plays the trajectory at real time: python replay.py
 """
 
@@ -114,11 +123,15 @@ def mjcf_bundle(result: RunResult) -> bytes:
     """The zip of model.xml, trajectory.npz, replay.py and README.txt (module doc)."""
     t, qpos = trajectory(result)
     npz = io.BytesIO()
-    np.savez_compressed(npz, t_s=t, qpos=qpos, joints=np.array(JOINTS))
+    joints = joint_names(result)
+    np.savez_compressed(npz, t_s=t, qpos=qpos, joints=np.array(joints))
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("model.xml", replay_mjcf(result))
         z.writestr("trajectory.npz", npz.getvalue())
         z.writestr("replay.py", REPLAY_SCRIPT)
-        z.writestr("README.txt", BUNDLE_README.format(run_id=result.run_id, joints=JOINTS))
+        z.writestr(
+            "README.txt",
+            BUNDLE_README.format(run_id=result.run_id, joints=joints, nq=len(joints)),
+        )
     return buf.getvalue()

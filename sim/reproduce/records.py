@@ -89,6 +89,8 @@ class RunSummary:
     mode: str | None
     k1_hat: float | None
     k2_hat: float | None
+    rows: int = 1
+    row_modes: list[str | None] | None = None
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ from collections.abc import Callable
 
 from planner.avoidance import avoidance_plan
 from planner.params import Geometry
-from sim.config import STRATEGIES, RunConfig
+from sim.config import STRATEGIES, FieldConfig, RunConfig
 from sim.field import field_rows, row_config
 from sim.optimal.search import Optimum, family_controller, optimise
 from sim.optimal.store import load_optimum, store_optimum
@@ -73,9 +73,11 @@ def make_strategy(config: RunConfig, world: World) -> Strategy:
         raise ValueError(
             f"unknown strategy {config.strategy!r}; valid: {sorted(FACTORIES)}"
         ) from None
-    if world.n_rows == 1:
-        return factory(config, world)
     rows = field_rows(config)
+    if world.n_rows == 1:  # a one-row field is the paper's run of that row
+        return factory(
+            config if config.field == FieldConfig() else row_config(config, rows[0]), world
+        )
 
     def make_row(r: int) -> Strategy:
         one_row = row_config(config, rows[r])

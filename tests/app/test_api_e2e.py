@@ -72,6 +72,34 @@ BAD_REQUESTS = [
         ">= sensing.sensing_time_s",
     ),
     ("POST", "/api/runs", {"record_hz": 300}, {}, 422, "record_hz", "divide"),
+    (
+        "POST",
+        "/api/runs",
+        {"field": {"rows": [{"spacing": 0.3}]}},
+        {},
+        422,
+        "field.rows[0].spacing",
+        ">= 0.4",
+    ),
+    (
+        "POST",
+        "/api/runs",
+        {"field": {"rows": [{}], "count": 2}},
+        {},
+        422,
+        "field.count",
+        "must be 0",
+    ),
+    ("POST", "/api/runs", {"field": {"rows": [{}] * 13}}, {}, 422, "field.rows", "at most 12"),
+    (
+        "POST",
+        "/api/runs",
+        {"field": {"rows": [{"k1": "stiff"}]}},
+        {},
+        422,
+        "field.rows[0].k1",
+        "number",
+    ),
     ("POST", "/api/runs", b"{not json", {}, 422, None, "not valid JSON"),
     ("POST", "/api/runs", [1, 2], {}, 422, None, "JSON object"),
     (
@@ -205,6 +233,35 @@ def test_submit_poll_download(server):
     assert len(t) >= 100 * result["summary"]["sim_time_s"] - 1  # >= 100 Hz
     assert all(b > a for a, b in itertools.pairwise(t))
     assert result["summary"]["energy_mj"] == pytest.approx(run["summary"]["energy_mj"])
+
+
+def test_a_field_runs_and_a_sweep_over_field_seeds_expands(server):
+    rows = [{"k1": 0.01, "k2": 0.01}, {"k1": 0.3, "k2": 0.2, "offset_y": 0.01}, {"k1": 0.02}]
+    with server.client() as client:
+        r = client.post("/api/runs", json={"strategy": "push", "field": {"rows": rows}})
+        assert r.status_code == 202, r.text
+        run = _wait_done(client, r.json()["id"], timeout_s=120)
+        assert run["status"] == "succeeded", run
+        assert run["config"]["field"]["rows"][1]["offset_y"] == 0.01
+        result = client.get(run["links"]["result"]).json()
+        sweep = client.post(
+            "/api/sweeps",
+            json={
+                "name": "field seeds",
+                "base": {"strategy": "push", "field": {"count": 2}},
+                "grid": {"field.seed": [1, 2, 3]},
+            },
+        )
+        assert sweep.status_code == 202, sweep.text
+        configs = [client.get(f"/api/runs/{i}").json()["config"] for i in sweep.json()["run_ids"]]
+    assert result["outcome"] == "traversed" and result["summary"]["rows"] == 3
+    assert [row["k1"] for row in result["rows"]] == [0.01, 0.3, 0.02]
+    assert [row["hinge_x_m"] for row in result["rows"]] == pytest.approx([0.0, 0.45, 0.9])
+    assert sum(result["energy"]["by_row_mj"]) == pytest.approx(result["energy"]["total_mj"])
+    assert {f"theta{i}_rad" for i in range(1, 7)} <= set(result["series"])
+    assert {f"contact{i}_force_n" for i in range(1, 7)} <= set(result["series"])
+    assert sorted(c["field"]["seed"] for c in configs) == [1, 2, 3]
+    assert all(c["field"]["count"] == 2 for c in configs)
 
 
 def test_idempotency_key(server):

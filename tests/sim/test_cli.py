@@ -86,7 +86,10 @@ def _other_value(field):
 @pytest.mark.parametrize("field", config_fields(), ids=lambda f: f.path)
 def test_every_config_field_has_a_flag_that_reaches_the_config(field):
     # the delay must stay >= the sensing time
-    extra = ["--sensing-time", "0.025"] if field.path == "control.sensorimotor_delay_s" else []
+    extra = {
+        "control.sensorimotor_delay_s": ["--sensing-time", "0.025"],
+        "field.k_max": ["--field-k-min", "0.001"],  # k_min <= k_max
+    }.get(field.path, [])
     word = _other_value(field)
     argv = ["run", f"--{field.flag}", *([] if word is None else [word]), *extra]
     config = config_from_args(build_parser().parse_args(argv))
