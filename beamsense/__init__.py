@@ -5,6 +5,7 @@
     result.to_dataframe()                    # with pandas installed
     with beamsense.Client("http://127.0.0.1:8000") as client:
         result = client.run(strategy="force_feedback", beams={"k1": 0.05, "k2": 0.05})
+    field = beamsense.simulate(beamsense.RunConfig(strategy="avoid").replace(field={"count": 5}))
 
 A facade over ``sim`` (the simulator) and :mod:`beamsense.client` (the REST API); the layers
 below stay as they are (docs/architecture.md).
@@ -16,8 +17,10 @@ from sim.config import (
     ConfigError,
     ContactConfig,
     ControlConfig,
+    FieldConfig,
     OptimalConfig,
     OscillationConfig,
+    RowConfig,
     RunConfig,
     SensingConfig,
 )
@@ -35,8 +38,10 @@ __all__ = [
     "ConfigError",
     "ContactConfig",
     "ControlConfig",
+    "FieldConfig",
     "OptimalConfig",
     "OscillationConfig",
+    "RowConfig",
     "Run",
     "RunConfig",
     "RunResult",

@@ -112,12 +112,19 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     return base.replace(**overrides) if overrides else base
 
 
-def _print_summary(result, stream: TextIO) -> None:
+def _beams_text(result: RunResult) -> str:
+    rows = result.rows or []
+    if len(rows) > 1:
+        return f"({len(rows)} rows of beams)"
+    beams = result.config["beams"]
+    return f"(k1 = {beams['k1']:g}, k2 = {beams['k2']:g} N m/rad)"
+
+
+def _print_summary(result: RunResult, stream: TextIO) -> None:
     s = result.summary()
     e = result.energy
     lines = [
-        f"strategy      {result.config['strategy']}  (k1 = {result.config['beams']['k1']:g}, "
-        f"k2 = {result.config['beams']['k2']:g} N m/rad)",
+        f"strategy      {result.config['strategy']}  " + _beams_text(result),
         f"outcome       {result.outcome}: {result.reason}",
         f"energy        {e.total_mj:.1f} mJ  (X {e.x_mj:.1f}, roll {e.roll_mj:.1f}, "
         f"pitch {e.pitch_mj:.1f})",
@@ -139,6 +146,14 @@ def _print_summary(result, stream: TextIO) -> None:
                 f"which beam damping {result.plan.get('predicted_dissipation_mj', 0.0):.1f})"
             )
         lines.append(line)
+    for row in result.rows if result.rows and len(result.rows) > 1 else []:
+        est = row["estimate"]
+        sensed = "" if not est else f", sensed {est['k1']:.4f}, {est['k2']:.4f}"
+        lines.append(
+            f"row {row['index']:<9} k {row['k1']:.4f}, {row['k2']:.4f}{sensed}: "
+            f"{row['energy_mj']:.1f} mJ, mode {row['mode']}"
+            + ("" if row["reached"] else " (not reached)")
+        )
     lines.append(
         f"time          {result.sim_time_s:.2f} s simulated in {result.wall_s:.3f} s "
         f"({result.sim_time_s / max(result.wall_s, 1e-9):.0f}x real time)"
