@@ -177,7 +177,7 @@ def test_the_loop_shows_each_row_in_its_own_frame_with_its_own_contact_and_force
     assert result.series["x_m"][-1] >= 0.45 + 0.6 + TRAVERSED_X
 
 
-def test_a_fields_energy_adds_up_by_row_and_by_phase() -> None:
+def test_alternating_rows_are_crossed_each_in_its_mode_and_the_energy_adds_up() -> None:
     result = simulate(field(ALTERNATING, strategy="force_feedback"))
     e = result.energy
     assert len(e.by_row_mj) == 3 and all(v > 0 for v in e.by_row_mj)
