@@ -186,6 +186,12 @@ def test_alternating_rows_are_crossed_each_in_its_mode_and_the_energy_adds_up() 
     for row in result.rows:
         assert sum(row["by_phase_mj"].values()) == pytest.approx(row["energy_mj"], abs=1e-9)
         assert row["reached"] and row["first_contact_s"] is not None
+        # each row's internal model predicts from the row's state with the row's own time
+        refinement = row["extras"]["refinement"]
+        assert refinement["eq7_outcome"] == "traversed", (row["index"], refinement)
+        assert refinement["k_model"] == pytest.approx(
+            [row["estimate"]["k1"], row["estimate"]["k2"]]
+        )
     # the mode is chosen per row: push the flimsy rows over, roll through the stiff one
     assert [row["mode"] for row in result.rows] == ["pitch", "roll", "pitch"]
     assert result.mode == "mixed" and result.summary()["row_modes"] == ["pitch", "roll", "pitch"]
