@@ -72,22 +72,44 @@ def traversal_fraction(x: float, last_hinge_x: float = 0.0) -> float:
 
 
 class _Recorder:
-    """Preallocated series at ``record_hz``."""
+    """Preallocated series at ``record_hz``: one matrix of the scalar series and one of the
+    vectors, their columns ordered as ``Loop.record`` writes them, so a sample is a few slice
+    writes; the names map to views of their columns."""
 
     def __init__(self, capacity: int, n_beams: int):
         self.n = 0
-        scalars, vectors = series_names(n_beams)
-        self.scalars = {name: np.full(capacity, np.nan) for name in scalars}
-        self.vectors = {name: np.full((capacity, 3), np.nan) for name in vectors}
-        self.beams = [
-            (
-                self.scalars[f"theta{i}_rad"],
-                self.scalars[f"omega{i}_rad_s"],
-                self.vectors[f"contact{i}_force_n"],
-                self.vectors[f"contact{i}_point_m"],
-            )
-            for i in range(1, n_beams + 1)
-        ]
+        beams = range(1, n_beams + 1)
+        scalars = (
+            ("t_s", "x_m", "y_m", "z_m", "roll_rad", "pitch_rad")
+            + tuple(f"theta{i}_rad" for i in beams)  # qpos
+            + ("vx_m_s", "roll_rate_rad_s", "pitch_rate_rad_s")
+            + tuple(f"omega{i}_rad_s" for i in beams)  # qvel[QD_INDEX]
+            + ("force_x_n", "torque_roll_nm", "torque_pitch_nm")  # qfrc_actuator[EFFORT_INDEX]
+            + ("power_x_w", "power_roll_w", "power_pitch_w", "energy_mj", "contact_force_n")
+        )
+        vectors = (
+            ("force_total_n",)
+            + tuple(f"contact{i}_force_n" for i in beams)
+            + tuple(f"contact{i}_point_m" for i in beams)
+        )
+        names, vector_names = series_names(n_beams)
+        if sorted(scalars) != sorted(names) or sorted(vectors) != sorted(vector_names):
+            raise RuntimeError("the recorder's columns must be the result's series")
+        self.matrix = np.full((capacity, len(scalars)), np.nan)
+        self.vector_matrix = np.full((capacity, len(vectors), 3), np.nan)
+        columns = {name: self.matrix[:, j] for j, name in enumerate(scalars)}
+        self.scalars = {name: columns[name] for name in names}  # in the result's order
+        vector_columns = {name: self.vector_matrix[:, j] for j, name in enumerate(vectors)}
+        self.vectors = {name: vector_columns[name] for name in vector_names}
+        nq = 5 + n_beams
+        self.q = slice(1, 1 + nq)
+        self.qd = slice(1 + nq, 1 + nq + 3 + n_beams)
+        self.qd_index = np.array([X, ROLL, PITCH, *range(5, nq)])
+        self.effort = slice(self.qd.stop, self.qd.stop + 3)
+        self.effort_index = np.array([X, ROLL, PITCH])
+        self.rest = slice(self.effort.stop, len(scalars))
+        self.forces = slice(1, 1 + n_beams)
+        self.points = slice(1 + n_beams, 1 + 2 * n_beams)
 
     def row(self) -> int:
         i = self.n
@@ -258,22 +280,16 @@ class Loop:
         d, r = self.data, self.recorder
         i = r.row()
         s, v = r.scalars, r.vectors
-        q, qd, f = d.qpos, d.qvel, d.qfrc_actuator
-        s["t_s"][i] = d.time
-        s["x_m"][i], s["y_m"][i], s["z_m"][i] = q[X], q[Y], q[Z]
-        s["roll_rad"][i], s["pitch_rad"][i] = q[ROLL], q[PITCH]
-        s["vx_m_s"][i], s["roll_rate_rad_s"][i] = qd[X], qd[ROLL]
-        s["pitch_rate_rad_s"][i] = qd[PITCH]
-        for j, (theta, omega, force, point) in enumerate(r.beams):
-            theta[i], omega[i] = q[5 + j], qd[5 + j]
-            force[i], point[i] = forces[j, 0], forces[j, 1]
-        s["force_x_n"][i], s["torque_roll_nm"][i] = f[X], f[ROLL]
-        s["torque_pitch_nm"][i] = f[PITCH]
-        s["power_x_w"][i], s["power_roll_w"][i], s["power_pitch_w"][i] = power
-        s["energy_mj"][i] = 1e3 * sum(self.energy)
+        row, vectors = r.matrix[i], r.vector_matrix[i]
         total = forces[:, 0].sum(axis=0)
-        s["contact_force_n"][i] = float(np.linalg.norm(total))
-        v["force_total_n"][i] = total
+        row[0] = d.time
+        row[r.q] = d.qpos
+        row[r.qd] = d.qvel[r.qd_index]
+        row[r.effort] = d.qfrc_actuator[r.effort_index]
+        row[r.rest] = (*power, 1e3 * sum(self.energy), math.sqrt(total.dot(total)))
+        vectors[0] = total
+        vectors[r.forces] = forces[:, 0]
+        vectors[r.points] = forces[:, 1]
         if self.hooks.frame is None:
             return {}
         frame: dict[str, Any] = {k: float(a[i]) for k, a in s.items()}
