@@ -397,6 +397,9 @@ def _get(config: RunConfig, path: str) -> Any:
     return node
 
 
+# A run records at most what one row's longest run at the highest rate does: a field's rows
+# share it (time_limit_s is per row), so its result is no larger than a one-row run's can be.
+MAX_SAMPLES = round(BOUNDS["time_limit_s"][1] * BOUNDS["record_hz"][1])
 ROW_PREFIX = "field.rows."  # BOUNDS' entries for each row of field.rows
 
 
@@ -439,3 +442,12 @@ def validate(config: RunConfig) -> None:
         raise ConfigError("field.count", f"must be 0 with explicit field.rows, got {f.count!r}")
     if f.k_min > f.k_max:
         raise ConfigError("field.k_min", f"must be <= field.k_max={f.k_max}, got {f.k_min!r}")
+    rows = len(f.rows) or f.count or 1
+    samples = config.time_limit_s * rows * config.record_hz
+    if samples > MAX_SAMPLES + 1e-6:
+        raise ConfigError(
+            "time_limit_s",
+            f"time_limit_s x rows x record_hz must be <= {MAX_SAMPLES} samples "
+            f"(one row's most, {BOUNDS['time_limit_s'][1]:g} s at {BOUNDS['record_hz'][1]:g} Hz), "
+            f"got {config.time_limit_s!r} s x {rows} x {config.record_hz!r} Hz",
+        )

@@ -74,6 +74,11 @@ def test_drawn_rows_are_log_uniform_within_bounds_and_seeded() -> None:
         ({"field": {"rows": [{}] * 13}}, "field.rows", "at most 12"),
         ({"field": {"rows": {"k1": 0.1}}}, "field.rows", "expected a list"),
         ({"field": {"rows": [{"k3": 0.1}]}}, "field.rows[0].k3", "unknown field"),
+        (
+            {"field": {"count": 6}, "time_limit_s": 60.0, "record_hz": 100.0},
+            "time_limit_s",
+            "30000",
+        ),
     ],
 )
 def test_bad_fields_name_the_field_and_the_bound(data, field_path, words) -> None:
