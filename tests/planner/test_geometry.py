@@ -129,6 +129,10 @@ def test_theta_push_matches_brute_force(x, alpha, beta):
         t_b, cut_b, reach_b = brute[beam]
         if reach_b != bool(reach[beam, 0, 0]):
             continue  # a sliver at the reach boundary: sampling decides it either way
+        if math.degrees(abs(theta[beam, 0, 0] - t_b)) >= 1.0:
+            # the sampled surface can miss the point that decides the angle (it converges on the
+            # model as the samples grow): judge such a pose on 16 times as many
+            t_b, cut_b, reach_b = brute_force_contact(GEO, x, alpha, beta, n=1_600_000)[beam]
         assert math.degrees(abs(theta[beam, 0, 0] - t_b)) < 1.0
         if cut_b:
             assert cut[beam, 0, 0]  # a sampled point inside the upright plate proves the cut
