@@ -94,13 +94,6 @@ class World:
     def n_beams(self) -> int:
         return len(self.beam_geoms)
 
-    @functools.cached_property
-    def beam_of_geom(self) -> np.ndarray:
-        """Geom id -> the beam's index (0-based, in qpos order); -1 for geoms that are no beam."""
-        index = np.full(self.model.ngeom, -1)
-        index[list(self.beam_geoms)] = np.arange(self.n_beams)
-        return index
-
     @property
     def n_rows(self) -> int:
         return len(self.rows)
@@ -299,22 +292,21 @@ def world_contact_forces(world: World, data: mujoco.MjData) -> np.ndarray:
     """Per-beam contact force ON THE BODY and contact point, world frame.
 
     Returns an array (n_beams, 2, 3): [beam][0] force (N), [beam][1] point (m, NaN without
-    contact). Every pair is frictionless (condim 1), so a contact's force is its one
-    constraint's normal force, ``efc_force`` at its address (what ``mj_contactForce`` returns),
-    along the frame's first row, the normal from geom1 to geom2, acting on geom2."""
+    contact)."""
     out = np.zeros((world.n_beams, 2, 3))
     out[:, 1, :] = np.nan
-    if data.ncon == 0:
-        return out
-    con = data.contact
-    g1, g2 = con.geom1, con.geom2
-    if np.any(con.dim != 1):
-        raise RuntimeError(f"body-beam contacts must be frictionless (condim 1), got {con.dim}")
-    on_geom2 = con.frame[:, :3] * data.efc_force[con.efc_address][:, None]
-    body_first = g1 == world.body_geom
-    on_body = np.where(body_first[:, None], -on_geom2, on_geom2)
-    involved = body_first | (g2 == world.body_geom)
-    beam = world.beam_of_geom[np.where(body_first, g2, g1)[involved]]
-    np.add.at(out[:, 0], beam, on_body[involved])
-    out[beam, 1] = con.pos[involved]
+    wrench = np.zeros(6)
+    for i in range(data.ncon):
+        con = data.contact[i]
+        geoms = (con.geom1, con.geom2)
+        if world.body_geom not in geoms:
+            continue
+        j = world.beam_geoms.index(con.geom2 if con.geom1 == world.body_geom else con.geom1)
+        mujoco.mj_contactForce(world.model, data, i, wrench)
+        # Contact frame rows: normal first; force is in the contact frame, on geom2 from geom1
+        # along the normal (normal points from geom1 to geom2).
+        f_world = con.frame.reshape(3, 3).T @ wrench[:3]
+        on_body = -f_world if con.geom1 == world.body_geom else f_world
+        out[j, 0] += on_body
+        out[j, 1] = con.pos
     return out
