@@ -211,7 +211,8 @@ def test_force_feedback_estimates_every_rows_stiffness_within_ten_percent() -> N
         {"k1": 0.05, "k2": 0.1},
         {"k1": 1.0, "k2": 0.6},
     ]
-    result = simulate(field(rows, strategy="force_feedback"))
+    # the paper's eq 7 tracker: sensing comes before control, and it is the cheaper to run
+    result = simulate(field(rows, strategy="force_feedback", control={"tracker": "eq7"}))
     assert result.outcome == "traversed", result.reason
     for row, given in zip(result.rows, rows, strict=True):
         est = row["estimate"]
