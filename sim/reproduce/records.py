@@ -3,7 +3,8 @@
 
 A :class:`RunRecord` holds what the report needs of one :class:`sim.result.RunResult` plus the
 study's labels and config (for an ``optimal`` run, the optimum it replays; for force feedback's
-refined control, what the refinement chose); :class:`Measurements` holds every study's records, k0 and the roll
+refined control, what the refinement chose; for a run across a beam field, each row's
+:class:`RowRecord`); :class:`Measurements` holds every study's records, k0 and the roll
 floor, which is everything the analysis, verdicts, plots and report read. ``to_json`` /
 ``from_json`` round-trip exactly, so the docs page can be rendered again from a stored report.
 """
@@ -35,7 +36,13 @@ def phase_mj(energy: Energy | None, phase: str) -> float | None:
 def energy_from_json(data: Mapping[str, Any]) -> Energy:
     """:meth:`sim.result.Energy.to_dict`, read back."""
     by = data["by_actuator_mj"]
-    return Energy(by["x"], by["roll"], by["pitch"], by_phase_mj=data["by_phase_mj"])
+    return Energy(
+        by["x"],
+        by["roll"],
+        by["pitch"],
+        by_phase_mj=data["by_phase_mj"],
+        by_row_mj=data.get("by_row_mj"),
+    )
 
 
 @dataclass(frozen=True)
@@ -89,6 +96,8 @@ class RunSummary:
     mode: str | None
     k1_hat: float | None
     k2_hat: float | None
+    rows: int = 1
+    row_modes: list[str | None] | None = None
 
 
 @dataclass(frozen=True)
@@ -190,6 +199,43 @@ class RefinementRecord:
 
 
 @dataclass(frozen=True)
+class RowRecord:
+    """One row of a run across a beam field (``sim.result.RunResult.rows``): its beams (N m/rad),
+    whether the body reached it, the eq 8 energy spent from its start to the next row's (mJ),
+    and what the row's strategy reported: the mode it crossed in, force feedback's estimate and
+    its classification against the critical stiffness, the optimum an ``optimal`` row replays."""
+
+    k1: float
+    k2: float
+    reached: bool
+    energy_mj: float
+    mode: str | None = None
+    estimate: EstimateRecord | None = None
+    classification: Classification | None = None
+    optimum: OptimumRecord | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        data = dataclasses.asdict(self)
+        data["optimum"] = None if self.optimum is None else self.optimum.to_json()
+        return data
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> RowRecord:
+        estimate, classification = data.get("estimate"), data.get("classification")
+        optimum = data.get("optimum")
+        return cls(
+            k1=data["k1"],
+            k2=data["k2"],
+            reached=data["reached"],
+            energy_mj=data["energy_mj"],
+            mode=data.get("mode"),
+            estimate=None if estimate is None else EstimateRecord.from_json(estimate),
+            classification=None if classification is None else Classification(**classification),
+            optimum=None if optimum is None else OptimumRecord.from_json(optimum),
+        )
+
+
+@dataclass(frozen=True)
 class RunRecord:
     """One run of a study: its labels and config, and what it produced (None where a failed
     run produced nothing)."""
@@ -208,6 +254,7 @@ class RunRecord:
     series: Series | None = None
     optimum: OptimumRecord | None = None  # an optimal run's
     refinement: RefinementRecord | None = None  # force feedback's refined control's
+    rows: tuple[RowRecord, ...] | None = None  # a beam field's, in the order crossed
 
     @property
     def traversed(self) -> bool:
@@ -257,6 +304,8 @@ class RunRecord:
             data["optimum"] = self.optimum.to_json()
         if self.refinement is not None:
             data["refinement"] = plain(self.refinement)
+        if self.rows is not None:
+            data["rows"] = [row.to_json() for row in self.rows]
         data["labels"] = dict(self.labels)
         data["config"] = self.config.to_dict()
         return data
@@ -282,6 +331,7 @@ class RunRecord:
             series=part("series", Series.from_json),
             optimum=part("optimum", OptimumRecord.from_json),
             refinement=part("refinement", RefinementRecord.from_json),
+            rows=part("rows", lambda rows: tuple(RowRecord.from_json(row) for row in rows)),
         )
 
 

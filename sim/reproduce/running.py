@@ -16,6 +16,7 @@ from sim.reproduce.records import (
     EstimateRecord,
     OptimumRecord,
     RefinementRecord,
+    RowRecord,
     RunRecord,
     RunSummary,
     Series,
@@ -24,6 +25,7 @@ from sim.result import RunResult
 from sim.studies import Study, StudyRun
 
 MAX_PLOTTED_SAMPLES = 1000  # per kept series; the plots need no more
+UNOBSERVED = "unobserved"  # a beam's classification where it was never pushed (no k-hat)
 T = TypeVar("T")
 
 
@@ -42,7 +44,9 @@ def record_result(run: StudyRun, result: RunResult, *, keep_series: bool) -> Run
         reason=result.reason,
         energy=result.energy,
         estimate=None if result.estimate is None else EstimateRecord.from_json(result.estimate),
-        classification=None if result.classification is None else _classification(result),
+        classification=None
+        if result.classification is None
+        else _classification(result.classification),
         mode=result.mode,
         summary=RunSummary(**result.summary()),
         wall_s=result.wall_s,
@@ -50,6 +54,28 @@ def record_result(run: StudyRun, result: RunResult, *, keep_series: bool) -> Run
         series=series,
         optimum=_extra(result, "optimal", OptimumRecord.from_json),
         refinement=_extra(result, "refinement", RefinementRecord.from_json),
+        rows=_rows(result) if run.config.field.rows or run.config.field.count else None,
+    )
+
+
+def _rows(result: RunResult) -> tuple[RowRecord, ...]:
+    """Each row of a field run, as crossed (``RunResult.rows``)."""
+    return tuple(
+        RowRecord(
+            k1=row["k1"],
+            k2=row["k2"],
+            reached=row["reached"],
+            energy_mj=row["energy_mj"],
+            mode=row["mode"],
+            estimate=None if row["estimate"] is None else EstimateRecord.from_json(row["estimate"]),
+            classification=None
+            if row["classification"] is None
+            else _classification(row["classification"]),
+            optimum=None
+            if not row["extras"] or row["extras"].get("optimal") is None
+            else OptimumRecord.from_json(row["extras"]["optimal"]),
+        )
+        for row in result.rows or ()
     )
 
 
@@ -59,10 +85,14 @@ def _extra(result: RunResult, key: str, read: Callable[[Mapping[str, Any]], T]) 
     return None if value is None else read(value)
 
 
-def _classification(result: RunResult) -> Classification:
-    # RunResult types classification as dict[str, str]; critical_stiffness is a float in it
-    c: dict[str, Any] = dict(result.classification or {})
-    return Classification(c["beam1"], c["beam2"], float(c["critical_stiffness"]))
+def _classification(labels: Mapping[str, Any]) -> Classification:
+    """A strategy's classification (beam labels, and critical_stiffness as a float, although
+    RunResult types the mapping as str to str); a beam it has no k-hat for is unobserved."""
+    return Classification(
+        labels.get("beam1", UNOBSERVED),
+        labels.get("beam2", UNOBSERVED),
+        float(labels["critical_stiffness"]),
+    )
 
 
 def run_one(run: StudyRun, keep_series: bool) -> RunRecord:
