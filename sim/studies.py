@@ -24,7 +24,13 @@ Where the paper is silent the choice is ours and stated here:
   stiffness, gap, sensorimotor delay and unequal beams, no oscillation: how far each strategy
   is from the least energy of a traversal, and what the sensing protocol itself costs. The free
   problem does not depend on the delay, so the delay conditions run the after-sensing optimum
-  only.
+  only;
+- field (beyond the paper, docs/model.md#beam-fields) crosses random fields of ``FIELD_ROWS``
+  rows, each beam's k log-uniform in ``FIELD_K_RANGE``, field seed j for j < 4 x trials (20 at
+  the default 5), no oscillation, the protocol's time limit per row: every strategy, force
+  feedback with either tracker, and on the first ``FIELD_OPTIMAL_SEEDS`` fields the
+  optimiser's free optimum, row by row (each row's from its one-row config from rest: a
+  reference, not the field's optimum; each costs ``FIELD_OPTIMAL_BUDGET`` traversals).
 """
 
 from __future__ import annotations
@@ -80,6 +86,21 @@ OPTIMAL_STRATEGIES = (  # (label, strategy, force feedback's tracker or the opti
     ("optimal (free)", "optimal", "free"),
     ("optimal (after_sensing)", "optimal", "after_sensing"),
 )
+
+# The field study: random fields of beam rows (sim.field), every strategy on each.
+FIELD_ROWS = 5
+FIELD_K_RANGE = (0.005, 1.0)  # N m/rad, each beam's k log-uniform in it
+FIELD_SEEDS_PER_TRIAL = 4  # fields = 4 x trials
+FIELD_OPTIMAL_SEEDS = 2  # the fields the optimiser runs on (each row an optimisation)
+FIELD_OPTIMAL_BUDGET = OPTIMAL_BUDGET
+FIELD_STRATEGIES = (  # (label, strategy, force feedback's tracker)
+    ("push", "push", None),
+    ("push_limited", "push_limited", None),
+    ("avoid", "avoid", None),
+    ("force_feedback (refined)", "force_feedback", "refined"),
+    ("force_feedback (eq7)", "force_feedback", "eq7"),
+)
+FIELD_OPTIMAL_LABEL = "optimal (free, row by row)"
 
 
 @dataclass(frozen=True)
@@ -301,6 +322,44 @@ def _optimal(trials: int) -> tuple[StudyRun, ...]:
     )
 
 
+def field_run(strategy: str, *, seed: int, rows: int, tracker: str | None = None) -> RunConfig:
+    """``strategy`` across the random field of ``rows`` rows drawn from field seed ``seed``."""
+    k_min, k_max = FIELD_K_RANGE
+    return RunConfig(
+        strategy=strategy,
+        control=ControlConfig(tracker=tracker or ControlConfig().tracker),
+        optimal=OptimalConfig(budget=FIELD_OPTIMAL_BUDGET)
+        if strategy == "optimal"
+        else OptimalConfig(),
+    ).replace(field={"count": rows, "k_min": k_min, "k_max": k_max, "seed": seed})
+
+
+def field_runs(
+    *,
+    seeds: int,
+    rows: int = FIELD_ROWS,
+    strategies: tuple[tuple[str, str, str | None], ...] = FIELD_STRATEGIES,
+    optimal_seeds: int = FIELD_OPTIMAL_SEEDS,
+) -> tuple[StudyRun, ...]:
+    """The field study's runs: each of ``strategies`` on fields 0 .. ``seeds`` - 1 and the
+    row-by-row optimum on the first ``optimal_seeds`` of them, seed by seed."""
+    return tuple(
+        StudyRun(
+            {"strategy": label, "field_seed": j, "rows": rows},
+            field_run(strategy, seed=j, rows=rows, tracker=tracker),
+        )
+        for j in range(seeds)
+        for label, strategy, tracker in (
+            *strategies,
+            *((FIELD_OPTIMAL_LABEL, "optimal", None),) * (j < optimal_seeds),
+        )
+    )
+
+
+def _field(trials: int) -> tuple[StudyRun, ...]:
+    return field_runs(seeds=FIELD_SEEDS_PER_TRIAL * trials)
+
+
 _BUILDERS = {
     "table1": ("Estimation error vs oscillation frequency", "Table 1", _table1),
     "table2": ("Estimation error vs oscillation amplitude", "Table 2", _table2),
@@ -318,6 +377,11 @@ _BUILDERS = {
         "Every strategy against the least energy of a traversal (the optimiser's two optima)",
         "beyond the paper",
         _optimal,
+    ),
+    "field": (
+        "Random fields of beam rows: every strategy against the best fixed choice",
+        "beyond the paper",
+        _field,
     ),
 }
 # k0 (critical stiffness) is a computation on the landscape, not a set of runs (sim.reproduce).
