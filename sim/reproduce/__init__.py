@@ -6,7 +6,8 @@ run's report.json by :mod:`sim.reproduce.publish`.
 The modules, each with one job: :mod:`~sim.reproduce.running` (the process pool),
 :mod:`~sim.reproduce.records` (typed records), :mod:`~sim.reproduce.computed` (the studies
 that are computations, k0), :mod:`~sim.reproduce.analysis` (tables from
-records), :mod:`~sim.reproduce.verdicts` (the claims), :mod:`~sim.reproduce.plots` (PNGs),
+records; :mod:`~sim.reproduce.optima` and :mod:`~sim.reproduce.fields` those of the optimal and
+field studies), :mod:`~sim.reproduce.verdicts` (the claims), :mod:`~sim.reproduce.plots` (PNGs),
 :mod:`~sim.reproduce.sections` (what the report says per study, in order) and
 :mod:`~sim.reproduce.report` (markdown and JSON). See docs/architecture.md.
 """

@@ -19,6 +19,7 @@ from sim.reproduce.analysis import (
     delay_points,
     estimates_within,
 )
+from sim.reproduce.fields import best_fixed_policy, compare, strategy_totals
 from sim.reproduce.optima import (
     FORCE_FEEDBACK,
     OPTIMUM,
@@ -379,4 +380,36 @@ def protocol_allows_beating_avoidance(rows: Sequence[OptimalRow]) -> Claim:
         OPTIMUM["after_sensing"],
         "Under the paper's protocol force feedback could beat avoidance wherever avoidance is "
         "the best fixed choice (the after-sensing optimum costs less)",
+    )
+
+
+# -- the field study (beyond the paper; docs/model.md#beam-fields) ---------------------------
+def force_feedback_beats_fixed_choice_on_fields(records: Sequence[RunRecord], label: str) -> Claim:
+    """The paper's premise carried to cluttered terrain: across random fields of beam rows, the
+    force-feedback run ``label`` spends less on average than the best fixed policy (always
+    pitch or always roll, :func:`sim.reproduce.fields.best_fixed_policy`). A field it does not
+    traverse fails the claim; undecided when no fixed choice traversed every field."""
+    policy = best_fixed_policy(records)
+    ours = next((t for t in strategy_totals(records) if t.label == label), None)
+    versus = compare(records, label)
+    ok = (
+        None
+        if policy is None or ours is None
+        else ours.traversed == ours.runs
+        and ours.mean_mj is not None
+        and ours.mean_mj < policy.mean_mj
+    )
+    evidence = (
+        "no fixed choice traversed every field"
+        if policy is None or ours is None
+        else f"{label} {mj(ours.mean_mj)} (traversed {ours.traversed} of {ours.runs} fields) vs "
+        f"always {policy.strategy} {mj(policy.mean_mj)}, mean over {versus.fields} fields; "
+        f"cheaper than it on {versus.beats_policy} and than each field's hindsight fixed "
+        f"choice on {versus.beats_hindsight} of {versus.fields}"
+    )
+    return _claim(
+        f"On random fields of beam rows {label} spends less than the best fixed choice (always "
+        "pitch or always roll)",
+        ok,
+        evidence,
     )

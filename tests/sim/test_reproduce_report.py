@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 import sim.reproduce
+from sim.field import field_rows
 from sim.reproduce.compare import compare_files, diff, ulps_apart
 from sim.reproduce.computed import COMPUTED
 from sim.reproduce.paper import paper_values
@@ -23,6 +24,7 @@ from sim.reproduce.records import (
     LabelValue,
     Measurements,
     RefinementRecord,
+    RowRecord,
     RunRecord,
     RunSummary,
     Series,
@@ -101,6 +103,38 @@ def full_record(labels: dict[str, LabelValue], config, *, i: int, series: bool) 
         refinement=RefinementRecord("roll: cma", 12.0, 14.0, "traversed", 24, 21.0)
         if estimated and config.control.tracker == "refined"
         else None,
+        rows=field_records(config, i=i) if config.field.count else None,
+    )
+
+
+def field_records(config, *, i: int) -> tuple[RowRecord, ...]:
+    """A field run's rows: each its drawn beams, an energy, and for force feedback a mode, an
+    estimate and a classification; an optimal row its optimum."""
+    estimated = config.strategy == "force_feedback"
+    return tuple(
+        RowRecord(
+            k1=row.k1,
+            k2=row.k2,
+            reached=True,
+            energy_mj=4.0 + i + r,
+            mode=("roll" if row.k1 + row.k2 > 0.05 else "pitch") if estimated else None,
+            estimate=EstimateRecord(
+                k1=row.k1 * 1.02,
+                k2=None if r == 4 else row.k2 * 0.97,
+                method="direct",
+                residual=0.01,
+                samples=5,
+                solve_s=0.006,
+                sensing_time_used_s=0.1,
+                estimated_at_s=1.4 + r,
+                relative_error=(0.02, None if r == 4 else 0.03),
+            )
+            if estimated
+            else None,
+            classification=Classification("stiff", "flimsy", 0.0185) if estimated else None,
+            optimum=optimum("free", 15.0 + r) if config.strategy == "optimal" else None,
+        )
+        for r, row in enumerate(field_rows(config))
     )
 
 
@@ -162,6 +196,9 @@ def test_every_section_renders_and_every_figure_is_linked(every_study, written):
         "## Critical stiffness k0",
         "## Beyond the paper: every strategy against the optimum",
         "## Force feedback versus avoidance",
+        "## Beyond the paper: random fields of beam rows",
+        "### Force feedback row by row: estimates and modes",
+        "### The optimiser's reference",
         "## Failed runs",
     ):
         assert heading in md
@@ -172,11 +209,11 @@ def test_every_section_renders_and_every_figure_is_linked(every_study, written):
     stored = json.loads((written / "report" / "report.json").read_text())
     linked = re.findall(r"\]\(([^)]+\.png)\)", md)
     assert sorted(linked) == sorted(stored["plots"])
-    assert len(linked) == 10
+    assert len(linked) == 12
     for name in linked:
         assert (written / "report" / name).stat().st_size > 5000
     # every claim is in the table, with its verdict
-    assert len(every_study.claims) == 12 + 8 + 3  # the paper's, the optimal study's
+    assert len(every_study.claims) == 12 + 8 + 3 + 2  # the paper's, the optimal and field studies'
     for claim in every_study.claims:
         assert f"| {claim.claim} |" in md
 
