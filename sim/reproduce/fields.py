@@ -180,8 +180,9 @@ class Comparison:
 
 
 def compare(records: Sequence[RunRecord], label: str) -> Comparison:
+    """Over the fields ``label`` ran on (the optimum runs on a few only)."""
     policy = best_fixed_policy(records)
-    fields = fields_of(records)
+    fields = {seed: f for seed, f in fields_of(records).items() if label in f}
     won_policy = won_hindsight = won_rows = row_fields = 0
     ratios = []
     for field in fields.values():

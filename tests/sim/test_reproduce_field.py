@@ -5,6 +5,7 @@ carry the runs' own numbers."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import re
@@ -37,6 +38,7 @@ from sim.reproduce.sections.field import FIELD
 from sim.reproduce.verdicts import Verdict
 from sim.result import Energy
 from sim.studies import FIELD_OPTIMAL_LABEL, FIELD_STRATEGIES, Study, field_run, field_runs
+from tests.sim.test_reproduce_optimal import optimum
 from tests.sim.test_reproduce_report import ENV
 from tests.sim.test_reproduce_verdicts import FLOOR
 
@@ -247,3 +249,18 @@ def test_the_full_study_is_every_strategy_on_twenty_fields_and_the_optimum_on_tw
     assert len(runs) == 20 * len(FIELD_STRATEGIES) + 2
     assert {len(field_rows(r.config)) for r in runs} == {5}
     assert len(get_study("field", trials=1).runs) == 4 * len(FIELD_STRATEGIES) + 2
+
+
+def test_the_optimum_is_compared_on_the_fields_it_ran_on_only():
+    opt = run(FIELD_OPTIMAL_LABEL, 0, [9.0, 12.0])
+    assert opt.rows is not None
+    opt = dataclasses.replace(
+        opt, rows=tuple(dataclasses.replace(r, optimum=optimum("free", 11.0)) for r in opt.rows)
+    )
+    records = (*RECORDS, opt)
+    c = compare(records, FIELD_OPTIMAL_LABEL)
+    assert (c.fields, c.beats_policy, c.beats_hindsight) == (1, 1, 1)  # 21 < 30 < 40
+    md = "\n".join(FIELD.markdown(Measurements({"field": records}, FLOOR), paper_values(), ""))
+    wall = optimum("free", 11.0).wall_s
+    assert f"| 0 | 9.0, 12.0 | 21.0 | 35.0 | — | push 30.0 | {wall:.0f} s (7), mean of 2 |" in md
+    assert "The optimum ran on 1 field only" in md

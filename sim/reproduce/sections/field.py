@@ -121,6 +121,13 @@ def _energy_table(records: Sequence[RunRecord]) -> list[str]:
                 f" | {_share(c.beats_row_hindsight, c.row_hindsight_fields)} |"
             )
         )
+    optimal = optimal_fields(records)
+    if optimal:
+        md += [
+            "",
+            f"The optimum ran on {_fields(len(optimal))} only; it is compared field by field "
+            "below.",
+        ]
     return md
 
 
