@@ -45,6 +45,11 @@ def _records(m: Measurements) -> tuple[RunRecord, ...]:
     return m.records(STUDY)
 
 
+def _mj(value: float | None, spread: str = "") -> str:
+    """A table cell in mJ, one decimal; a dash where nothing traversed."""
+    return "—" if value is None else f"{value:.1f}{spread} mJ"
+
+
 def _fields(n: int) -> str:
     return f"{n} field" + ("" if n == 1 else "s")
 
@@ -112,8 +117,8 @@ def _energy_table(records: Sequence[RunRecord]) -> list[str]:
         fixed = t.label in FIXED_NAMES
         md.append(
             f"| {t.label} | {t.traversed} of {t.runs} | {t.stuck} | {t.failed} | "
-            f"{fmt(t.mean_mj, 1)}{sd} mJ | {fmt(median, 1)} mJ | "
-            f"{fmt(None if t.mean_mj is None else t.mean_mj / rows, 1)} mJ | "
+            f"{_mj(t.mean_mj, sd)} | {_mj(median)} | "
+            f"{_mj(None if t.mean_mj is None else t.mean_mj / rows)} | "
             + (
                 "— | — | — |"
                 if fixed
