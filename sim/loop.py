@@ -164,6 +164,7 @@ class Loop:
         self.first_contact_t: float | None = None  # the current row's
         self.row_contact_t: list[float | None] = [None] * world.n_rows
         self.row_marks: list[dict[str, float]] = [{"start": 0.0}]  # per row: phase -> J
+        self.row_start_t: list[float] = [0.0]  # s, when the body reached each row
         self.energy_marks = self.row_marks[0]  # the current row's: phase -> J when it began
         self.row_observed = True  # whether the strategy has been shown the current row
         self.sensors = [ForceLog(config.sensing.rate_hz) for _ in world.rows]
@@ -235,6 +236,7 @@ class Loop:
         self.beams = row_beams(row)
         while len(self.row_marks) <= row:
             self.row_marks.append({"start": sum(self.energy)})
+            self.row_start_t.append(float(self.data.time))
         self.energy_marks = self.row_marks[row]
         self.row_observed = False  # the strategy has not yet seen the row
 
@@ -503,6 +505,7 @@ def run_strategy(
                 "k1": beams.k1,
                 "k2": beams.k2,
                 "reached": r < len(by_row),
+                "start_s": loop.row_start_t[r] if r < len(by_row) else None,
                 **(by_row[r] if r < len(by_row) else {"energy_mj": 0.0, "by_phase_mj": {}}),
                 "first_contact_s": loop.row_contact_t[r],
                 "mode": inner.mode,

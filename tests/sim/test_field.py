@@ -191,6 +191,9 @@ def test_alternating_rows_are_crossed_each_in_its_mode_and_the_energy_adds_up() 
     for row in result.rows:
         assert sum(row["by_phase_mj"].values()) == pytest.approx(row["energy_mj"], abs=1e-9)
         assert row["reached"] and row["first_contact_s"] is not None
+        # the row's strategy times from the row's start: control starts Delta_t after contact
+        started = row["start_s"] + row["extras"]["control_start_s"]
+        assert started == pytest.approx(row["first_contact_s"] + 0.32, abs=0.0025)
         # each row's internal model predicts from the row's state with the row's own time
         refinement = row["extras"]["refinement"]
         assert refinement["eq7_outcome"] == "traversed", (row["index"], refinement)
@@ -200,6 +203,7 @@ def test_alternating_rows_are_crossed_each_in_its_mode_and_the_energy_adds_up() 
     # the mode is chosen per row: push the flimsy rows over, roll through the stiff one
     assert [row["mode"] for row in result.rows] == ["pitch", "roll", "pitch"]
     assert result.mode == "mixed" and result.summary()["row_modes"] == ["pitch", "roll", "pitch"]
+    assert [row["start_s"] for row in result.rows] == sorted(row["start_s"] for row in result.rows)
     assert result.outcome == "traversed"
     assert n_beams_of(result.series) == 6 and trajectory(result)[1].shape[1] == 11
 
@@ -249,3 +253,14 @@ def test_results_of_schema_1_still_read() -> None:
     assert back.rows is None and back.energy.by_row_mj is None
     assert back.energy.total_mj == result.energy.total_mj
     assert back.summary()["rows"] == 1
+
+
+def test_the_optimiser_plays_each_rows_optimum_on_the_rows_clock() -> None:
+    rows = [{"k1": STIFF, "k2": STIFF}] * 2  # one optimum, computed once, played twice
+    config = field(rows, strategy="optimal", optimal={"budget": 16})
+    result = simulate(config)
+    assert result.outcome == "traversed", result.reason
+    first, second = result.rows
+    assert first["extras"]["optimal"] == second["extras"]["optimal"]
+    # the second row starts moving rather than at rest: a little cheaper, never far off
+    assert 0.5 * first["energy_mj"] < second["energy_mj"] < 1.1 * first["energy_mj"]
