@@ -47,7 +47,7 @@ from planner.geometry import (
 from planner.params import Geometry
 
 GRID_FORMAT = 1  # bump when the grid file changes shape
-CRITICAL_FORMAT = 2  # bump when the critical-stiffness record changes shape
+CRITICAL_FORMAT = 3  # bump when the critical-stiffness record changes shape or value
 CACHE_ENV = "BEAMSENSE_CACHE_DIR"
 _ARRAYS = ("z_com", "theta_push", "cut", "in_reach")
 _LOADED_MAX = 4  # grids kept per process, oldest dropped first

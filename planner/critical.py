@@ -13,9 +13,18 @@ Two values, side by side:
   ``roll_threshold`` (30 deg: the body clears the gap at about 33 deg, while a pitch-mode path may
   roll part-way to shrink what the beams press on). Pitch-mode cost: A* with the states
   |alpha| >= threshold removed. Roll-mode cost: A* with a flag that must be set by reaching
-  |alpha| >= threshold before the target counts. Both are continuous and non-decreasing in k and
-  the pitch cost grows faster, so the crossing is a bracketed root, found with Brent's method
-  (bisection safeguarded by secant steps).
+  |alpha| >= threshold before the target counts.
+
+How the crossing is found. For a fixed path the planned cost is a known function of k: eq 6 is
+affine in k at each node, so each edge's rise is max(0, a + k b) and the damping and back-off
+terms are constant (:class:`PathCost`). So the search plans both modes at a guess (the closed
+form), solves exactly where those two fixed paths cost the same (the difference is linear
+between the paths' breakpoints), plans again there, and repeats until the planned costs are
+equal: then the paths found are optimal at that k and it is the crossing, exact rather than
+within a tolerance in k, after a few pairs of A* searches instead of a root finder's many. Each
+evaluation narrows a bracket (pitch cheaper below, roll cheaper above); a step the fixed paths
+put outside it, or a search that runs long, falls back to the bracket's far end, then to
+bisection.
 
 Beyond the paper, with a ``pace`` the crossing is taken on the damping-aware cost the
 force-feedback planner uses (:func:`planner.graph.build_problem`): pushing the beams over also
@@ -37,15 +46,23 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from scipy.optimize import brentq
+import numpy as np
 
-from planner.astar import astar
+from planner.astar import search
 from planner.geometry import GeometryGrid
-from planner.graph import ROLL_MODE_THRESHOLD, TARGET_X, build_problem
+from planner.graph import (
+    ROLL_MODE_THRESHOLD,
+    TARGET_X,
+    SearchProblem,
+    build_problem,
+    start_node,
+)
 from planner.landscape import build_landscape
 from planner.params import critical_stiffness_closed_form
 
 PAPER_PRINTED_K0 = 0.146  # N m/rad, as printed in paper section 2.5; a comparison value only
+_GAP_TOLERANCE = 1e-9  # J: |pitch - roll cost| below this is the crossing (A* is exact to 1e-10 J)
+_ITERATION_LIMIT = 12  # stiffness evaluations before the path iteration gives way to bisection
 
 
 @dataclass(frozen=True)
@@ -97,6 +114,65 @@ class CriticalStiffness:
         }
 
 
+@dataclass(frozen=True, eq=False)
+class PathCost:
+    """One fixed path's planned cost as a function of k (k1 = k2 = k).
+
+    For a fixed state and engagement eq 6 is affine in k, E = E_0 + k S with S the engaged beams'
+    (1/2) theta_push^2, and the damping and back-off terms do not depend on k; so a fixed path
+    costs sum over its edges of max(0, a_e + k b_e) plus a constant: continuous, convex and
+    piecewise linear in k. ``offset`` a and ``slope`` b: (n_edges,) J and J/(N m/rad), the change
+    of E_0 and of S along each edge; ``fixed``: J, the rest of the cost.
+    """
+
+    offset: np.ndarray
+    slope: np.ndarray
+    fixed: float
+
+    def at(self, k: np.ndarray) -> np.ndarray:
+        """The cost (J) at each stiffness of ``k`` (m,) N m/rad -> (m,)."""
+        rise = self.offset[None, :] + np.asarray(k, float)[:, None] * self.slope[None, :]
+        return np.maximum(rise, 0.0).sum(axis=1) + self.fixed
+
+    def breakpoints(self) -> np.ndarray:
+        """The k where an edge's rise changes from zero to positive (or back)."""
+        moving = self.slope != 0
+        return -self.offset[moving] / self.slope[moving]
+
+
+def path_cost(problem: SearchProblem, path: np.ndarray) -> PathCost:
+    """The :class:`PathCost` of ``path`` (n,) nodes of ``problem``, a landscape with k1 = k2."""
+    landscape = problem.landscape
+    if landscape.k1 != landscape.k2:
+        raise ValueError(f"path_cost needs k1 = k2, got {landscape.k1!r} and {landscape.k2!r}")
+    flags, cells = np.divmod(path, problem.n_cells)
+    spring = landscape.geometry_grid.engagement_terms[1].reshape(2, problem.n_cells)
+    s = np.zeros(len(path))
+    for i in range(2):
+        s += np.where(flags & (1 << i), spring[i, cells], 0.0)
+    energy = problem.energy[path]
+    cost, _ = problem.edge_cost(path[:-1], path[1:])
+    fixed = float(np.sum(cost - np.maximum(np.diff(energy), 0.0)))
+    return PathCost(offset=np.diff(energy - landscape.k1 * s), slope=np.diff(s), fixed=fixed)
+
+
+def fixed_path_crossing(
+    pitch: PathCost, roll: PathCost, *, lo: float, hi: float, upward_from: float
+) -> float | None:
+    """The k in [lo, hi] nearest ``upward_from`` (lo or hi) where pitch(k) - roll(k) turns from
+    negative to >= 0, None if it does not. Exact: the difference is linear between the two
+    paths' breakpoints, so it is evaluated there and solved on the piece that changes sign."""
+    knots = np.concatenate([[lo, hi], pitch.breakpoints(), roll.breakpoints()])
+    knots = np.unique(knots[(knots >= lo) & (knots <= hi)])
+    d = pitch.at(knots) - roll.at(knots)
+    ups = np.flatnonzero((d[:-1] < 0) & (d[1:] >= 0))
+    if ups.size == 0:
+        return None
+    i = int(ups[0] if upward_from == lo else ups[-1])
+    k0, k1, d0, d1 = knots[i], knots[i + 1], d[i], d[i + 1]
+    return float(min(max(k0 - d0 * (k1 - k0) / (d1 - d0), k0), k1))
+
+
 def mode_costs(
     geometry_grid: GeometryGrid,
     *,
@@ -108,21 +184,42 @@ def mode_costs(
 ) -> ModeCosts:
     """Least pitch-mode and roll-mode planned costs at k1 = k2 = k (module docstring); with a
     ``pace`` on the damping-aware cost of :func:`planner.graph.build_problem`."""
+    costs, _, _ = mode_paths(
+        geometry_grid, k=k, start=start, roll_threshold=roll_threshold, target_x=target_x, pace=pace
+    )
+    return costs
+
+
+def mode_paths(
+    geometry_grid: GeometryGrid,
+    *,
+    k: float,
+    start: tuple[float, float, float] = (-0.12, 0.0, 0.0),
+    roll_threshold: float = ROLL_MODE_THRESHOLD,
+    target_x: float = TARGET_X,
+    pace: tuple[float, float] | None = None,
+) -> tuple[ModeCosts, PathCost, PathCost]:
+    """:func:`mode_costs` and the best pitch-mode and roll-mode paths' :class:`PathCost`."""
     landscape = build_landscape(geometry_grid, k1=k, k2=k)
     x, alpha, beta = start
-    plans = {}
+    found = []
     for mode in ("pitch", "roll"):
         problem = build_problem(
             landscape, mode=mode, roll_threshold=roll_threshold, target_x=target_x, pace=pace
         )
-        plans[mode] = astar(problem, x=x, alpha=alpha, beta=beta)
-    return ModeCosts(
+        cost, path, expanded = search(
+            problem, start=start_node(problem, x=x, alpha=alpha, beta=beta)
+        )
+        found.append((cost, expanded, path_cost(problem, path)))
+    (pitch_cost, pitch_expanded, pitch), (roll_cost, roll_expanded, roll) = found
+    costs = ModeCosts(
         k=float(k),
-        pitch_cost=plans["pitch"].cost,
-        roll_cost=plans["roll"].cost,
-        pitch_expanded=plans["pitch"].expanded,
-        roll_expanded=plans["roll"].expanded,
+        pitch_cost=pitch_cost,
+        roll_cost=roll_cost,
+        pitch_expanded=pitch_expanded,
+        roll_expanded=roll_expanded,
     )
+    return costs, pitch, roll
 
 
 def critical_stiffness(
@@ -136,10 +233,12 @@ def critical_stiffness(
     height: float | None = None,
     pace: tuple[float, float] | None = None,
 ) -> CriticalStiffness:
-    """Both k0 values (module docstring). ``bracket`` (N m/rad) must straddle the crossing:
-    pitch cheaper at its low end, roll cheaper at its high end; raises otherwise. With a
-    ``pace`` the crossing is on the damping-aware cost (the force-feedback planner's default),
-    which pushing the beams over pays more of, so it comes lower."""
+    """Both k0 values (module docstring). ``bracket`` (N m/rad) must contain the crossing (pitch
+    cheaper at its low end, roll cheaper at its high end): raises when an end the search reaches
+    is on the wrong side. ``xtol`` (N m/rad) ends the search should the path iteration stall
+    (the bracket then holds the crossing to within it). With a ``pace`` the crossing is on the
+    damping-aware cost (the force-feedback planner's default), which pushing the beams over pays
+    more of, so it comes lower."""
     lo, hi = bracket
     if not (0 < lo < hi and math.isfinite(hi)):
         raise ValueError(f"bracket must be 0 < lo < hi N m/rad, got {bracket!r}")
@@ -150,38 +249,59 @@ def critical_stiffness(
     closed = critical_stiffness_closed_form(geo.body, geo.beams, height=h)
 
     t0 = time.perf_counter()
+    ends = (float(lo), float(hi))
     seen: dict[float, ModeCosts] = {}
-
-    def gap(k: float) -> float:
-        if k not in seen:
-            seen[k] = mode_costs(
-                geometry_grid,
-                k=k,
-                start=start,
-                roll_threshold=roll_threshold,
-                target_x=target_x,
-                pace=pace,
-            )
-        return seen[k].pitch_cost - seen[k].roll_cost
-
-    g_lo, g_hi = gap(lo), gap(hi)
-    if not (g_lo < 0 < g_hi):
-        raise ValueError(
-            f"bracket {bracket!r} does not straddle the crossing: pitch - roll cost is "
-            f"{g_lo!r} J at k={lo!r} and {g_hi!r} J at k={hi!r}"
+    g_at: dict[float, float] = {}
+    k = min(max(closed, lo), hi)  # first guess
+    while True:
+        costs, pitch, roll = mode_paths(
+            geometry_grid,
+            k=k,
+            start=start,
+            roll_threshold=roll_threshold,
+            target_x=target_x,
+            pace=pace,
         )
-    k0 = float(brentq(gap, lo, hi, xtol=xtol))
-    at = seen.get(k0) or seen[min(seen, key=lambda k: abs(k - k0))]
+        seen[k] = costs
+        g = g_at[k] = costs.pitch_cost - costs.roll_cost
+        if abs(g) <= _GAP_TOLERANCE:
+            k0 = k
+            break
+        if (k == ends[0] and g > 0) or (k == ends[1] and g < 0):
+            raise ValueError(
+                f"bracket {bracket!r} does not straddle the crossing: pitch - roll cost is "
+                f"{g!r} J at k={k!r}"
+            )
+        if g < 0:
+            lo = k
+        else:
+            hi = k
+        if hi - lo <= xtol:
+            k0 = _interpolate(lo, hi, g_at)
+            break
+        step = fixed_path_crossing(pitch, roll, lo=lo, hi=hi, upward_from=k)
+        if step is None or not lo < step < hi or len(seen) >= _ITERATION_LIMIT:
+            far = hi if g < 0 else lo
+            step = far if far in ends and far not in seen else 0.5 * (lo + hi)
+        k = step
+    at = seen.get(k0) or seen[min(seen, key=lambda q: abs(q - k0))]
     return CriticalStiffness(
         closed_form=closed,
         closed_form_height=h,
         numeric=k0,
         pitch_cost=at.pitch_cost,
         roll_cost=at.roll_cost,
-        bracket=(float(lo), float(hi)),
+        bracket=ends,
         evaluations=len(seen),
         solve_s=time.perf_counter() - t0,
         roll_threshold=float(roll_threshold),
         start=(float(start[0]), float(start[1]), float(start[2])),
         pace=None if pace is None else (float(pace[0]), float(pace[1])),
     )
+
+
+def _interpolate(lo: float, hi: float, g_at: dict[float, float]) -> float:
+    """The secant root between ``lo`` and ``hi`` where both gaps are known, else the midpoint."""
+    if lo in g_at and hi in g_at and g_at[hi] != g_at[lo]:
+        return lo - g_at[lo] * (hi - lo) / (g_at[hi] - g_at[lo])
+    return 0.5 * (lo + hi)
