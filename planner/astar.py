@@ -42,76 +42,77 @@ class _OpenSet:
 
     The tie-break orders nodes of (almost) equal f: larger g first, then fewer grid steps to the
     target, so a plateau of equal f is crossed towards the target instead of being flooded.
-    Entries are (node, g, f, tie) arrays; each bucket keeps its least f.
+    Each bucket holds its entries as parts, (4, m) float64 arrays of rows node, g, f, tie (node
+    and tie are integers below 2^53, exact in float64: one array per part keeps the bookkeeping
+    to one slice and one concatenation), in push order; each bucket keeps its least f.
     """
 
     def __init__(self, delta: float) -> None:
         self.delta = delta
-        self.parts: dict[int, list[tuple[np.ndarray, ...]]] = {}
+        self.parts: dict[int, list[np.ndarray]] = {}
         self.min_f: dict[int, float] = {}
         self.heap: list[int] = []
 
     def __bool__(self) -> bool:
         return bool(self.heap)
 
-    def _add(self, b: int, part: tuple[np.ndarray, ...], fmin: float) -> None:
-        if b not in self.parts:
-            self.parts[b] = []
-            self.min_f[b] = fmin
-            heapq.heappush(self.heap, b)
-        else:
-            self.min_f[b] = min(self.min_f[b], fmin)
-        self.parts[b].append(part)
-
     def push(self, nodes: np.ndarray, g: np.ndarray, f: np.ndarray, tie: np.ndarray) -> None:
         b = np.floor(f / self.delta).astype(np.int64)
         lo, hi = int(b.min()), int(b.max())
+        entries = np.stack([nodes.astype(np.float64), g, f, tie.astype(np.float64)])
         if lo == hi:
-            self._add(lo, (nodes, g, f, tie), float(f.min()))
-            return
-        order = np.argsort(b, kind="stable")
-        b, nodes, g, f, tie = b[order], nodes[order], g[order], f[order], tie[order]
-        starts = np.concatenate([[0], np.flatnonzero(np.diff(b)) + 1])
-        fmins = np.minimum.reduceat(f, starts).tolist()  # each bucket's least f, in one pass
-        bounds = [*starts.tolist(), len(b)]
-        buckets = b[starts].tolist()
+            buckets, fmins, bounds = [lo], [float(f.min())], [0, len(b)]
+        else:
+            order = np.argsort(b, kind="stable")
+            b, entries = b[order], entries[:, order]
+            starts = np.concatenate([[0], np.flatnonzero(np.diff(b)) + 1])
+            fmins = np.minimum.reduceat(entries[2], starts).tolist()  # each bucket's least f
+            bounds = [*starts.tolist(), len(b)]
+            buckets = b[starts].tolist()
+        parts, min_f = self.parts, self.min_f
         for k, (i, j) in enumerate(itertools.pairwise(bounds)):
-            self._add(buckets[k], (nodes[i:j], g[i:j], f[i:j], tie[i:j]), fmins[k])
+            bucket, part = buckets[k], entries[:, i:j]
+            held = parts.get(bucket)
+            if held is None:
+                parts[bucket] = [part]
+                min_f[bucket] = fmins[k]
+                heapq.heappush(self.heap, bucket)
+            else:
+                held.append(part)
+                if fmins[k] < min_f[bucket]:
+                    min_f[bucket] = fmins[k]
 
     def lowest_f(self) -> float:
         """A lower bound of every open f (exact up to stale entries, which only raise it)."""
         return self.min_f[self.heap[0]]
 
-    def pop(self, min_batch: int, g_now: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Up to ``min_batch`` live entries of the lowest bucket, smallest tie-break first (the
-        whole bucket, and the next ones, while it holds fewer)."""
-        out_n, out_g = [], []
+    def pop(self, min_batch: int, g_now: np.ndarray) -> np.ndarray:
+        """The nodes of up to ``min_batch`` live entries of the lowest bucket, smallest
+        tie-break first (the whole bucket, and the next ones, while it holds fewer)."""
+        out: list[np.ndarray] = []
         size = 0
         while self.heap and size < min_batch:
             b = self.heap[0]
             parts = self.parts[b]
-            cat = (
-                parts[0]
-                if len(parts) == 1
-                else [np.concatenate(a) for a in zip(*parts, strict=True)]
-            )
-            live = g_now[cat[0]] == cat[1]  # drop entries superseded by a better g
-            nodes, g, f, tie = (a[live] for a in cat)
+            cat = parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
+            nodes = cat[0].astype(np.int64)
+            live = g_now[nodes] == cat[1]  # drop entries superseded by a better g
+            nodes, cat = nodes[live], cat[:, live]
             want = min_batch - size
             if len(nodes) > want:
-                sel = np.argpartition(tie, want - 1)[:want]
+                sel = np.argpartition(cat[3], want - 1)[:want]
                 rest = np.ones(len(nodes), bool)
                 rest[sel] = False
-                self.parts[b] = [(nodes[rest], g[rest], f[rest], tie[rest])]
-                self.min_f[b] = float(f[rest].min())
-                nodes, g = nodes[sel], g[sel]
+                kept = cat[:, rest]
+                self.parts[b] = [kept]
+                self.min_f[b] = float(kept[2].min())
+                nodes = nodes[sel]
             else:
                 heapq.heappop(self.heap)
                 del self.parts[b], self.min_f[b]
-            out_n.append(nodes)
-            out_g.append(g)
+            out.append(nodes)
             size += len(nodes)
-        return np.concatenate(out_n), np.concatenate(out_g)
+        return np.concatenate(out)
 
 
 def _tie(problem: SearchProblem, nodes: np.ndarray, g: np.ndarray, delta: float) -> np.ndarray:
@@ -128,6 +129,7 @@ def search(
     delta: float = DEFAULT_DELTA,
     min_batch: int = DEFAULT_MIN_BATCH,
     tolerance: float = DEFAULT_TOLERANCE,
+    upper_bound: float = math.inf,
 ) -> tuple[float, np.ndarray, int]:
     """A* from node ``start`` to the nearest target node (module docstring).
 
@@ -135,7 +137,10 @@ def search(
     in buckets of width ``delta`` J in f = g + h, ties broken towards the target; each step expands
     the lowest buckets together until they hold ``min_batch`` entries. The search stops when every
     open f is >= best - ``tolerance``, so the cost is optimal to within ``tolerance`` J (1e-10 J by
-    default, far below float noise in the landscape). Raises if no target is reachable.
+    default, far below float noise in the landscape). ``upper_bound`` J: a cost some path is
+    known to stay below (a caller that has one, e.g. a known path's cost plus a margin), so
+    nothing with f above it is ever queued; the result is the same. Raises if no target is
+    reachable below it.
     """
     if not (math.isfinite(delta) and delta > 0):
         raise ValueError(f"delta must be a positive bucket width in J, got {delta!r}")
@@ -152,14 +157,14 @@ def search(
     h0 = problem.heuristic(first)
     if not np.isfinite(h0[0]):
         raise ValueError(f"no path from node {start} to the target: it lies outside its component")
-    best, best_node = (0.0, start) if problem.is_target(first)[0] else (np.inf, -1)
+    best, best_node = (0.0, start) if problem.is_target(first)[0] else (upper_bound, -1)
     open_set = _OpenSet(delta)
     open_set.push(first, np.zeros(1), h0, _tie(problem, first, np.zeros(1), delta))
     expanded = 0
     while open_set:
         if open_set.lowest_f() >= best - tolerance:  # nothing open can beat ``best``
             break
-        nodes, _ = open_set.pop(min_batch, g)
+        nodes = open_set.pop(min_batch, g)
         nodes = np.unique(nodes)
         if nodes.size == 0:
             continue
@@ -186,7 +191,7 @@ def search(
         if keep.any():
             heads = heads[keep]
             open_set.push(heads, ng[keep], f[keep], _tie(problem, heads, ng[keep], delta))
-    if not math.isfinite(best):
+    if best_node < 0:
         raise ValueError(f"no path from node {start} to the target")
     path = [best_node]
     while parent[path[-1]] >= 0:

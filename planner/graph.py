@@ -60,7 +60,10 @@ class SearchProblem:
     nodes carrying it count. Arrays: ``energy`` (n_flags * n_cells,) J per node; ``set_bits``,
     ``keep_bits`` (n_cells,) uint8 (head flags = set | (tail flags & keep)); ``allowed``
     (n_cells,) bool; ``bounds`` (n_flags, n_blocks) J the minimax level per flag set and coarse
-    block (``planner.heuristic``), ``coarse`` (n_cells,) the block of each cell.
+    block (``planner.heuristic``), ``coarse`` (n_cells,) the block of each cell;
+    ``neighbours`` (6, n_cells) int32 the head cell of each cell's edge in the six directions of
+    :meth:`successors` (-1: off the grid or not allowed); ``steps`` (n_cells,) grid steps (L1)
+    to the target state.
     """
 
     landscape: Landscape
@@ -78,6 +81,8 @@ class SearchProblem:
     coarse: np.ndarray
     bounds: np.ndarray
     heuristic_s: float
+    neighbours: np.ndarray
+    steps: np.ndarray
     # Beam damping at the reference's pace (None: the paper's cost, the rise in E alone):
     # theta (2, n_cells) rad of an engaged beam per cell; damping_weight (3,) J/rad^2 per grid
     # step along X, alpha, beta, c / (duration of one step).
@@ -103,19 +108,17 @@ class SearchProblem:
 
     def heuristic(self, nodes: np.ndarray) -> np.ndarray:
         """h(node) <= cost-to-target, consistent (``planner.heuristic``). nodes: (n,) -> (n,) J."""
+        flags, cells = np.divmod(nodes, self.n_cells)
+        return self._heuristic(nodes, flags, cells)
+
+    def _heuristic(self, nodes: np.ndarray, flags: np.ndarray, cells: np.ndarray) -> np.ndarray:
         e = self.energy[nodes]
-        b = self.bounds[nodes // self.n_cells, self.coarse[nodes % self.n_cells]]
+        b = self.bounds[flags, self.coarse[cells]]
         return np.maximum(np.maximum(b - e - _SLACK, self.target_energy - e - _SLACK), 0.0)
 
     def target_steps(self, nodes: np.ndarray) -> np.ndarray:
         """(n,) grid steps (L1) from each node's state to the target state (a tie-breaker)."""
-        _, na, nb = self.shape
-        cells = nodes % self.n_cells
-        ix, rem = np.divmod(cells, na * nb)
-        ia, ib = np.divmod(rem, nb)
-        tx, t_rem = divmod(self.target_cell, na * nb)
-        ta, tb = divmod(t_rem, nb)
-        return np.abs(ix - tx) + np.abs(ia - ta) + np.abs(ib - tb)
+        return self.steps[nodes % self.n_cells]
 
     def unravel(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """nodes (n,) -> grid indices (n, 3) and flags (n,)."""
@@ -123,39 +126,46 @@ class SearchProblem:
         return np.stack(np.unravel_index(cells, self.shape), axis=-1), flags
 
     def successors(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """All out-edges of ``nodes`` (n,): (tail position in ``nodes``, head node, cost J)."""
-        nx, na, nb = self.shape
-        cells, flags = nodes % self.n_cells, nodes // self.n_cells
-        ix, rem = np.divmod(cells, na * nb)
-        ia, ib = np.divmod(rem, nb)
-        pos = np.arange(len(nodes))
-        tails, heads, counts = [], [], []
-        for stride, coord, size in ((na * nb, ix, nx), (nb, ia, na), (1, ib, nb)):
-            for step in (1, -1):
-                ok = coord < size - 1 if step > 0 else coord > 0
-                head_cell = cells[ok] + step * stride
-                keep = self.allowed[head_cell]
-                head_cell = head_cell[keep]
-                src = pos[ok][keep]
-                hf = self.set_bits[head_cell] | (flags[src] & self.keep_bits[head_cell])
-                tails.append(src)
-                heads.append(hf.astype(np.int64) * self.n_cells + head_cell)
-                counts.append(len(src))
-        # the costs of all six directions in one pass (directions in the loop's order)
-        tail, head = np.concatenate(tails), np.concatenate(heads)
-        axis = np.repeat(_DIRECTION_AXIS, counts)
-        backward = np.repeat(_DIRECTION_BACKWARD, counts)
-        return tail, head, self._costs(nodes[tail], head, axis, backward)[0]
+        """All out-edges of ``nodes`` (n,): (tail position in ``nodes``, head node, cost J), in
+        the order +X, -X, +alpha, -alpha, +beta, -beta, and by tail position within each."""
+        n = len(nodes)
+        flags, cells = np.divmod(nodes, self.n_cells)
+        table = self.neighbours[:, cells].ravel()  # direction-major, then tail position
+        edge = np.flatnonzero(table >= 0)
+        head_cell = table[edge].astype(np.int64)
+        direction, tail = np.divmod(edge, n)
+        tail_flags = flags[tail]
+        head_flags = self.set_bits[head_cell] | (tail_flags & self.keep_bits[head_cell])
+        head = head_flags * self.n_cells + head_cell
+        rise = np.maximum(self.energy[head] - self.energy[nodes][tail], 0.0)
+        if self.damping_weight is None:
+            return tail, head, rise
+        pushed = self._pushed_sq_parts(tail_flags, cells[tail], head_flags, head_cell)
+        damping = self.damping_weight[_DIRECTION_AXIS[direction]] * pushed
+        cost = rise + damping + np.where(direction == 1, self.backoff_cost, 0.0)
+        return tail, head, cost
 
     def _pushed_sq(self, tails: np.ndarray, heads: np.ndarray) -> np.ndarray:
         """sum over beams of max(0, theta(head) - theta(tail))^2: how far the body pushes the
         beams forward on each edge (a beam that is not engaged stands upright, theta = 0)."""
+        (tail_flags, tail_cells), (head_flags, head_cells) = (
+            np.divmod(n, self.n_cells) for n in (tails, heads)
+        )
+        return self._pushed_sq_parts(tail_flags, tail_cells, head_flags, head_cells)
+
+    def _pushed_sq_parts(
+        self,
+        tail_flags: np.ndarray,
+        tail_cells: np.ndarray,
+        head_flags: np.ndarray,
+        head_cells: np.ndarray,
+    ) -> np.ndarray:
         assert self.theta is not None
-        out = np.zeros(len(tails))
-        ends = [np.divmod(n, self.n_cells) for n in (tails, heads)]  # (flags, cell) of each end
+        out = np.zeros(len(tail_flags))
         for i in range(2):
-            th = [np.where(flags & (1 << i), self.theta[i, cell], 0.0) for flags, cell in ends]
-            out += np.square(np.maximum(th[1] - th[0], 0.0))
+            th_tail = np.where(tail_flags & (1 << i), self.theta[i, tail_cells], 0.0)
+            th_head = np.where(head_flags & (1 << i), self.theta[i, head_cells], 0.0)
+            out += np.square(np.maximum(th_head - th_tail, 0.0))
         return out
 
     def edge_cost(self, tails: np.ndarray, heads: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -198,6 +208,8 @@ class SearchStructure:
     target_cell: int
     target_flags: int
     coarse: np.ndarray
+    neighbours: np.ndarray
+    steps: np.ndarray
     theta: np.ndarray | None
     damping_weight: np.ndarray | None
     backoff_cost: float
@@ -267,10 +279,39 @@ def search_structure(
         target_cell=int(np.ravel_multi_index(target, shape)),
         target_flags=target_flags,
         coarse=coarse_index(shape),
+        neighbours=neighbour_table(allowed),
+        steps=steps_to(target, shape),
         theta=theta,
         damping_weight=damping_weight,
         backoff_cost=backoff_cost,
     )
+
+
+def neighbour_table(allowed: np.ndarray) -> np.ndarray:
+    """(6, n_cells) int32: the cell one grid step away in each direction (+X, -X, +alpha, -alpha,
+    +beta, -beta), -1 where that leaves the grid or the head state is not ``allowed``
+    (nX, nA, nB) bool."""
+    shape = allowed.shape
+    cells = np.arange(allowed.size, dtype=np.int32).reshape(shape)
+    table = np.full((6, *shape), -1, np.int32)
+    for axis in range(3):
+        lo, hi = [slice(None)] * 3, [slice(None)] * 3
+        lo[axis], hi[axis] = slice(None, -1), slice(1, None)
+        table[2 * axis][tuple(lo)] = cells[tuple(hi)]  # one step up the axis
+        table[2 * axis + 1][tuple(hi)] = cells[tuple(lo)]  # one step down
+    flat = table.reshape(6, -1)
+    heads_ok = np.zeros_like(flat, bool)
+    valid = flat >= 0
+    heads_ok[valid] = allowed.ravel()[flat[valid]]
+    flat[~heads_ok] = -1
+    return flat
+
+
+def steps_to(target: tuple[int, int, int], shape: tuple[int, int, int]) -> np.ndarray:
+    """(n_cells,) int64 grid steps (L1) from each cell to the ``target`` grid index."""
+    ix, ia, ib = np.meshgrid(*(np.arange(n) for n in shape), indexing="ij", sparse=True)
+    tx, ta, tb = target
+    return (np.abs(ix - tx) + np.abs(ia - ta) + np.abs(ib - tb)).ravel().astype(np.int64)
 
 
 def build_problem(
@@ -332,6 +373,8 @@ def build_problem(
         coarse=st.coarse,
         bounds=bounds,
         heuristic_s=heuristic_s,
+        neighbours=st.neighbours,
+        steps=st.steps,
         theta=st.theta,
         damping_weight=st.damping_weight,
         backoff_cost=st.backoff_cost,

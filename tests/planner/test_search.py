@@ -12,11 +12,17 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.sparse.csgraph import dijkstra
 
-from planner.astar import astar, plan_path
+from planner.astar import astar, plan_path, search
 from planner.cache import cached_geometry_grid
 from planner.dijkstra import build_csgraph, dijkstra_cost
 from planner.geometry import GridSpec, update_engagement
-from planner.graph import ROLL_MODE_THRESHOLD, build_problem, start_node
+from planner.graph import (
+    ROLL_MODE_THRESHOLD,
+    build_problem,
+    neighbour_table,
+    start_node,
+    steps_to,
+)
 from planner.landscape import build_landscape
 from planner.params import FORWARD_SPEED
 from planner.reference import plan_reference
@@ -223,3 +229,34 @@ def test_a_pace_adds_the_beams_damping_and_prices_backing_off(coarse):
     assert paced.to_dict()["predicted_dissipation_mj"] == pytest.approx(1e3 * paced.dissipation)
     with pytest.raises(ValueError, match="pace"):
         plan_path(landscape, x=-0.12, alpha=0.0, beta=0.0, pace=(0.0, 1.0))
+
+
+def test_neighbour_table_is_one_grid_step_into_an_allowed_state(coarse):
+    problem = build_problem(build_landscape(coarse, k1=0.1, k2=0.1), mode="pitch")
+    shape = problem.shape
+    allowed = problem.allowed.reshape(shape)
+    table = neighbour_table(allowed)
+    assert table.shape == (6, problem.n_cells)
+    idx = np.stack(np.unravel_index(np.arange(problem.n_cells), shape), axis=-1)
+    for d in range(6):
+        axis, step = d // 2, 1 if d % 2 == 0 else -1
+        head = idx.copy()
+        head[:, axis] += step
+        on_grid = (head[:, axis] >= 0) & (head[:, axis] < shape[axis])
+        expect = np.full(problem.n_cells, -1)
+        flat = np.ravel_multi_index(head[on_grid].T, shape)
+        expect[on_grid] = np.where(allowed.ravel()[flat], flat, -1)
+        assert np.array_equal(table[d], expect)
+    steps = steps_to(np.unravel_index(problem.target_cell, shape), shape)
+    target = np.array(np.unravel_index(problem.target_cell, shape))
+    assert np.array_equal(steps, np.abs(idx - target).sum(axis=1))
+
+
+def test_an_upper_bound_prunes_without_changing_the_plan(coarse):
+    problem = build_problem(build_landscape(coarse, k1=0.05, k2=0.05), mode="roll", pace=PACE)
+    start = start_node(problem, x=-0.12, alpha=0.0, beta=0.0)
+    cost, path, expanded = search(problem, start=start)
+    bounded = search(problem, start=start, upper_bound=cost + 1e-9)
+    assert bounded[0] == cost and np.array_equal(bounded[1], path) and bounded[2] <= expanded
+    with pytest.raises(ValueError, match="no path"):
+        search(problem, start=start, upper_bound=0.5 * cost)
