@@ -33,6 +33,7 @@ import numpy as np
 
 from planner.geometry import GeometryGrid
 from planner.heuristic import (
+    block_min,
     coarse_index,
     feasible_engagements,
     relaxed_bounds,
@@ -347,13 +348,25 @@ def build_problem(
         energy = np.concatenate([energy, energy])
     t0 = time.perf_counter()
     layer = relaxed_energy(landscape, allowed=st.allowed, feasible=st.feasible)
+    values = block_min(layer)
     relaxed = relaxed_bounds(
-        landscape, allowed=st.allowed, target_cell=st.target_cell, layer=layer, coarse=st.coarse
+        landscape,
+        allowed=st.allowed,
+        target_cell=st.target_cell,
+        layer=layer,
+        coarse=st.coarse,
+        values=values,
     )
     bounds = np.repeat(relaxed[None], N_FLAGS, axis=0)
     if mode == "roll":
         entry = roll_entry_bounds(
-            landscape, allowed=st.allowed, region=st.beyond, bounds=relaxed, layer=layer
+            landscape,
+            allowed=st.allowed,
+            region=st.beyond,
+            bounds=relaxed,
+            layer=layer,
+            values=values,
+            coarse=st.coarse,
         )
         bounds = np.concatenate([np.repeat(np.maximum(relaxed, entry)[None], N_FLAGS, 0), bounds])
     heuristic_s = time.perf_counter() - t0

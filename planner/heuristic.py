@@ -22,6 +22,8 @@ Each ingredient satisfies B(u) <= max(E(u), B(v)), hence so does their maximum.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
@@ -42,20 +44,34 @@ def coarse_index(shape: tuple[int, int, int]) -> np.ndarray:
 
 
 def block_min(values: np.ndarray) -> np.ndarray:
-    """(nX, nA, nB) -> (n_blocks,) minimum over each 2 x 2 x 2 block (+inf padding)."""
-    cs = coarse_shape(values.shape)
-    padded = np.full(tuple(2 * c for c in cs), np.inf)
-    padded[: values.shape[0], : values.shape[1], : values.shape[2]] = values
-    return padded.reshape(cs[0], 2, cs[1], 2, cs[2], 2).min(axis=(1, 3, 5)).ravel()
+    """(nX, nA, nB) -> (n_blocks,) minimum over each 2 x 2 x 2 block (a last, odd cell alone).
+
+    Pairwise minima along one axis at a time: the same values as one reduction over the blocks,
+    without a padded copy and a strided reduce."""
+    out = values
+    for axis in range(3):
+        n = out.shape[axis]
+        even = np.take(out, np.arange(0, n, 2), axis=axis)
+        odd = np.take(out, np.arange(1, n, 2), axis=axis)
+        pairs = [slice(None)] * 3
+        pairs[axis] = slice(0, n // 2)
+        np.minimum(even[tuple(pairs)], odd, out=even[tuple(pairs)])
+        out = even
+    return out.ravel()
 
 
+@functools.lru_cache(maxsize=8)
 def _block_edges(cs: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """The coarse grid's undirected edges (rows, cols), one per neighbouring pair; k-independent."""
     idx = np.arange(cs[0] * cs[1] * cs[2]).reshape(cs)
     rows, cols = [], []
     for axis in range(3):
         rows.append(np.take(idx, np.arange(cs[axis] - 1), axis=axis).ravel())
         cols.append(np.take(idx, np.arange(1, cs[axis]), axis=axis).ravel())
-    return np.concatenate(rows), np.concatenate(cols)
+    out = np.concatenate(rows), np.concatenate(cols)
+    for a in out:
+        a.flags.writeable = False  # shared between calls
+    return out
 
 
 def minimax_to_sinks(
@@ -136,11 +152,13 @@ def relaxed_bounds(
     target_cell: int,
     layer: np.ndarray | None = None,
     coarse: np.ndarray | None = None,
+    values: np.ndarray | None = None,
 ) -> np.ndarray:
     """(n_blocks,) J: the minimax level to the target over the relaxed block energies.
 
     allowed: (nX, nA, nB) bool states the search may visit; target_cell: flat index. ``layer``
-    (:func:`relaxed_energy`) and ``coarse`` (:func:`coarse_index`), if already computed.
+    (:func:`relaxed_energy`), ``coarse`` (:func:`coarse_index`) and ``values`` (the layer's
+    :func:`block_min`), if already computed.
     """
     shape = landscape.grid.shape
     if layer is None:
@@ -151,7 +169,7 @@ def relaxed_bounds(
     if not np.isfinite(t_e):
         raise ValueError(f"the target cell {target_cell} is not an allowed state")
     return minimax_to_sinks(
-        block_min(layer),
+        block_min(layer) if values is None else values,
         coarse_shape(shape),
         sinks=np.array([coarse[target_cell]]),
         weights=np.array([t_e]),
@@ -165,19 +183,24 @@ def roll_entry_bounds(
     region: np.ndarray,
     bounds: np.ndarray,
     layer: np.ndarray | None = None,
+    values: np.ndarray | None = None,
+    coarse: np.ndarray | None = None,
 ) -> np.ndarray:
     """(n_blocks,) J: for nodes that have yet to reach the roll region, the max of the minimax
     level to the region (layer-0 energies) and the lowest layer-0 bound inside it.
 
     region: (nX, nA, nB) bool, the states with |alpha| >= threshold; bounds: relaxed_bounds();
-    ``layer``: :func:`relaxed_energy`, if already computed.
+    ``layer``: :func:`relaxed_energy`, ``values``: its :func:`block_min` and ``coarse``:
+    :func:`coarse_index`, if already computed.
     """
     shape = landscape.grid.shape
     cs = coarse_shape(shape)
-    coarse = coarse_index(shape)
+    if coarse is None:
+        coarse = coarse_index(shape)
     if layer is None:
         layer = relaxed_energy(landscape, allowed=allowed)
-    values = block_min(layer)
+    if values is None:
+        values = block_min(layer)
     cells = np.flatnonzero(region.ravel() & np.isfinite(layer.ravel()))
     if cells.size == 0:
         return np.full(values.size, np.inf)

@@ -23,6 +23,7 @@ from planner.graph import (
     start_node,
     steps_to,
 )
+from planner.heuristic import block_min, coarse_shape
 from planner.landscape import build_landscape
 from planner.params import FORWARD_SPEED
 from planner.reference import plan_reference
@@ -260,3 +261,13 @@ def test_an_upper_bound_prunes_without_changing_the_plan(coarse):
     assert bounded[0] == cost and np.array_equal(bounded[1], path) and bounded[2] <= expanded
     with pytest.raises(ValueError, match="no path"):
         search(problem, start=start, upper_bound=0.5 * cost)
+
+
+def test_block_min_is_the_minimum_over_each_block():
+    rng = np.random.default_rng(3)
+    for shape in ((5, 4, 7), (2, 2, 2), (1, 3, 1)):
+        values = rng.normal(size=shape)
+        got = block_min(values).reshape(coarse_shape(shape))
+        for i, j, k in np.ndindex(*got.shape):
+            block = values[2 * i : 2 * i + 2, 2 * j : 2 * j + 2, 2 * k : 2 * k + 2]
+            assert got[i, j, k] == block.min()
