@@ -142,6 +142,62 @@ def search(
     nothing with f above it is ever queued; the result is the same. Raises if no target is
     reachable below it.
     """
+    found, expanded = _search(
+        problem,
+        start=start,
+        split_flag=0,
+        delta=delta,
+        min_batch=min_batch,
+        tolerance=tolerance,
+        upper_bounds=(upper_bound,),
+    )
+    return found[0][0], found[0][1], expanded
+
+
+def search_split(
+    problem: SearchProblem,
+    *,
+    start: int,
+    split_flag: int,
+    delta: float = DEFAULT_DELTA,
+    min_batch: int = DEFAULT_MIN_BATCH,
+    tolerance: float = DEFAULT_TOLERANCE,
+    upper_bounds: tuple[float, float] = (math.inf, math.inf),
+) -> tuple[tuple[float, np.ndarray], tuple[float, np.ndarray], int]:
+    """One A* for the nearest target node of each of two kinds: without and with the flag bit
+    ``split_flag`` (e.g. :func:`planner.graph.build_mode_pair_problem`'s pitch and roll modes).
+
+    The same search as :func:`search` with the problem's heuristic, which must be admissible and
+    consistent for both kinds; it runs until every open f is >= the dearer kind's best, so both
+    costs are optimal (to ``tolerance``). Returns ((cost J, path) without the flag, (cost J,
+    path) with it, node expansions); ``upper_bounds`` per kind as :func:`search`'s.
+    """
+    if split_flag <= 0:
+        raise ValueError(f"split_flag must be a flag bit > 0, got {split_flag!r}")
+    found, expanded = _search(
+        problem,
+        start=start,
+        split_flag=split_flag,
+        delta=delta,
+        min_batch=min_batch,
+        tolerance=tolerance,
+        upper_bounds=upper_bounds,
+    )
+    return found[0], found[1], expanded
+
+
+def _search(
+    problem: SearchProblem,
+    *,
+    start: int,
+    split_flag: int,
+    delta: float,
+    min_batch: int,
+    tolerance: float,
+    upper_bounds: tuple[float, ...],
+) -> tuple[list[tuple[float, np.ndarray]], int]:
+    """The A* loop of :func:`search` (``split_flag`` 0: one kind of target) and
+    :func:`search_split` (two kinds, told apart by that flag bit)."""
     if not (math.isfinite(delta) and delta > 0):
         raise ValueError(f"delta must be a positive bucket width in J, got {delta!r}")
     if min_batch < 1:
@@ -157,12 +213,17 @@ def search(
     h0 = problem.heuristic(first)
     if not np.isfinite(h0[0]):
         raise ValueError(f"no path from node {start} to the target: it lies outside its component")
-    best, best_node = (0.0, start) if problem.is_target(first)[0] else (upper_bound, -1)
+    best = [float(b) for b in upper_bounds]
+    best_node = [-1] * len(best)
+    if problem.is_target(first)[0]:
+        kind = int(((start // problem.n_cells) & split_flag) != 0)
+        best[kind], best_node[kind] = 0.0, start
     open_set = _OpenSet(delta)
     open_set.push(first, np.zeros(1), h0, _tie(problem, first, np.zeros(1), delta))
     expanded = 0
     while open_set:
-        if open_set.lowest_f() >= best - tolerance:  # nothing open can beat ``best``
+        top = max(best)  # the dearest kind's best: every kind is settled below it
+        if open_set.lowest_f() >= top - tolerance:  # nothing open can beat ``best``
             break
         nodes = open_set.pop(min_batch, g)
         nodes = np.unique(nodes)
@@ -183,20 +244,30 @@ def search(
         parent[heads] = tails
         is_t = problem.is_target(heads)
         if is_t.any():
-            i = int(np.argmin(np.where(is_t, ng, np.inf)))
-            if ng[i] < best:
-                best, best_node = float(ng[i]), int(heads[i])
+            if split_flag:
+                flagged = ((heads // problem.n_cells) & split_flag) != 0
+                kinds = [is_t & ~flagged, is_t & flagged]
+            else:
+                kinds = [is_t]
+            for kind, mask in enumerate(kinds):
+                i = int(np.argmin(np.where(mask, ng, np.inf)))
+                if mask[i] and ng[i] < best[kind]:
+                    best[kind], best_node[kind] = float(ng[i]), int(heads[i])
+            top = max(best)
         f = ng + problem.heuristic(heads)
-        keep = f < best - tolerance  # f bounds any path through the node from below
+        keep = f < top - tolerance  # f bounds any path through the node from below
         if keep.any():
             heads = heads[keep]
             open_set.push(heads, ng[keep], f[keep], _tie(problem, heads, ng[keep], delta))
-    if best_node < 0:
+    if min(best_node) < 0:
         raise ValueError(f"no path from node {start} to the target")
-    path = [best_node]
-    while parent[path[-1]] >= 0:
-        path.append(int(parent[path[-1]]))
-    return best, np.array(path[::-1], np.int64), expanded
+    paths = []
+    for node in best_node:
+        path = [node]
+        while parent[path[-1]] >= 0:
+            path.append(int(parent[path[-1]]))
+        paths.append(np.array(path[::-1], np.int64))
+    return list(zip(best, paths, strict=True)), expanded
 
 
 def _make_plan(

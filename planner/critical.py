@@ -11,9 +11,11 @@ Two values, side by side:
   cost of a pitch-mode path equals that of a roll-mode path, from the same start (default: level at
   X = -0.12 m, before contact) to the target. A path is roll mode when its peak |alpha| reaches
   ``roll_threshold`` (30 deg: the body clears the gap at about 33 deg, while a pitch-mode path may
-  roll part-way to shrink what the beams press on). Pitch-mode cost: A* with the states
-  |alpha| >= threshold removed. Roll-mode cost: A* with a flag that must be set by reaching
-  |alpha| >= threshold before the target counts.
+  roll part-way to shrink what the beams press on). Pitch-mode cost: the least cost with the
+  states |alpha| >= threshold removed. Roll-mode cost: with a flag that must be set by reaching
+  |alpha| >= threshold before the target counts. Both come from one A* on the roll-mode graph,
+  whose layer without the flag is the pitch-mode graph
+  (:func:`planner.graph.build_mode_pair_problem`, :func:`planner.astar.search_split`).
 
 How the crossing is found. For a fixed path the planned cost is a known function of k: eq 6 is
 affine in k at each node, so each edge's rise is max(0, a + k b) and the damping and back-off
@@ -48,13 +50,14 @@ from typing import Any
 
 import numpy as np
 
-from planner.astar import search
+from planner.astar import search_split
 from planner.geometry import GeometryGrid
 from planner.graph import (
+    ROLL_FLAG,
     ROLL_MODE_THRESHOLD,
     TARGET_X,
     SearchProblem,
-    build_problem,
+    build_mode_pair_problem,
     start_node,
 )
 from planner.landscape import build_landscape
@@ -62,18 +65,19 @@ from planner.params import critical_stiffness_closed_form
 
 PAPER_PRINTED_K0 = 0.146  # N m/rad, as printed in paper section 2.5; a comparison value only
 _GAP_TOLERANCE = 1e-9  # J: |pitch - roll cost| below this is the crossing (A* is exact to 1e-10 J)
+_BOUND_MARGIN = 1e-9  # J above a known path's cost, far above rounding, for A*'s upper bound
 _ITERATION_LIMIT = 12  # stiffness evaluations before the path iteration gives way to bisection
 
 
 @dataclass(frozen=True)
 class ModeCosts:
-    """Least planned cost (J) per mode at one stiffness, with the searches' node expansions."""
+    """Least planned cost (J) per mode at one stiffness, with the search's node expansions (one
+    search for both modes, :func:`planner.graph.build_mode_pair_problem`)."""
 
     k: float
     pitch_cost: float
     roll_cost: float
-    pitch_expanded: int
-    roll_expanded: int
+    expanded: int
 
 
 @dataclass(frozen=True)
@@ -198,28 +202,33 @@ def mode_paths(
     roll_threshold: float = ROLL_MODE_THRESHOLD,
     target_x: float = TARGET_X,
     pace: tuple[float, float] | None = None,
+    known: tuple[PathCost, PathCost] | None = None,
 ) -> tuple[ModeCosts, PathCost, PathCost]:
-    """:func:`mode_costs` and the best pitch-mode and roll-mode paths' :class:`PathCost`."""
+    """:func:`mode_costs` and the best pitch-mode and roll-mode paths' :class:`PathCost`.
+    ``known``: a pitch-mode and a roll-mode path (found at another k): what they cost at ``k``
+    bounds each search from above, so it queues less."""
     landscape = build_landscape(geometry_grid, k1=k, k2=k)
+    problem = build_mode_pair_problem(
+        landscape, roll_threshold=roll_threshold, target_x=target_x, pace=pace
+    )
     x, alpha, beta = start
-    found = []
-    for mode in ("pitch", "roll"):
-        problem = build_problem(
-            landscape, mode=mode, roll_threshold=roll_threshold, target_x=target_x, pace=pace
-        )
-        cost, path, expanded = search(
-            problem, start=start_node(problem, x=x, alpha=alpha, beta=beta)
-        )
-        found.append((cost, expanded, path_cost(problem, path)))
-    (pitch_cost, pitch_expanded, pitch), (roll_cost, roll_expanded, roll) = found
+    bounds = (math.inf, math.inf)
+    if known is not None:
+        at = [float(p.at(np.array([k]))[0]) + _BOUND_MARGIN for p in known]
+        bounds = (at[0], at[1])
+    (pitch_cost, pitch_path), (roll_cost, roll_path), expanded = search_split(
+        problem,
+        start=start_node(problem, x=x, alpha=alpha, beta=beta),
+        split_flag=ROLL_FLAG,
+        upper_bounds=bounds,
+    )
     costs = ModeCosts(
         k=float(k),
         pitch_cost=pitch_cost,
         roll_cost=roll_cost,
-        pitch_expanded=pitch_expanded,
-        roll_expanded=roll_expanded,
+        expanded=expanded,
     )
-    return costs, pitch, roll
+    return costs, path_cost(problem, pitch_path), path_cost(problem, roll_path)
 
 
 def critical_stiffness(
@@ -253,6 +262,7 @@ def critical_stiffness(
     seen: dict[float, ModeCosts] = {}
     g_at: dict[float, float] = {}
     k = min(max(closed, lo), hi)  # first guess
+    known: tuple[PathCost, PathCost] | None = None
     while True:
         costs, pitch, roll = mode_paths(
             geometry_grid,
@@ -261,7 +271,9 @@ def critical_stiffness(
             roll_threshold=roll_threshold,
             target_x=target_x,
             pace=pace,
+            known=known,
         )
+        known = (pitch, roll)
         seen[k] = costs
         g = g_at[k] = costs.pitch_cost - costs.roll_cost
         if abs(g) <= _GAP_TOLERANCE:

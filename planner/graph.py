@@ -23,6 +23,7 @@ consistent, so is their max.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import time
@@ -391,6 +392,34 @@ def build_problem(
         theta=st.theta,
         damping_weight=st.damping_weight,
         backoff_cost=st.backoff_cost,
+    )
+
+
+def build_mode_pair_problem(
+    landscape: Landscape,
+    *,
+    roll_threshold: float = ROLL_MODE_THRESHOLD,
+    target_x: float = TARGET_X,
+    pace: tuple[float, float] | None = None,
+) -> SearchProblem:
+    """The pitch-mode and the roll-mode search as one graph, for
+    :func:`planner.astar.search_split` with ``split_flag=ROLL_FLAG``.
+
+    It is the roll-mode graph with every target node counted. Its layer without the roll flag is
+    exactly the pitch-mode graph (the same states, |alpha| < threshold, the same edges and costs;
+    reaching the threshold only ever leads into the flagged layer), so a target node without the
+    flag ends the best pitch-mode path and one with it the best roll-mode path. The heuristic on
+    the unflagged layer is the lesser of the two modes' bounds: admissible for either kind of
+    target, and consistent (each bound is on the edges inside the layer, the roll-mode one on
+    the edges into the flagged layer, whose bounds are the roll mode's). One search then settles
+    what two would both have expanded only once."""
+    kwargs: dict[str, Any] = {"roll_threshold": roll_threshold, "target_x": target_x, "pace": pace}
+    roll = build_problem(landscape, mode="roll", **kwargs)
+    pitch = build_problem(landscape, mode="pitch", **kwargs)
+    bounds = roll.bounds.copy()
+    np.minimum(bounds[:N_FLAGS], pitch.bounds, out=bounds[:N_FLAGS])
+    return dataclasses.replace(
+        roll, bounds=bounds, target_flags=0, heuristic_s=roll.heuristic_s + pitch.heuristic_s
     )
 
 

@@ -111,9 +111,13 @@ def test_path_iteration_finds_the_root_a_fine_root_finder_finds(coarse, pace):
     assert abs(got.pitch_cost - got.roll_cost) <= 1e-9
     assert got.evaluations < 8
 
-    def gap(k: float) -> float:
-        at = mode_costs(coarse, k=k, pace=pace)
-        return at.pitch_cost - at.roll_cost
+    def gap(k: float) -> float:  # two separate mode-constrained searches
+        land = build_landscape(coarse, k1=k, k2=k)
+        pitch, roll = (
+            plan_path(land, x=-0.12, alpha=0.0, beta=0.0, mode=mode, pace=pace)
+            for mode in ("pitch", "roll")
+        )
+        return pitch.cost - roll.cost
 
     assert got.numeric == pytest.approx(brentq(gap, 0.002, 0.5, xtol=1e-12), abs=1e-9)
 

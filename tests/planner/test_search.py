@@ -12,12 +12,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.sparse.csgraph import dijkstra
 
-from planner.astar import astar, plan_path, search
+from planner.astar import astar, plan_path, search, search_split
 from planner.cache import cached_geometry_grid
 from planner.dijkstra import build_csgraph, dijkstra_cost
 from planner.geometry import GridSpec, update_engagement
 from planner.graph import (
+    ROLL_FLAG,
     ROLL_MODE_THRESHOLD,
+    build_mode_pair_problem,
     build_problem,
     neighbour_table,
     start_node,
@@ -271,3 +273,53 @@ def test_block_min_is_the_minimum_over_each_block():
         for i, j, k in np.ndindex(*got.shape):
             block = values[2 * i : 2 * i + 2, 2 * j : 2 * j + 2, 2 * k : 2 * k + 2]
             assert got[i, j, k] == block.min()
+
+
+@pytest.mark.parametrize(
+    ("k", "pace", "x"),
+    [(0.01, None, -0.12), (0.03, None, -0.12), (0.02, PACE, -0.05), (0.3, PACE, -0.12)],
+)
+def test_one_split_search_gives_both_modes_costs(coarse, k, pace, x):
+    """The pitch and roll modes in one graph: the same costs as the two mode-constrained
+    searches (and as Dijkstra), each path in its own mode."""
+    land = build_landscape(coarse, k1=k, k2=k)
+    pair = build_mode_pair_problem(land, pace=pace)
+    start = start_node(pair, x=x, alpha=0.0, beta=0.0)
+    (pitch_cost, pitch_path), (roll_cost, roll_path), expanded = search_split(
+        pair, start=start, split_flag=ROLL_FLAG
+    )
+    for mode, cost, path in (("pitch", pitch_cost, pitch_path), ("roll", roll_cost, roll_path)):
+        alone = build_problem(land, mode=mode, pace=pace)
+        expect = plan_path(land, x=x, alpha=0.0, beta=0.0, mode=mode, pace=pace).cost
+        assert cost == pytest.approx(expect, abs=1e-12)
+        dist, _, _ = dijkstra_cost(
+            alone, build_csgraph(alone), start=start_node(alone, x=x, alpha=0.0, beta=0.0)
+        )
+        assert cost == pytest.approx(dist, abs=1e-9)
+        assert pair.edge_cost(path[:-1], path[1:])[0].sum() == pytest.approx(cost, abs=1e-12)
+        rolled = np.any(path // pair.n_cells & ROLL_FLAG)
+        assert rolled == (mode == "roll")
+        assert pair.is_target(path[-1:])[0]
+    with pytest.raises(ValueError, match="split_flag"):
+        search_split(pair, start=start, split_flag=0)
+
+
+@pytest.mark.parametrize("pace", [None, PACE])
+def test_the_mode_pair_heuristic_is_admissible_and_consistent(coarse, pace):
+    problem = build_mode_pair_problem(build_landscape(coarse, k1=0.02, k2=0.02), pace=pace)
+    graph = build_csgraph(problem)
+    nodes = np.arange(problem.n_nodes)
+    h = problem.heuristic(nodes)
+    cells, flags = nodes % problem.n_cells, nodes // problem.n_cells
+    feasible = flags == (problem.set_bits[cells] | (flags & problem.keep_bits[cells]))
+    for kind in (0, ROLL_FLAG):  # admissible for each kind of target on its own
+        targets = problem.target_nodes()
+        targets = targets[(targets // problem.n_cells & ROLL_FLAG) == kind]
+        to_target = dijkstra(graph.T.tocsr(), directed=True, indices=targets, min_only=True)
+        finite = np.isfinite(to_target) & feasible
+        assert finite.sum() > 1000
+        assert np.all(h[finite] <= to_target[finite] + 1e-12)
+    pos, heads, costs = problem.successors(nodes[feasible])
+    hu, hv = h[feasible][pos], h[heads]
+    ok = np.isfinite(hu)
+    assert np.all(hu[ok] <= costs[ok] + hv[ok] + 1e-12)
