@@ -1,0 +1,52 @@
+"""``python -m sim.warmup``: what it builds and prints, cold and warm."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from planner.cache import CACHE_ENV
+from sim.config import ControlConfig
+from sim.strategies.force_feedback import plan_pace, warm_caches
+from sim.warmup import default_paces
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def run_warmup(cache: Path) -> list[str]:
+    env = {**os.environ, CACHE_ENV: str(cache), "PYTHONPATH": str(ROOT)}
+    done = subprocess.run(
+        [sys.executable, "-m", "sim.warmup"], env=env, check=True, capture_output=True, text=True
+    )
+    lines = done.stdout.splitlines()
+    assert lines[-1].startswith("warm in")
+    return lines[:-1]
+
+
+def test_the_warmup_warms_the_paces_force_feedback_plans_on():
+    """The warm-up states plan_pace's rule itself (the strategy's import is heavy)."""
+    assert default_paces() == [None, plan_pace(ControlConfig())]
+
+
+def test_a_warm_cache_is_only_read_and_described_as_warm_caches_does(planner_cache):
+    held = run_warmup(planner_cache.folder)
+    assert held == planner_cache.held
+    assert sorted(os.listdir(planner_cache.folder)) == planner_cache.after
+
+
+@pytest.mark.slow
+def test_a_cold_warmup_builds_every_file_a_run_reads(tmp_path, planner_cache):
+    held = run_warmup(tmp_path)
+    assert held == planner_cache.held
+    files = sorted(p.name for p in tmp_path.iterdir() if p.is_file())
+    assert files == sorted(p for p in planner_cache.after if (planner_cache.folder / p).is_file())
+    os.environ[CACHE_ENV] = str(tmp_path)  # the strategy reads them, building nothing
+    try:
+        assert warm_caches() == held
+    finally:
+        os.environ[CACHE_ENV] = str(planner_cache.folder)
+    assert sorted(p.name for p in tmp_path.iterdir() if p.is_file()) == files
