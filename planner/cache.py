@@ -40,6 +40,7 @@ from planner.geometry import (
     DEFAULT_DIRECTIONS,
     DEFAULT_GEOMETRY,
     DEFAULT_GRID,
+    ChunkMap,
     GeometryGrid,
     GridSpec,
     build_geometry_grid,
@@ -113,9 +114,11 @@ def cached_geometry_grid(
     *,
     cache_dir: PathLike | None = None,
     n_directions: int = DEFAULT_DIRECTIONS,
+    map_chunks: ChunkMap | None = None,
 ) -> GeometryGrid:
     """The geometry grid of ``geometry``: kept in this process, else loaded from the cache, else
-    built (:func:`planner.geometry.build_geometry_grid`, a few seconds) and stored there.
+    built (:func:`planner.geometry.build_geometry_grid`, a few seconds; ``map_chunks`` as
+    there, e.g. to share the build between processes) and stored there.
 
     The same arrays as a fresh build, with ``geometry`` attached (the masses that eq 6 needs are
     not part of the key, so one file serves every mass). Thread-safe.
@@ -129,7 +132,9 @@ def cached_geometry_grid(
             loaded = _load_grid(path, geometry, grid)  # built by another process meanwhile
             if loaded is not None:
                 return loaded
-            built = build_geometry_grid(geometry=geometry, grid=grid, n_directions=n_directions)
+            built = build_geometry_grid(
+                geometry=geometry, grid=grid, n_directions=n_directions, map_chunks=map_chunks
+            )
             arrays = {k: getattr(built, k) for k in _ARRAYS}
             write_atomic(path, lambda fh: np.savez(fh, **arrays), binary=True)
             return built

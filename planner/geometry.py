@@ -35,8 +35,10 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
@@ -317,16 +319,33 @@ def beam_contact_states(
     return theta, cut, reach
 
 
+ChunkMap = Callable[
+    [Callable[[tuple[Any, ...]], tuple[np.ndarray, ...]], Sequence[tuple[Any, ...]]],
+    Iterable[tuple[np.ndarray, ...]],
+]
+
+
+def chunk_states(args: tuple[Any, ...]) -> tuple[np.ndarray, ...]:
+    """:func:`beam_contact_states` of one chunk, args = (geometry, x, alpha, beta,
+    n_directions): a module-level function, so a process pool can run it."""
+    geometry, x, alpha, beta, n_directions = args
+    return beam_contact_states(geometry, x=x, alpha=alpha, beta=beta, n_directions=n_directions)
+
+
 def build_geometry_grid(
     *,
     geometry: Geometry = DEFAULT_GEOMETRY,
     grid: GridSpec = DEFAULT_GRID,
     n_directions: int = DEFAULT_DIRECTIONS,
     chunk: int = 256,
+    map_chunks: ChunkMap | None = None,
 ) -> GeometryGrid:
     """Compute the :class:`GeometryGrid` (no cache; see ``planner.cache`` for the cached form).
 
-    Loops over chunks of ``chunk`` orientations and vectorises over X inside each.
+    Splits the orientations into chunks of ``chunk`` and vectorises over X inside each. The
+    chunks are independent: ``map_chunks(fn, chunks)``, if given, runs :func:`chunk_states` on
+    each and yields the results in order (e.g. in several processes); the builtin ``map``
+    otherwise. Either way the arrays are the same.
     """
     if chunk < 1:
         raise ValueError(f"chunk must be >= 1, got {chunk!r}")
@@ -336,11 +355,14 @@ def build_geometry_grid(
     theta = np.empty((N_BEAMS, na * nb, nx))
     cut = np.empty((N_BEAMS, na * nb, nx), bool)
     reach = np.empty((N_BEAMS, na * nb, nx), bool)
-    for start in range(0, na * nb, chunk):
+    starts = range(0, na * nb, chunk)
+    chunks = [
+        (geometry, grid.x, aa[i : i + chunk], bb[i : i + chunk], n_directions) for i in starts
+    ]
+    results = (map_chunks or map)(chunk_states, chunks)
+    for start, (t, c, r) in zip(starts, results, strict=True):
         sl = slice(start, start + chunk)
-        theta[:, sl], cut[:, sl], reach[:, sl] = beam_contact_states(
-            geometry, x=grid.x, alpha=aa[sl], beta=bb[sl], n_directions=n_directions
-        )
+        theta[:, sl], cut[:, sl], reach[:, sl] = t, c, r
 
     def to_grid(a: np.ndarray) -> np.ndarray:
         return np.ascontiguousarray(a.reshape(N_BEAMS, na, nb, nx).transpose(0, 3, 1, 2))

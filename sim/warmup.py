@@ -3,10 +3,11 @@ reads on first use (:func:`sim.strategies.force_feedback.warm_caches`), and prin
 The service runs it in a child process at start-up (``app.warmup``), so the API stays responsive
 while a cold cache is built.
 
-The geometry grid comes first; the two critical stiffnesses (quasi-static and damping-aware) are
-then independent searches on it, so the damping-aware one runs in a second process, started at
-once so that its start-up overlaps the grid's build (it waits on the grid's build lock, then
-reads it). The module imports only the planner's cache and the run config: the strategy module
+On a cold cache the work is shared with a second process, started at once: the geometry grid's
+chunks of orientations are independent, so both processes build them (this one from the end,
+taking back what the other has not started: :func:`shared_map`), and then the two critical
+stiffnesses (quasi-static and damping-aware), independent searches on the grid, run one in each.
+The module imports only the planner's cache and the run config: the strategy module
 pulls in MuJoCo and the trajectory optimiser, whose import would cost more than the searches,
 in this process and again in the one it starts. So :func:`default_paces` states
 ``plan_pace``'s rule for the default control config (a test holds it to ``plan_pace``).
@@ -16,8 +17,10 @@ from __future__ import annotations
 
 import math
 import time
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor
 from multiprocessing import get_context
+from typing import TypeVar
 
 from planner.cache import (
     cached_critical_stiffness,
@@ -26,6 +29,9 @@ from planner.cache import (
 )
 from planner.params import FORWARD_SPEED
 from sim.config import ControlConfig
+
+T = TypeVar("T")
+R = TypeVar("R")
 
 
 def default_paces() -> list[tuple[float, float] | None]:
@@ -42,17 +48,35 @@ def _critical(pace: tuple[float, float] | None) -> float:
     return cached_critical_stiffness(pace=pace).numeric
 
 
+def shared_map(pool: Executor) -> Callable[[Callable[[T], R], Sequence[T]], list[R]]:
+    """A ``map`` whose items both ``pool`` and the calling process work on: all are submitted,
+    and the caller computes from the last one back each item the pool has not started, until
+    it meets the ones the pool took. Results in order, as ``map``'s."""
+
+    def run(fn: Callable[[T], R], items: Sequence[T]) -> list[R]:
+        futures = [pool.submit(fn, item) for item in items]
+        local: dict[int, R] = {}
+        for i in reversed(range(len(items))):
+            if not futures[i].cancel():  # running or done in the pool: the rest are too
+                break
+            local[i] = fn(items[i])
+        return [local[i] if i in local else f.result() for i, f in enumerate(futures)]
+
+    return run
+
+
 def main() -> None:
     t0 = time.perf_counter()
     paces = list(dict.fromkeys(default_paces()))  # None twice when the default is quasi-static
     missing = [pace for pace in paces if not critical_stiffness_path(pace=pace).exists()]
     held = ["geometry grid"]
-    if len(missing) > 1:  # a cold cache: the second search in another process, started now
+    if missing:  # a cold cache: a second process shares the grid and takes one search
         with ProcessPoolExecutor(1, mp_context=get_context("spawn")) as pool:
-            other = pool.submit(_critical, missing[1])
-            cached_geometry_grid()
+            cached_geometry_grid(map_chunks=shared_map(pool))
+            other = pool.submit(_critical, missing[1]) if len(missing) > 1 else None
             _critical(missing[0])
-            other.result()
+            if other is not None:
+                other.result()
     else:
         cached_geometry_grid()
     for pace in default_paces():  # all read from the cache now (or built, if one is missing)

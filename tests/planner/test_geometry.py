@@ -266,3 +266,20 @@ def test_landscape_summary_is_deterministic_and_json(coarse):
     assert sx == pytest.approx(0.0) and np.array_equal(sl, a.slice_energy)
     d = json.loads(json.dumps(a.to_dict()))
     assert len(d["points"]["x_m"]) == len(a.points) and len(d["slice"]["alpha_deg"]) == 19
+
+
+def test_a_chunk_map_builds_the_same_grid():
+    """The chunks are independent: any map (here, reversed order of evaluation) gives the same
+    arrays, bit for bit."""
+    calls = []
+
+    def backwards(fn, chunks):
+        calls.append(len(chunks))
+        done = {i: fn(chunks[i]) for i in reversed(range(len(chunks)))}
+        return [done[i] for i in range(len(chunks))]
+
+    plain = build_geometry_grid(geometry=GEO, grid=COARSE, chunk=7)
+    mapped = build_geometry_grid(geometry=GEO, grid=COARSE, chunk=7, map_chunks=backwards)
+    assert calls and calls[0] > 1
+    for name in ("z_com", "theta_push", "cut", "in_reach"):
+        assert np.array_equal(getattr(plain, name), getattr(mapped, name))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -12,7 +13,7 @@ import pytest
 from planner.cache import CACHE_ENV
 from sim.config import ControlConfig
 from sim.strategies.force_feedback import plan_pace, warm_caches
-from sim.warmup import default_paces
+from sim.warmup import default_paces, shared_map
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -50,3 +51,10 @@ def test_a_cold_warmup_builds_every_file_a_run_reads(tmp_path, planner_cache):
     finally:
         os.environ[CACHE_ENV] = str(planner_cache.folder)
     assert sorted(p.name for p in tmp_path.iterdir() if p.is_file()) == files
+
+
+def test_shared_map_returns_maps_results_in_order():
+    with ThreadPoolExecutor(1) as pool:
+        items = list(range(40))
+        assert shared_map(pool)(lambda i: i * i, items) == [i * i for i in items]
+        assert shared_map(pool)(lambda i: i, []) == []
