@@ -128,3 +128,12 @@ def test_a_bracket_above_the_first_guess_still_finds_the_crossing(coarse, result
     assert result.closed_form < lo < result.numeric  # on this grid the closed form is below
     moved = critical_stiffness(coarse, bracket=(lo, 0.5))
     assert moved.numeric == pytest.approx(result.numeric, abs=1e-9)
+
+
+def test_without_fixed_path_steps_the_search_bisects_to_xtol(coarse, result, monkeypatch):
+    """Should the fixed paths give no step inside the bracket, the search still ends: the far
+    end of the bracket, then bisection, down to xtol."""
+    monkeypatch.setattr(critical_module, "fixed_path_crossing", lambda *a, **k: None)
+    slow = critical_stiffness(coarse, xtol=1e-3)
+    assert slow.numeric == pytest.approx(result.numeric, abs=1e-3)
+    assert slow.evaluations > result.evaluations
