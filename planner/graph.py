@@ -310,10 +310,10 @@ def neighbour_table(allowed: np.ndarray) -> np.ndarray:
 
 
 def steps_to(target: tuple[int, int, int], shape: tuple[int, int, int]) -> np.ndarray:
-    """(n_cells,) int64 grid steps (L1) from each cell to the ``target`` grid index."""
+    """(n_cells,) int32 grid steps (L1) from each cell to the ``target`` grid index."""
     ix, ia, ib = np.meshgrid(*(np.arange(n) for n in shape), indexing="ij", sparse=True)
     tx, ta, tb = target
-    return (np.abs(ix - tx) + np.abs(ia - ta) + np.abs(ib - tb)).ravel().astype(np.int64)
+    return (np.abs(ix - tx) + np.abs(ia - ta) + np.abs(ib - tb)).ravel().astype(np.int32)
 
 
 def build_problem(
