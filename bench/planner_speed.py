@@ -23,7 +23,9 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
+import planner
 from planner.astar import astar
 from planner.cache import CACHE_ENV, cached_geometry_grid
 from planner.critical import PAPER_PRINTED_K0, critical_stiffness
@@ -34,6 +36,7 @@ from planner.landscape import build_landscape
 from planner.params import Geometry
 
 PACE = (0.05, math.radians(30.0))  # force feedback's reference: v_X, turn rate
+TREE = Path(planner.__file__).resolve().parents[1]  # the source tree these imports came from
 # sensed (k1, k2) and control-start X for the planning-for-a-new-k figure
 SENSED = [
     (0.01, 0.01, -0.044),
@@ -170,7 +173,11 @@ def warmup_figures() -> None:
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         w0 = time.perf_counter()
         subprocess.run(
-            [sys.executable, "-m", "sim.warmup"], env=env, check=True, capture_output=True
+            [sys.executable, "-m", "sim.warmup"],
+            env=env,
+            cwd=TREE,  # ``-m`` puts the working directory first on the path: the tree measured
+            check=True,
+            capture_output=True,
         )
         wall = time.perf_counter() - w0
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
