@@ -74,6 +74,22 @@ def _block_edges(cs: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray]:
     return out
 
 
+@functools.lru_cache(maxsize=8)
+def _sink_graph(cs: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every edge :func:`minimax_to_sinks` may use on a coarse grid of shape ``cs``, as (rows,
+    cols, CSR order): the grid's edges, then one from each block to the "done" node n; the
+    order sorts them by row, then column, so a call picks its edges and has a CSR matrix
+    without sorting. k-independent."""
+    r, c = _block_edges(cs)
+    n = cs[0] * cs[1] * cs[2]
+    rows = np.concatenate([r, np.arange(n)])
+    cols = np.concatenate([c, np.full(n, n)])
+    out = rows, cols, np.lexsort((cols, rows))
+    for a in out:
+        a.flags.writeable = False  # shared between calls
+    return out
+
+
 def minimax_to_sinks(
     values: np.ndarray, cs: tuple[int, int, int], *, sinks: np.ndarray, weights: np.ndarray
 ) -> np.ndarray:
@@ -88,17 +104,20 @@ def minimax_to_sinks(
     np.minimum.at(term, sinks, weights)
     term = np.maximum(term, values)
     r, c = _block_edges(cs)
-    ok = np.isfinite(values[r]) & np.isfinite(values[c])
-    r, c = r[ok], c[ok]
-    s = np.flatnonzero(np.isfinite(term))
     bound = np.full(n, np.inf)
-    if s.size == 0:
+    sink = np.isfinite(term)
+    if not sink.any():
         return bound
-    rows = np.concatenate([r, s])
-    cols = np.concatenate([c, np.full(s.size, n)])
-    w = np.concatenate([np.maximum(values[r], values[c]), term[s]])
-    # all weights are energies > 0 J, so none is dropped as an explicit zero by the MST
-    graph = sp.csr_matrix((w, (rows, cols)), shape=(n + 1, n + 1))
+    # the edges between remaining blocks and from each sink block to "done", in CSR order
+    rows, cols, order = _sink_graph(cs)
+    used = np.concatenate([np.isfinite(values[r]) & np.isfinite(values[c]), sink])
+    pick = order[used[order]]
+    w = np.concatenate([np.maximum(values[r], values[c]), term])[pick]
+    indptr = np.zeros(n + 2, np.int64)
+    np.cumsum(np.bincount(rows[pick], minlength=n + 1), out=indptr[1:])
+    # all weights are energies > 0 J, so none is dropped as an explicit zero by the MST; the
+    # minimax levels do not depend on which spanning tree it picks among equal weights
+    graph = sp.csr_matrix((w, cols[pick], indptr), shape=(n + 1, n + 1))
     tree = minimum_spanning_tree(graph).tocsr()
     order, pred = breadth_first_order(tree, n, directed=False, return_predecessors=True)
     # level of the edge to the parent: vertex values, and the terminal weight on edges to "done"

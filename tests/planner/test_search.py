@@ -25,7 +25,7 @@ from planner.graph import (
     start_node,
     steps_to,
 )
-from planner.heuristic import block_min, coarse_shape
+from planner.heuristic import block_min, coarse_shape, minimax_to_sinks
 from planner.landscape import build_landscape
 from planner.params import FORWARD_SPEED
 from planner.reference import plan_reference
@@ -323,3 +323,32 @@ def test_the_mode_pair_heuristic_is_admissible_and_consistent(coarse, pace):
     hu, hv = h[feasible][pos], h[heads]
     ok = np.isfinite(hu)
     assert np.all(hu[ok] <= costs[ok] + hv[ok] + 1e-12)
+
+
+def test_minimax_to_sinks_is_the_least_highest_level_on_any_path():
+    """Against a brute-force fixed point: B(v) = max(value(v), min(terminal(v), min over
+    neighbours B(u))), iterated from +inf."""
+    rng = np.random.default_rng(5)
+    cs = (4, 3, 5)
+    n = int(np.prod(cs))
+    values = rng.uniform(0.1, 1.0, n)
+    values[rng.choice(n, 8, replace=False)] = np.inf  # removed blocks
+    sinks = np.array([3, 17, 17])
+    weights = np.array([0.5, 0.9, 0.2])
+    got = minimax_to_sinks(values, cs, sinks=sinks, weights=weights)
+    term = np.full(n, np.inf)
+    np.minimum.at(term, sinks, weights)
+    expect = np.maximum(values, term)
+    for _ in range(n):
+        grid = expect.reshape(cs)
+        best = grid.copy()
+        for axis in range(3):
+            for shift in (1, -1):
+                moved = np.roll(grid, shift, axis=axis)
+                wrap = np.abs(
+                    np.roll(np.indices(cs)[axis], shift, axis=axis) - np.indices(cs)[axis]
+                )
+                best = np.minimum(best, np.where(wrap == 1, moved, np.inf))
+        expect = np.maximum(values, np.minimum(term, best.ravel()))
+    assert np.array_equal(np.isfinite(got), np.isfinite(expect))
+    assert np.allclose(got[np.isfinite(got)], expect[np.isfinite(expect)], rtol=0, atol=0)
