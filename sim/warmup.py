@@ -26,6 +26,7 @@ from planner.cache import (
     cached_critical_stiffness,
     cached_geometry_grid,
     critical_stiffness_path,
+    geometry_grid_path,
 )
 from planner.params import FORWARD_SPEED
 from sim.config import ControlConfig
@@ -70,7 +71,8 @@ def main() -> None:
     paces = list(dict.fromkeys(default_paces()))  # None twice when the default is quasi-static
     missing = [pace for pace in paces if not critical_stiffness_path(pace=pace).exists()]
     held = ["geometry grid"]
-    if missing:  # a cold cache: a second process shares the grid and takes one search
+    grid_missing = not geometry_grid_path().exists()
+    if len(missing) > 1 or (missing and grid_missing):  # a second process to share the work
         with ProcessPoolExecutor(1, mp_context=get_context("spawn")) as pool:
             cached_geometry_grid(map_chunks=shared_map(pool))
             other = pool.submit(_critical, missing[1]) if len(missing) > 1 else None
