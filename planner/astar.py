@@ -42,76 +42,77 @@ class _OpenSet:
 
     The tie-break orders nodes of (almost) equal f: larger g first, then fewer grid steps to the
     target, so a plateau of equal f is crossed towards the target instead of being flooded.
-    Entries are (node, g, f, tie) arrays; each bucket keeps its least f.
+    Each bucket holds its entries as parts, (4, m) float64 arrays of rows node, g, f, tie (node
+    and tie are integers below 2^53, exact in float64: one array per part keeps the bookkeeping
+    to one slice and one concatenation), in push order; each bucket keeps its least f.
     """
 
     def __init__(self, delta: float) -> None:
         self.delta = delta
-        self.parts: dict[int, list[tuple[np.ndarray, ...]]] = {}
+        self.parts: dict[int, list[np.ndarray]] = {}
         self.min_f: dict[int, float] = {}
         self.heap: list[int] = []
 
     def __bool__(self) -> bool:
         return bool(self.heap)
 
-    def _add(self, b: int, part: tuple[np.ndarray, ...], fmin: float) -> None:
-        if b not in self.parts:
-            self.parts[b] = []
-            self.min_f[b] = fmin
-            heapq.heappush(self.heap, b)
-        else:
-            self.min_f[b] = min(self.min_f[b], fmin)
-        self.parts[b].append(part)
-
     def push(self, nodes: np.ndarray, g: np.ndarray, f: np.ndarray, tie: np.ndarray) -> None:
         b = np.floor(f / self.delta).astype(np.int64)
         lo, hi = int(b.min()), int(b.max())
+        entries = np.stack([nodes.astype(np.float64), g, f, tie.astype(np.float64)])
         if lo == hi:
-            self._add(lo, (nodes, g, f, tie), float(f.min()))
-            return
-        order = np.argsort(b, kind="stable")
-        b, nodes, g, f, tie = b[order], nodes[order], g[order], f[order], tie[order]
-        starts = np.concatenate([[0], np.flatnonzero(np.diff(b)) + 1])
-        fmins = np.minimum.reduceat(f, starts).tolist()  # each bucket's least f, in one pass
-        bounds = [*starts.tolist(), len(b)]
-        buckets = b[starts].tolist()
+            buckets, fmins, bounds = [lo], [float(f.min())], [0, len(b)]
+        else:
+            order = np.argsort(b, kind="stable")
+            b, entries = b[order], entries[:, order]
+            starts = np.concatenate([[0], np.flatnonzero(np.diff(b)) + 1])
+            fmins = np.minimum.reduceat(entries[2], starts).tolist()  # each bucket's least f
+            bounds = [*starts.tolist(), len(b)]
+            buckets = b[starts].tolist()
+        parts, min_f = self.parts, self.min_f
         for k, (i, j) in enumerate(itertools.pairwise(bounds)):
-            self._add(buckets[k], (nodes[i:j], g[i:j], f[i:j], tie[i:j]), fmins[k])
+            bucket, part = buckets[k], entries[:, i:j]
+            held = parts.get(bucket)
+            if held is None:
+                parts[bucket] = [part]
+                min_f[bucket] = fmins[k]
+                heapq.heappush(self.heap, bucket)
+            else:
+                held.append(part)
+                if fmins[k] < min_f[bucket]:
+                    min_f[bucket] = fmins[k]
 
     def lowest_f(self) -> float:
         """A lower bound of every open f (exact up to stale entries, which only raise it)."""
         return self.min_f[self.heap[0]]
 
-    def pop(self, min_batch: int, g_now: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Up to ``min_batch`` live entries of the lowest bucket, smallest tie-break first (the
-        whole bucket, and the next ones, while it holds fewer)."""
-        out_n, out_g = [], []
+    def pop(self, min_batch: int, g_now: np.ndarray) -> np.ndarray:
+        """The nodes of up to ``min_batch`` live entries of the lowest bucket, smallest
+        tie-break first (the whole bucket, and the next ones, while it holds fewer)."""
+        out: list[np.ndarray] = []
         size = 0
         while self.heap and size < min_batch:
             b = self.heap[0]
             parts = self.parts[b]
-            cat = (
-                parts[0]
-                if len(parts) == 1
-                else [np.concatenate(a) for a in zip(*parts, strict=True)]
-            )
-            live = g_now[cat[0]] == cat[1]  # drop entries superseded by a better g
-            nodes, g, f, tie = (a[live] for a in cat)
+            cat = parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
+            nodes = cat[0].astype(np.int64)
+            live = g_now[nodes] == cat[1]  # drop entries superseded by a better g
+            nodes, cat = nodes[live], cat[:, live]
             want = min_batch - size
             if len(nodes) > want:
-                sel = np.argpartition(tie, want - 1)[:want]
+                sel = np.argpartition(cat[3], want - 1)[:want]
                 rest = np.ones(len(nodes), bool)
                 rest[sel] = False
-                self.parts[b] = [(nodes[rest], g[rest], f[rest], tie[rest])]
-                self.min_f[b] = float(f[rest].min())
-                nodes, g = nodes[sel], g[sel]
+                kept = cat[:, rest]
+                self.parts[b] = [kept]
+                self.min_f[b] = float(kept[2].min())
+                nodes = nodes[sel]
             else:
                 heapq.heappop(self.heap)
                 del self.parts[b], self.min_f[b]
-            out_n.append(nodes)
-            out_g.append(g)
+            out.append(nodes)
             size += len(nodes)
-        return np.concatenate(out_n), np.concatenate(out_g)
+        return np.concatenate(out)
 
 
 def _tie(problem: SearchProblem, nodes: np.ndarray, g: np.ndarray, delta: float) -> np.ndarray:
@@ -128,6 +129,7 @@ def search(
     delta: float = DEFAULT_DELTA,
     min_batch: int = DEFAULT_MIN_BATCH,
     tolerance: float = DEFAULT_TOLERANCE,
+    upper_bound: float = math.inf,
 ) -> tuple[float, np.ndarray, int]:
     """A* from node ``start`` to the nearest target node (module docstring).
 
@@ -135,8 +137,67 @@ def search(
     in buckets of width ``delta`` J in f = g + h, ties broken towards the target; each step expands
     the lowest buckets together until they hold ``min_batch`` entries. The search stops when every
     open f is >= best - ``tolerance``, so the cost is optimal to within ``tolerance`` J (1e-10 J by
-    default, far below float noise in the landscape). Raises if no target is reachable.
+    default, far below float noise in the landscape). ``upper_bound`` J: a cost some path is
+    known to stay below (a caller that has one, e.g. a known path's cost plus a margin), so
+    nothing with f above it is ever queued; the result is the same. Raises if no target is
+    reachable below it.
     """
+    found, expanded = _search(
+        problem,
+        start=start,
+        split_flag=0,
+        delta=delta,
+        min_batch=min_batch,
+        tolerance=tolerance,
+        upper_bounds=(upper_bound,),
+    )
+    return found[0][0], found[0][1], expanded
+
+
+def search_split(
+    problem: SearchProblem,
+    *,
+    start: int,
+    split_flag: int,
+    delta: float = DEFAULT_DELTA,
+    min_batch: int = DEFAULT_MIN_BATCH,
+    tolerance: float = DEFAULT_TOLERANCE,
+    upper_bounds: tuple[float, float] = (math.inf, math.inf),
+) -> tuple[tuple[float, np.ndarray], tuple[float, np.ndarray], int]:
+    """One A* for the nearest target node of each of two kinds: without and with the flag bit
+    ``split_flag`` (e.g. :func:`planner.graph.build_mode_pair_problem`'s pitch and roll modes).
+
+    The same search as :func:`search` with the problem's heuristic, which must be admissible and
+    consistent for both kinds; it runs until every open f is >= the dearer kind's best, so both
+    costs are optimal (to ``tolerance``). Returns ((cost J, path) without the flag, (cost J,
+    path) with it, node expansions); ``upper_bounds`` per kind as :func:`search`'s.
+    """
+    if split_flag <= 0:
+        raise ValueError(f"split_flag must be a flag bit > 0, got {split_flag!r}")
+    found, expanded = _search(
+        problem,
+        start=start,
+        split_flag=split_flag,
+        delta=delta,
+        min_batch=min_batch,
+        tolerance=tolerance,
+        upper_bounds=upper_bounds,
+    )
+    return found[0], found[1], expanded
+
+
+def _search(
+    problem: SearchProblem,
+    *,
+    start: int,
+    split_flag: int,
+    delta: float,
+    min_batch: int,
+    tolerance: float,
+    upper_bounds: tuple[float, ...],
+) -> tuple[list[tuple[float, np.ndarray]], int]:
+    """The A* loop of :func:`search` (``split_flag`` 0: one kind of target) and
+    :func:`search_split` (two kinds, told apart by that flag bit)."""
     if not (math.isfinite(delta) and delta > 0):
         raise ValueError(f"delta must be a positive bucket width in J, got {delta!r}")
     if min_batch < 1:
@@ -152,14 +213,19 @@ def search(
     h0 = problem.heuristic(first)
     if not np.isfinite(h0[0]):
         raise ValueError(f"no path from node {start} to the target: it lies outside its component")
-    best, best_node = (0.0, start) if problem.is_target(first)[0] else (np.inf, -1)
+    best = [float(b) for b in upper_bounds]
+    best_node = [-1] * len(best)
+    if problem.is_target(first)[0]:
+        kind = int(((start // problem.n_cells) & split_flag) != 0)
+        best[kind], best_node[kind] = 0.0, start
     open_set = _OpenSet(delta)
     open_set.push(first, np.zeros(1), h0, _tie(problem, first, np.zeros(1), delta))
     expanded = 0
     while open_set:
-        if open_set.lowest_f() >= best - tolerance:  # nothing open can beat ``best``
+        top = max(best)  # the dearest kind's best: every kind is settled below it
+        if open_set.lowest_f() >= top - tolerance:  # nothing open can beat ``best``
             break
-        nodes, _ = open_set.pop(min_batch, g)
+        nodes = open_set.pop(min_batch, g)
         nodes = np.unique(nodes)
         if nodes.size == 0:
             continue
@@ -178,20 +244,30 @@ def search(
         parent[heads] = tails
         is_t = problem.is_target(heads)
         if is_t.any():
-            i = int(np.argmin(np.where(is_t, ng, np.inf)))
-            if ng[i] < best:
-                best, best_node = float(ng[i]), int(heads[i])
+            if split_flag:
+                flagged = ((heads // problem.n_cells) & split_flag) != 0
+                kinds = [is_t & ~flagged, is_t & flagged]
+            else:
+                kinds = [is_t]
+            for kind, mask in enumerate(kinds):
+                i = int(np.argmin(np.where(mask, ng, np.inf)))
+                if mask[i] and ng[i] < best[kind]:
+                    best[kind], best_node[kind] = float(ng[i]), int(heads[i])
+            top = max(best)
         f = ng + problem.heuristic(heads)
-        keep = f < best - tolerance  # f bounds any path through the node from below
+        keep = f < top - tolerance  # f bounds any path through the node from below
         if keep.any():
             heads = heads[keep]
             open_set.push(heads, ng[keep], f[keep], _tie(problem, heads, ng[keep], delta))
-    if not math.isfinite(best):
+    if min(best_node) < 0:
         raise ValueError(f"no path from node {start} to the target")
-    path = [best_node]
-    while parent[path[-1]] >= 0:
-        path.append(int(parent[path[-1]]))
-    return best, np.array(path[::-1], np.int64), expanded
+    paths = []
+    for node in best_node:
+        path = [node]
+        while parent[path[-1]] >= 0:
+            path.append(int(parent[path[-1]]))
+        paths.append(np.array(path[::-1], np.int64))
+    return list(zip(best, paths, strict=True)), expanded
 
 
 def _make_plan(

@@ -3,37 +3,88 @@ reads on first use (:func:`sim.strategies.force_feedback.warm_caches`), and prin
 The service runs it in a child process at start-up (``app.warmup``), so the API stays responsive
 while a cold cache is built.
 
-After the geometry grid, the two critical stiffnesses (quasi-static and damping-aware) are
-independent searches on it, so they run in two processes at once."""
+On a cold cache the work is shared with a second process, started at once: the geometry grid's
+chunks of orientations are independent, so both processes build them (this one from the end,
+taking back what the other has not started: :func:`shared_map`), and then the two critical
+stiffnesses (quasi-static and damping-aware), independent searches on the grid, run one in each.
+The module imports only the planner's cache and the run config: the strategy module
+pulls in MuJoCo and the trajectory optimiser, whose import would cost more than the searches,
+in this process and again in the one it starts. So :func:`default_paces` states
+``plan_pace``'s rule for the default control config (a test holds it to ``plan_pace``).
+"""
 
 from __future__ import annotations
 
+import math
 import time
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor
 from multiprocessing import get_context
+from typing import TypeVar
 
 from planner.cache import (
     cached_critical_stiffness,
     cached_geometry_grid,
     critical_stiffness_path,
+    geometry_grid_path,
 )
+from planner.params import FORWARD_SPEED
 from sim.config import ControlConfig
-from sim.strategies.force_feedback import plan_pace, warm_caches
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+def default_paces() -> list[tuple[float, float] | None]:
+    """The costs a default force-feedback run plans on and classifies against: the paper's
+    quasi-static one (None, what ``GET /api/landscape`` reports) and, with ``plan_damping``,
+    the reference's pace (v_X m/s, turn rate rad/s), as
+    :func:`sim.strategies.force_feedback.plan_pace` gives it."""
+    control = ControlConfig()
+    paced = (FORWARD_SPEED, math.radians(control.turn_rate_deg_s)) if control.plan_damping else None
+    return [None, paced]
 
 
 def _critical(pace: tuple[float, float] | None) -> float:
     return cached_critical_stiffness(pace=pace).numeric
 
 
+def shared_map(pool: Executor) -> Callable[[Callable[[T], R], Sequence[T]], list[R]]:
+    """A ``map`` whose items both ``pool`` and the calling process work on: all are submitted,
+    and the caller computes from the last one back each item the pool has not started, until
+    it meets the ones the pool took. Results in order, as ``map``'s."""
+
+    def run(fn: Callable[[T], R], items: Sequence[T]) -> list[R]:
+        futures = [pool.submit(fn, item) for item in items]
+        local: dict[int, R] = {}
+        for i in reversed(range(len(items))):
+            if not futures[i].cancel():  # running or done in the pool: the rest are too
+                break
+            local[i] = fn(items[i])
+        return [local[i] if i in local else f.result() for i, f in enumerate(futures)]
+
+    return run
+
+
 def main() -> None:
     t0 = time.perf_counter()
-    cached_geometry_grid()
-    paces = [None, plan_pace(ControlConfig())]
+    paces = list(dict.fromkeys(default_paces()))  # None twice when the default is quasi-static
     missing = [pace for pace in paces if not critical_stiffness_path(pace=pace).exists()]
-    if len(missing) > 1:  # a cold cache: both searches at once (a warm one is only read)
-        with ProcessPoolExecutor(len(missing), mp_context=get_context("spawn")) as pool:
-            list(pool.map(_critical, missing))
-    for item in warm_caches():  # all read from the cache now
+    held = ["geometry grid"]
+    grid_missing = not geometry_grid_path().exists()
+    if len(missing) > 1 or (missing and grid_missing):  # a second process to share the work
+        with ProcessPoolExecutor(1, mp_context=get_context("spawn")) as pool:
+            cached_geometry_grid(map_chunks=shared_map(pool))
+            other = pool.submit(_critical, missing[1]) if len(missing) > 1 else None
+            _critical(missing[0])
+            if other is not None:
+                other.result()
+    else:
+        cached_geometry_grid()
+    for pace in default_paces():  # all read from the cache now (or built, if one is missing)
+        k0 = cached_critical_stiffness(pace=pace)
+        held.append(f"k0 = {k0.numeric:.4f} N m/rad (pace {pace})")
+    for item in held:
         print(item)
     print(f"warm in {time.perf_counter() - t0:.1f} s")
 

@@ -12,11 +12,20 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.sparse.csgraph import dijkstra
 
-from planner.astar import astar, plan_path
+from planner.astar import astar, plan_path, search, search_split
 from planner.cache import cached_geometry_grid
 from planner.dijkstra import build_csgraph, dijkstra_cost
 from planner.geometry import GridSpec, update_engagement
-from planner.graph import ROLL_MODE_THRESHOLD, build_problem, start_node
+from planner.graph import (
+    ROLL_FLAG,
+    ROLL_MODE_THRESHOLD,
+    build_mode_pair_problem,
+    build_problem,
+    neighbour_table,
+    start_node,
+    steps_to,
+)
+from planner.heuristic import block_min, coarse_shape, minimax_to_sinks
 from planner.landscape import build_landscape
 from planner.params import FORWARD_SPEED
 from planner.reference import plan_reference
@@ -223,3 +232,123 @@ def test_a_pace_adds_the_beams_damping_and_prices_backing_off(coarse):
     assert paced.to_dict()["predicted_dissipation_mj"] == pytest.approx(1e3 * paced.dissipation)
     with pytest.raises(ValueError, match="pace"):
         plan_path(landscape, x=-0.12, alpha=0.0, beta=0.0, pace=(0.0, 1.0))
+
+
+def test_neighbour_table_is_one_grid_step_into_an_allowed_state(coarse):
+    problem = build_problem(build_landscape(coarse, k1=0.1, k2=0.1), mode="pitch")
+    shape = problem.shape
+    allowed = problem.allowed.reshape(shape)
+    table = neighbour_table(allowed)
+    assert table.shape == (6, problem.n_cells)
+    idx = np.stack(np.unravel_index(np.arange(problem.n_cells), shape), axis=-1)
+    for d in range(6):
+        axis, step = d // 2, 1 if d % 2 == 0 else -1
+        head = idx.copy()
+        head[:, axis] += step
+        on_grid = (head[:, axis] >= 0) & (head[:, axis] < shape[axis])
+        expect = np.full(problem.n_cells, -1)
+        flat = np.ravel_multi_index(head[on_grid].T, shape)
+        expect[on_grid] = np.where(allowed.ravel()[flat], flat, -1)
+        assert np.array_equal(table[d], expect)
+    steps = steps_to(np.unravel_index(problem.target_cell, shape), shape)
+    target = np.array(np.unravel_index(problem.target_cell, shape))
+    assert np.array_equal(steps, np.abs(idx - target).sum(axis=1))
+
+
+def test_an_upper_bound_prunes_without_changing_the_plan(coarse):
+    problem = build_problem(build_landscape(coarse, k1=0.05, k2=0.05), mode="roll", pace=PACE)
+    start = start_node(problem, x=-0.12, alpha=0.0, beta=0.0)
+    cost, path, expanded = search(problem, start=start)
+    bounded = search(problem, start=start, upper_bound=cost + 1e-9)
+    assert bounded[0] == cost and np.array_equal(bounded[1], path) and bounded[2] <= expanded
+    with pytest.raises(ValueError, match="no path"):
+        search(problem, start=start, upper_bound=0.5 * cost)
+
+
+def test_block_min_is_the_minimum_over_each_block():
+    rng = np.random.default_rng(3)
+    for shape in ((5, 4, 7), (2, 2, 2), (1, 3, 1)):
+        values = rng.normal(size=shape)
+        got = block_min(values).reshape(coarse_shape(shape))
+        for i, j, k in np.ndindex(*got.shape):
+            block = values[2 * i : 2 * i + 2, 2 * j : 2 * j + 2, 2 * k : 2 * k + 2]
+            assert got[i, j, k] == block.min()
+
+
+@pytest.mark.parametrize(
+    ("k", "pace", "x"),
+    [(0.01, None, -0.12), (0.03, None, -0.12), (0.02, PACE, -0.05), (0.3, PACE, -0.12)],
+)
+def test_one_split_search_gives_both_modes_costs(coarse, k, pace, x):
+    """The pitch and roll modes in one graph: the same costs as the two mode-constrained
+    searches (and as Dijkstra), each path in its own mode."""
+    land = build_landscape(coarse, k1=k, k2=k)
+    pair = build_mode_pair_problem(land, pace=pace)
+    start = start_node(pair, x=x, alpha=0.0, beta=0.0)
+    (pitch_cost, pitch_path), (roll_cost, roll_path), expanded = search_split(
+        pair, start=start, split_flag=ROLL_FLAG
+    )
+    for mode, cost, path in (("pitch", pitch_cost, pitch_path), ("roll", roll_cost, roll_path)):
+        alone = build_problem(land, mode=mode, pace=pace)
+        expect = plan_path(land, x=x, alpha=0.0, beta=0.0, mode=mode, pace=pace).cost
+        assert cost == pytest.approx(expect, abs=1e-12)
+        dist, _, _ = dijkstra_cost(
+            alone, build_csgraph(alone), start=start_node(alone, x=x, alpha=0.0, beta=0.0)
+        )
+        assert cost == pytest.approx(dist, abs=1e-9)
+        assert pair.edge_cost(path[:-1], path[1:])[0].sum() == pytest.approx(cost, abs=1e-12)
+        rolled = np.any(path // pair.n_cells & ROLL_FLAG)
+        assert rolled == (mode == "roll")
+        assert pair.is_target(path[-1:])[0]
+    with pytest.raises(ValueError, match="split_flag"):
+        search_split(pair, start=start, split_flag=0)
+
+
+@pytest.mark.parametrize("pace", [None, PACE])
+def test_the_mode_pair_heuristic_is_admissible_and_consistent(coarse, pace):
+    problem = build_mode_pair_problem(build_landscape(coarse, k1=0.02, k2=0.02), pace=pace)
+    graph = build_csgraph(problem)
+    nodes = np.arange(problem.n_nodes)
+    h = problem.heuristic(nodes)
+    cells, flags = nodes % problem.n_cells, nodes // problem.n_cells
+    feasible = flags == (problem.set_bits[cells] | (flags & problem.keep_bits[cells]))
+    for kind in (0, ROLL_FLAG):  # admissible for each kind of target on its own
+        targets = problem.target_nodes()
+        targets = targets[(targets // problem.n_cells & ROLL_FLAG) == kind]
+        to_target = dijkstra(graph.T.tocsr(), directed=True, indices=targets, min_only=True)
+        finite = np.isfinite(to_target) & feasible
+        assert finite.sum() > 1000
+        assert np.all(h[finite] <= to_target[finite] + 1e-12)
+    pos, heads, costs = problem.successors(nodes[feasible])
+    hu, hv = h[feasible][pos], h[heads]
+    ok = np.isfinite(hu)
+    assert np.all(hu[ok] <= costs[ok] + hv[ok] + 1e-12)
+
+
+def test_minimax_to_sinks_is_the_least_highest_level_on_any_path():
+    """Against a brute-force fixed point: B(v) = max(value(v), min(terminal(v), min over
+    neighbours B(u))), iterated from +inf."""
+    rng = np.random.default_rng(5)
+    cs = (4, 3, 5)
+    n = int(np.prod(cs))
+    values = rng.uniform(0.1, 1.0, n)
+    values[rng.choice(n, 8, replace=False)] = np.inf  # removed blocks
+    sinks = np.array([3, 17, 17])
+    weights = np.array([0.5, 0.9, 0.2])
+    got = minimax_to_sinks(values, cs, sinks=sinks, weights=weights)
+    term = np.full(n, np.inf)
+    np.minimum.at(term, sinks, weights)
+    expect = np.maximum(values, term)
+    for _ in range(n):
+        grid = expect.reshape(cs)
+        best = grid.copy()
+        for axis in range(3):
+            for shift in (1, -1):
+                moved = np.roll(grid, shift, axis=axis)
+                wrap = np.abs(
+                    np.roll(np.indices(cs)[axis], shift, axis=axis) - np.indices(cs)[axis]
+                )
+                best = np.minimum(best, np.where(wrap == 1, moved, np.inf))
+        expect = np.maximum(values, np.minimum(term, best.ravel()))
+    assert np.array_equal(np.isfinite(got), np.isfinite(expect))
+    assert np.allclose(got[np.isfinite(got)], expect[np.isfinite(expect)], rtol=0, atol=0)
