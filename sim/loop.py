@@ -129,15 +129,13 @@ class LoopStart:
     (s) if it happened, and the body's recent track ``x_history`` ((t, X) pairs), so the stuck
     criterion judges the same window as in the run the state came from. For a strategy's
     internal model, which predicts from what it senses; the energy then counts from this state
-    on. ``elapsed_s`` is how much of the time limit has gone by at ``t``: a field's row counts
-    its limit from when the body reached the row."""
+    on. (A field's row strategy gives times on the row's clock: sim.strategies.field.)"""
 
     t: float
     qpos: np.ndarray
     qvel: np.ndarray
     first_contact_t: float | None
     x_history: tuple[tuple[float, float], ...] = ()
-    elapsed_s: float | None = None  # of the time limit at ``t`` (default t): a row's own time
 
 
 class Loop:
@@ -173,7 +171,6 @@ class Loop:
         self.record_every = round(CONTROL_RATE_HZ / config.record_hz)
         ticks = math.ceil(config.time_limit_s * world.n_rows / CONTROL_DT)
         self.time_limit_s = config.time_limit_s * world.n_rows
-        self.deadline_s = self.time_limit_s  # the simulated time the run ends stuck at
         self.max_ticks = ticks
         self.recorder = _Recorder(ticks // self.record_every + 2, world.n_beams)
         self.x_history: list[tuple[float, float]] = []
@@ -205,9 +202,7 @@ class Loop:
             self.first_contact_t = start.first_contact_t
             self.row_contact_t[0] = start.first_contact_t
             self.x_history = list(start.x_history)
-            elapsed = start.t if start.elapsed_s is None else start.elapsed_s
-            self.max_ticks = max(0, ticks - round(elapsed / CONTROL_DT))
-            self.deadline_s = self.time_limit_s + (start.t - elapsed)
+            self.max_ticks = max(0, ticks - round(start.t / CONTROL_DT))
 
     # -- one tick -------------------------------------------------------------------------------
     def observe(self) -> Observation:
@@ -352,7 +347,7 @@ class Loop:
             return False
         arrival = d.time + max(0.0, beams.hinge_x + TRAVERSED_X - x) / vx
         settle_s = 0.0 if np.all(np.abs(theta) < UPRIGHT) else SETTLE_S
-        return arrival + settle_s <= self.deadline_s and vx * STUCK_WINDOW > STUCK_ADVANCE
+        return arrival + settle_s <= self.time_limit_s and vx * STUCK_WINDOW > STUCK_ADVANCE
 
     def energy_by_phase(self) -> dict[str, float]:
         """Total eq 8 energy (mJ) per protocol phase, summed over the rows; see

@@ -117,14 +117,11 @@ class ForceFeedback(Strategy):
     refinement: Refinement | None = None
     control_start_t: float | None = None
     track: deque[tuple[float, float]] = field(default_factory=deque)  # (t, X) to control start
-    started_t: float | None = None  # s, the first tick it controlled (a field's row: its start)
 
     def __post_init__(self) -> None:
         self.sensing = StiffnessSensing(config=self.config, body=self.body, beams=self.beams)
 
     def control(self, obs: Observation) -> Command:
-        if self.started_t is None:
-            self.started_t = obs.t
         if self.executor is None:
             self._remember(obs)
         t_c = obs.first_contact_t
@@ -174,7 +171,6 @@ class ForceFeedback(Strategy):
                 make_tracker=make_tracker,
                 budget=control.refine_budget,
                 track=tuple(self.track),
-                elapsed_s=obs.t - (self.started_t or 0.0),
             )
         else:
             self.executor = TrackerStrategy(make_tracker())

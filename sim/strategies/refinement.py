@@ -77,19 +77,15 @@ class Refinement:
         }
 
 
-def sensed_start(
-    obs: Observation, track: tuple[tuple[float, float], ...] = (), elapsed_s: float | None = None
-) -> LoopStart:
-    """The internal model's start: the state the robot senses at control start, its recent
-    X ``track`` (a candidate that would stall on the real body must stall in the model too),
-    and the time gone by since the row began (``elapsed_s``, default all of ``obs.t``)."""
+def sensed_start(obs: Observation, track: tuple[tuple[float, float], ...] = ()) -> LoopStart:
+    """The internal model's start: the state the robot senses at control start, and its recent
+    X ``track`` (a candidate that would stall on the real body must stall in the model too)."""
     return LoopStart(
         t=obs.t,
         qpos=np.concatenate([obs.q, obs.theta]),
         qvel=np.concatenate([obs.qd, obs.omega]),
         first_contact_t=obs.first_contact_t,
         x_history=track,
-        elapsed_s=elapsed_s,
     )
 
 
@@ -111,17 +107,15 @@ def refine(
     make_tracker: Callable[[], PlanTracker],
     budget: int,
     track: tuple[tuple[float, float], ...] = (),
-    elapsed_s: float | None = None,
 ) -> tuple[Refinement, Strategy]:
     """The refinement at control start (module docstring): what it predicted, and the controller
     to run from now on. ``make_tracker`` gives a fresh eq 7 tracker of the plan; ``track`` is the
-    body's recent (t, X), for the model's stuck criterion; ``elapsed_s`` the time since the row
-    began (:class:`sim.loop.LoopStart`). Every family is searched, whatever
+    body's recent (t, X), for the model's stuck criterion. Every family is searched, whatever
     the plan's mode: the plan weighed the modes quasi-statically, and on flimsy beams at a wide
     gap a lean through costs less than the slow push of the pitch mode."""
     t0 = time.perf_counter()
     hat = model_config(config, k_hat)
-    start = sensed_start(obs, track, elapsed_s)
+    start = sensed_start(obs, track)
     evaluate = Evaluator(hat, "after_sensing", start=start)
     assert evaluate.context is not None  # a start state: evaluated in this process
     world = evaluate.context.world
