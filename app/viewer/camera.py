@@ -47,6 +47,22 @@ def presets(*, landscape_centre: Vec3, slice_centre: Vec3) -> dict[str, CameraPo
     }
 
 
+def shifted(pose: CameraPose, dx: float) -> CameraPose:
+    """``pose`` moved ``dx`` metres along +X (the same view of a row hinged ``dx`` further on)."""
+    d: Vec3 = (dx, 0.0, 0.0)
+    return CameraPose(_add(pose.position, d), _add(pose.look_at, d), pose.up)
+
+
+def field_pose(first_x: float, last_x: float, *, landscape_y: float) -> CameraPose:
+    """*Field*: every row of a field hinged from ``first_x`` to ``last_x`` (m) in view, from the
+    front and above, far enough back that the field's length fits the view, the landscape
+    layers (at ``landscape_y``) behind the rows included."""
+    length = last_x - first_x + 0.7
+    mid = (first_x + last_x) / 2 + 0.05
+    look: Vec3 = (mid, landscape_y / 3, 0.1)
+    return CameraPose((mid, look[1] - 0.25 - 0.75 * length, 0.2 + 0.45 * length), look)
+
+
 def follow_pose(body: Vec3, offset: Vec3 = FOLLOW_OFFSET) -> CameraPose:
     """The *follow* camera for the body's centre at ``body``."""
     return CameraPose(_add(body, offset), body)

@@ -11,7 +11,9 @@ The layer draws, under ``/landscape`` (placed beside the robot, axes labelled):
 - ``/landscape/executed``: the executed path (series x_m, roll_rad, pitch_rad) up to now;
 - ``/landscape/now``: a marker at the current state.
 
-Configuration coordinates map to scene metres by :class:`ConfigFrame`. The cloud itself comes
+Configuration coordinates map to scene metres by :class:`ConfigFrame`; X is measured from the
+hinges of the row the landscape is that of, and the layer stands beside that row
+(:meth:`LandscapeLayer.set_hinge_x`). The cloud itself comes
 from ``planner.landscape`` (see :mod:`app.viewer.landscape_source`); without it the frame,
 paths and marker are still drawn.
 """
@@ -159,6 +161,14 @@ class LandscapeLayer:
                     position=tuple(pos),
                     font_screen_scale=0.6,
                 )
+
+    def set_hinge_x(self, hinge_x: float) -> None:
+        """Stand beside the row hinged at world ``hinge_x`` (m): the frame's origin moves along
+        scene x by as much, and everything drawn in it is that row's."""
+        x0, y0, z0 = self.frame.origin
+        position = (x0 + hinge_x, y0, z0)
+        if tuple(self.root.position) != position:
+            self.root.position = position
 
     def set_style(self, *, points: bool, surfaces: bool) -> None:
         """Which of the two 3D drawings show: the point cloud, the isosurfaces (or both)."""

@@ -26,7 +26,9 @@ from app.viewer.landscape_slice import (
     slice_images,
 )
 from planner.cache import cached_geometry_grid
+from planner.geometry import GeometryGrid
 from planner.landscape import build_landscape, display_energy, landscape_summary
+from planner.params import BeamParams, Geometry
 
 log = logging.getLogger(__name__)
 
@@ -66,12 +68,25 @@ def plan_path(result: dict[str, Any]) -> np.ndarray | None:
     return np.stack([x, alpha, beta], axis=1)
 
 
+def geometry_grid(beams: BeamParams | None = None) -> GeometryGrid:
+    """The planner's geometry grid of ``beams`` in their row's frame (hinges at X = 0; None:
+    the paper's beams), from the planner's cache."""
+    return cached_geometry_grid() if beams is None else cached_geometry_grid(Geometry(beams=beams))
+
+
 def landscape_cloud(
-    k1: float, k2: float, label: str, fraction: float, *, max_points: int = 3000
+    k1: float,
+    k2: float,
+    label: str,
+    fraction: float,
+    *,
+    max_points: int = 3000,
+    beams: BeamParams | None = None,
 ) -> LandscapeCloud | None:
-    """The lowest ``fraction`` of states for (k1, k2), or None (logged) if it cannot be built."""
+    """The lowest ``fraction`` of states for (k1, k2) (on the grid of ``beams``, see
+    :func:`geometry_grid`), or None (logged) if it cannot be built."""
     try:
-        landscape = build_landscape(cached_geometry_grid(), k1=k1, k2=k2)
+        landscape = build_landscape(geometry_grid(beams), k1=k1, k2=k2)
         summary = landscape_summary(
             landscape, max_points=max_points, low_fraction=min(max(fraction, 0.001), 1.0)
         )
@@ -99,26 +114,35 @@ class LandscapeView:
 
 
 def landscape_view(
-    k1: float, k2: float, label: str, start: tuple[float, float, float]
+    k1: float,
+    k2: float,
+    label: str,
+    start: tuple[float, float, float],
+    beams: BeamParams | None = None,
 ) -> LandscapeView | None:
-    """The view for (k1, k2), energies relative to the grid state nearest ``start`` (X m,
-    alpha rad, beta rad), or None (logged) if it cannot be built."""
+    """The view for (k1, k2) on the grid of ``beams`` (see :func:`geometry_grid`), energies
+    relative to the grid state nearest ``start`` (X m from the hinges, alpha rad, beta rad), or
+    None (logged) if it cannot be built."""
     try:
-        return _landscape_view(k1, k2, label, start)
+        return _landscape_view(k1, k2, label, start, beams)
     except Exception as exc:  # the viewer goes on without the slice and says why in its log
         log.info("landscape view unavailable for k=(%s, %s): %s", k1, k2, exc)
         return None
 
 
-@functools.lru_cache(maxsize=8)
+@functools.lru_cache(maxsize=16)
 def _landscape_view(
-    k1: float, k2: float, label: str, start: tuple[float, float, float]
+    k1: float,
+    k2: float,
+    label: str,
+    start: tuple[float, float, float],
+    beams: BeamParams | None,
 ) -> LandscapeView:
-    """:func:`landscape_view`, kept for the last few runs (every tab that opens a run needs the
-    same one, and it is never modified); a failure raises, so it is not kept."""
-    geometry_grid = cached_geometry_grid()
-    energy = display_energy(build_landscape(geometry_grid, k1=k1, k2=k2))
-    grid = geometry_grid.grid
+    """:func:`landscape_view`, kept for the last few rows (every tab that opens a run needs the
+    same ones, and they are never modified); a failure raises, so it is not kept."""
+    geometry = geometry_grid(beams)
+    energy = display_energy(build_landscape(geometry, k1=k1, k2=k2))
+    grid = geometry.grid
     volume = relative_volume(
         x=grid.x,
         alpha=grid.alpha,

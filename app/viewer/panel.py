@@ -23,7 +23,7 @@ T = TypeVar("T")
 SPEEDS = ("0.25x", "0.5x", "1x", "2x", "4x")
 NO_RUNS = "(no runs yet)"
 FORCE_SCALE = 0.05  # m/N: 1 N draws 5 cm
-CAMERAS = ("Overview", "Follow", "Side", "Top", "Landscape", "Slice")
+CAMERAS = ("Overview", "Follow", "Side", "Top", "Landscape", "Slice", "Field")
 STYLES = ("isosurfaces", "points", "both")
 SLICE_X_RANGE = (-0.12, 0.12)  # m: the planner's grid
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from app.viewer.track import Track
+from sim.result import n_beams_of
 
 
 class RunSource(Protocol):
@@ -46,7 +47,7 @@ class RunHub:
             t = frame.get("t_s")
             restarted = track is not None and t is not None and track.n and t < track.duration_s
             if track is None or restarted:  # a re-run attempt starts a fresh track
-                track = self._live[run_id] = Track()
+                track = self._live[run_id] = Track(n_beams=n_beams_of(frame))
                 while len(self._live) > self._max_live:
                     self._live.popitem(last=False)
             self._live.move_to_end(run_id)

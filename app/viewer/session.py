@@ -20,16 +20,15 @@ import numpy as np
 import viser
 
 from app.viewer.camera import presets
+from app.viewer.field import FieldRow, result_rows, row_entries, rows_of
 from app.viewer.landscape_layer import ConfigFrame
 from app.viewer.landscape_source import (
     LandscapeCloud,
     LandscapeView,
     landscape_cloud,
     landscape_view,
-    plan_path,
-    run_stiffness,
 )
-from app.viewer.moments import run_moments
+from app.viewer.moments import Moment, run_moments
 from app.viewer.periodic import Periodic
 from app.viewer.playback import Playback
 from app.viewer.run_view import PLOT_PERIOD_S, RunView
@@ -67,11 +66,10 @@ class Session:
         self.show_landscape = True
         self.style = "isosurfaces"
         self.compared: list[tuple[str, StoredRun]] = []
-        self._cloud: LandscapeCloud | None = None
         self._periodic = Periodic("poll", "list", "row")
         self._summary_state = (-1, -1.0)  # live track version and time of the last summary
         self._pending: dict[str, Future[Any]] = {}
-        self.view = RunView(client, self)
+        self.view = RunView(client, self, initial_camera=CAMERA_PRESETS["overview"])
 
     @property
     def live(self) -> bool:
@@ -90,10 +88,7 @@ class Session:
                 self.compared = []
                 self.view.set_compared([])
                 panel.set_compared([])
-            self._cloud = None
             self.view.landscape.set_cloud(None, self.fraction)
-            self.view.landscape.set_plan(None)
-            self.view.slice.set_plan(None)
             self.view.set_landscape_view(None)
             self.view.moments = ()
             panel.set_moments(())
@@ -107,10 +102,14 @@ class Session:
                 self._set_status()
                 row = self.hub.find_run(run_id)
                 panel.summary.content = live_markdown(run_id, row, 0.0)
-                if row is not None:  # draw the landscape of the true k while the run is live
-                    self._load_landscape(
-                        {"config": {"beams": {"k1": row.get("k1"), "k2": row.get("k2")}}}
-                    )
+                # The listing names the first row's k only: a live run shows the paper's row,
+                # with the landscape of its true k.
+                live = {
+                    "config": {"beams": {"k1": (row or {}).get("k1"), "k2": (row or {}).get("k2")}}
+                }
+                self.view.set_rows(result_rows(live) if row is not None else result_rows({}))
+                if row is not None:
+                    self._load_landscape(live)
             self.view.invalidate()
         self.refresh_runs()
 
@@ -118,13 +117,9 @@ class Session:
         assert self.run_id is not None
         self.result, self.track = stored.result, stored.track
         self._show_summary()
-        gap = _beam_gap(stored.result)
-        if gap is not None:
-            self.view.robot.set_gap(gap)
-        plan = plan_path(stored.result)
-        self.view.landscape.set_plan(plan)
-        self.view.slice.set_plan(plan)
-        self.view.moments = run_moments(stored.result)
+        rows = result_rows(stored.result)
+        self.view.set_rows(rows)
+        self.view.moments = field_moments(stored.result, rows, stored.track)
         self.view.panel.set_moments(self.view.moments)
         self._set_status()
         self._load_landscape(stored.result)
@@ -156,42 +151,73 @@ class Session:
         ]
         self.view.panel.summary.content = "\n\n".join([body, *links])
 
-    def _start_state(self) -> tuple[float, float, float]:
-        """Where the run began (X, roll, pitch): the slice's energies are relative to it.
-        Before any sample, the level body at the grid's first X."""
-        sample = self.track.sample(0) if self.track is not None else None
-        if sample is None or not np.isfinite((sample.position[0], sample.roll, sample.pitch)).all():
-            return (ConfigFrame().x_range[0], 0.0, 0.0)
-        return (sample.position[0], sample.roll, sample.pitch)
+    def _start_state(self, rows: tuple[FieldRow, ...], index: int) -> tuple[float, float, float]:
+        """Where the body entered row ``index`` (X from the row's hinges, roll, pitch): the
+        slice's energies are relative to it. Before any sample there, the level body at the
+        grid's first X."""
+        level = (ConfigFrame().x_range[0], 0.0, 0.0)
+        if self.track is None or self.track.n == 0:
+            return level
+        cols = self.track.columns(("x_m", "roll_rad", "pitch_rad"))
+        at = np.flatnonzero(rows_of(rows, cols["x_m"]) == index) if len(rows) > 1 else [0]
+        if not len(at):
+            return level
+        i = int(at[0])
+        state = (cols["x_m"][i] - rows[index].hinge_x, cols["roll_rad"][i], cols["pitch_rad"][i])
+        if not np.isfinite(state).all():
+            return level
+        return (float(state[0]), float(state[1]), float(state[2]))
 
     def _load_landscape(self, result: dict[str, Any]) -> None:
-        k = run_stiffness(result)
-        if k is None:
-            return
+        """Each row's landscape view and cloud, on the executor (the current row's first): the
+        row's estimated k where the strategy estimated it, else its true k; a field's rows on
+        their own geometry, one row on the paper's grid."""
+        rows = result_rows(result)
         run_id, fraction = self.run_id, self.fraction
-        start = self._start_state()
+        field = len(rows) > 1
+        order = sorted(range(len(rows)), key=lambda r: r != self.view.row)
+        for index in order:
+            row = rows[index]
+            k1, k2, label = row.stiffness()
+            if field:
+                label = f"row {index + 1} {label}"
+            beams = row.landscape_beams() if field else None
+            start = self._start_state(rows, index)
+            self._executor.submit(
+                landscape_cloud, k1, k2, label, fraction, beams=beams
+            ).add_done_callback(self._cloud_done(run_id, index, fraction))
+            self._executor.submit(landscape_view, k1, k2, label, start, beams).add_done_callback(
+                self._view_done(run_id, index)
+            )
 
-        def view_done(future: Future[LandscapeView | None]) -> None:
+    def _view_done(
+        self, run_id: str | None, index: int
+    ) -> Callable[[Future[LandscapeView | None]], None]:
+        def done(future: Future[LandscapeView | None]) -> None:
             with self._lock:
                 if self.run_id != run_id:
                     return
-                self.view.set_landscape_view(None if future.exception() else future.result())
+                self.view.set_row_view(index, None if future.exception() else future.result())
 
+        return done
+
+    def _cloud_done(
+        self, run_id: str | None, index: int, fraction: float
+    ) -> Callable[[Future[LandscapeCloud | None]], None]:
         def done(future: Future[LandscapeCloud | None]) -> None:
             with self._lock:
                 if self.run_id != run_id or self.fraction != fraction:
                     return
-                self._cloud = None if future.exception() else future.result()
+                cloud = None if future.exception() else future.result()
+                self.view.set_row_cloud(index, cloud, fraction)
                 self._apply_landscape()
 
-        self._executor.submit(landscape_cloud, *k, fraction).add_done_callback(done)
-        self._executor.submit(landscape_view, *k, start).add_done_callback(view_done)
+        return done
 
     def _apply_landscape(self) -> None:
         landscape = self.view.landscape
         landscape.root.visible = self.show_landscape
         self.view.slice.root.visible = self.show_landscape
-        self.view.panel.landscape_note.content = landscape.set_cloud(self._cloud, self.fraction)
         landscape.set_style(
             points=self.style in ("points", "both"), surfaces=self.style != "points"
         )
@@ -217,7 +243,7 @@ class Session:
                 return
             self.compared = runs
             self.view.set_compared(
-                [s.track for _, s in runs], [_beam_gap(s.result) for _, s in runs]
+                [s.track for _, s in runs], [result_rows(s.result) for _, s in runs]
             )
             self.view.panel.set_compared([r for r, _ in runs])
             self._show_summary()
@@ -227,7 +253,10 @@ class Session:
     def set_camera(self, preset: str) -> None:
         with self._lock:
             name = preset.lower()
-            self.view.set_camera(None if name == "follow" else CAMERA_PRESETS[name])
+            if name == "field":
+                self.view.set_camera(None, whole_field=True)
+            else:
+                self.view.set_camera(None if name == "follow" else CAMERA_PRESETS[name])
 
     def set_slice_x(self, x: float | None) -> None:
         with self._lock:
@@ -348,7 +377,14 @@ class Session:
         future.add_done_callback(lambda f: None if f.exception() else then(f.result()))
 
 
-def _beam_gap(result: dict[str, Any]) -> float | None:
-    """The run's configured beam gap d (m), or None for the default."""
-    gap = ((result.get("config") or {}).get("beams") or {}).get("gap")
-    return None if gap is None else float(gap)
+def field_moments(
+    result: dict[str, Any], rows: tuple[FieldRow, ...], track: Track
+) -> tuple[Moment, ...]:
+    """The run's moments (``app.viewer.moments``) and, in a field, when the body reaches each
+    row after the first ("row 2", ...), in time order."""
+    moments = list(run_moments(result))
+    if len(rows) > 1 and track.n:
+        cols = track.columns(("t_s", "x_m"))
+        entries = row_entries(rows, cols["t_s"], cols["x_m"])
+        moments += [Moment(f"row {r + 2}", t) for r, t in enumerate(entries)]
+    return tuple(sorted(moments, key=lambda m: m.t_s))

@@ -160,6 +160,12 @@ class SliceLayer:
             if name not in shown and label.visible:
                 label.visible = False
 
+    def set_hinge_x(self, hinge_x: float) -> None:
+        """Stand beside the row hinged at world ``hinge_x`` (m), as the 3D landscape does."""
+        position = (ORIGIN[0] + hinge_x, ORIGIN[1], ORIGIN[2])
+        if tuple(self.root.position) != position:
+            self.root.position = position
+
     @property
     def shown_index(self) -> int:
         return self._shown_index

@@ -1,5 +1,6 @@
 """The run summary shown in the GUI, as markdown: strategy, k true vs estimated, mode, energy,
-outcome. Built from a stored result, or from the service's listing row while a run is live."""
+outcome; for a field, a table of its rows (k, estimate, mode, energy). Built from a stored
+result, or from the service's listing row while a run is live."""
 
 from __future__ import annotations
 
@@ -49,11 +50,38 @@ def result_markdown(run_id: str, result: dict[str, Any]) -> str:
         f"**Sim time:** {_fmt(summary.get('sim_time_s'), '.3g', 's')} · "
         f"**peak force:** {_fmt(summary.get('peak_contact_force_n'), '.3g', 'N')}",
         "",
-        "| | true | estimated |",
-        "|---|---|---|",
-        *k_rows,
     ]
+    rows = result.get("rows") or []
+    if len(rows) > 1:
+        lines += row_table(rows)
+    else:
+        lines += ["| | true | estimated |", "|---|---|---|", *k_rows]
     return "\n".join(lines)
+
+
+def row_table(rows: list[dict[str, Any]]) -> list[str]:
+    """A field's rows (``result["rows"]``) as markdown table lines: hinge X, true and estimated
+    k, mode and energy spent at the row."""
+    lines = [
+        f"**Field:** {len(rows)} rows",
+        "",
+        "| row | X (m) | k1, k2 true | estimated | mode | energy (mJ) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        estimate = row.get("estimate") or {}
+        hat = (
+            f"{_fmt(estimate.get('k1'))}, {_fmt(estimate.get('k2'))}"
+            if estimate.get("k1") is not None
+            else "-"
+        )
+        reached = "" if row.get("reached", True) else " (not reached)"
+        lines.append(
+            f"| {int(row.get('index', 0)) + 1} | {_fmt(row.get('hinge_x_m'), '.2f')} "
+            f"| {_fmt(row.get('k1'))}, {_fmt(row.get('k2'))} | {hat} "
+            f"| {row.get('mode') or '-'}{reached} | {_fmt(row.get('energy_mj'), '.4g')} |"
+        )
+    return lines
 
 
 def live_markdown(run_id: str, row: dict[str, Any] | None, t_s: float) -> str:

@@ -1,7 +1,9 @@
 """A run's time series as numpy arrays: built from a stored result or grown from live frames.
 
-Names and units are the result's (``sim.result.SERIES_SCALARS`` / ``SERIES_VECTORS``); JSON null
-(a beam not in contact) becomes NaN. A live track grows by appending frames from the run loop's
+Names and units are the result's (``sim.result.SERIES_SCALARS`` / ``SERIES_VECTORS``, and a
+field's later beams ``theta3_rad``, ``contact3_point_m`` ... from ``sim.result.beam_series``);
+JSON null (a beam not in contact) becomes NaN. A track holds every beam of its run: 2 for the
+paper's row, 2 per row for a field (beam 2r+1 is row r's left, 2r+2 its right). A live track grows by appending frames from the run loop's
 ``RunHooks.frame`` (one dict of scalars and 3-lists per recorded sample); readers take consistent
 snapshots under a lock, so the producer thread and the viewer's playback thread never race.
 """
@@ -13,6 +15,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from sim.result import beam_series, n_beams_of
 
 # The series the viewer draws: a subset of the result's, not all of them (a live track
 # grows every column per frame). A missing one reads as NaN.
@@ -40,9 +44,9 @@ class Sample:
     position: tuple[float, float, float]  # body geometric centre
     roll: float
     pitch: float
-    theta: tuple[float, float]  # beam 1 (left), beam 2 (right)
-    contact_points: np.ndarray  # (2, 3), NaN rows where a beam is not in contact
-    contact_forces: np.ndarray  # (2, 3), force of each beam on the body
+    theta: tuple[float, ...]  # per beam: beam 1 (left), beam 2 (right), then the later rows'
+    contact_points: np.ndarray  # (n_beams, 3), NaN rows where a beam is not in contact
+    contact_forces: np.ndarray  # (n_beams, 3), force of each beam on the body
 
 
 def _as_float(value: Any) -> float:
@@ -55,10 +59,21 @@ def _as_vec(value: Any) -> list[float]:
     return [_as_float(v) for v in value]
 
 
-class Track:
-    """Growable columns of samples. ``n`` is the number of valid rows."""
+def track_names(n_beams: int) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The scalar and vector series a track of ``n_beams`` beams keeps."""
+    scalars, vectors = beam_series(n_beams)
+    return SCALARS + tuple(n for n in scalars if n.startswith("theta")), VECTORS + vectors
 
-    def __init__(self, capacity: int = 1024) -> None:
+
+class Track:
+    """Growable columns of samples of a run with ``n_beams`` beams. ``n`` is the number of
+    valid rows."""
+
+    def __init__(self, capacity: int = 1024, *, n_beams: int = 2) -> None:
+        if n_beams < 2 or n_beams % 2:
+            raise ValueError(f"n_beams must be an even number >= 2, got {n_beams!r}")
+        self.n_beams = n_beams
+        self._scalars, self._vectors = track_names(n_beams)
         self._lock = threading.Lock()
         self._n = 0
         self._cols: dict[str, np.ndarray] = {}
@@ -67,9 +82,9 @@ class Track:
 
     def _alloc(self, capacity: int) -> None:
         cols: dict[str, np.ndarray] = {}
-        for name in SCALARS:
+        for name in self._scalars:
             cols[name] = np.full(capacity, np.nan)
-        for name in VECTORS:
+        for name in self._vectors:
             cols[name] = np.full((capacity, 3), np.nan)
         for name, old in self._cols.items():
             cols[name][: self._n] = old[: self._n]
@@ -77,13 +92,14 @@ class Track:
 
     @classmethod
     def from_series(cls, series: dict[str, list[Any]]) -> Track:
-        """A complete track from a result's ``series`` (lists, nulls allowed)."""
+        """A complete track from a result's ``series`` (lists, nulls allowed), with as many
+        beams as the series describe."""
         n = len(series.get("t_s", []))
-        track = cls(capacity=n)
-        for name in SCALARS:
+        track = cls(capacity=n, n_beams=n_beams_of(series))
+        for name in track._scalars:
             if name in series:
                 track._cols[name][:n] = np.array(series[name], dtype=float)
-        for name in VECTORS:
+        for name in track._vectors:
             if name in series and n:
                 track._cols[name][:n] = np.array(
                     [_as_vec(v) for v in series[name]], dtype=float
@@ -98,9 +114,9 @@ class Track:
             if self._n == len(self._cols["t_s"]):
                 self._alloc(2 * self._n)
             i = self._n
-            for name in SCALARS:
+            for name in self._scalars:
                 self._cols[name][i] = _as_float(frame.get(name))
-            for name in VECTORS:
+            for name in self._vectors:
                 self._cols[name][i] = _as_vec(frame.get(name))
             self._n += 1
             self.version += 1
@@ -135,15 +151,16 @@ class Track:
                 return None
             i = min(max(index, 0), self._n - 1)
             c = self._cols
+            beams = range(1, self.n_beams + 1)
             return Sample(
                 index=i,
                 t_s=float(c["t_s"][i]),
                 position=(float(c["x_m"][i]), float(c["y_m"][i]), float(c["z_m"][i])),
                 roll=float(c["roll_rad"][i]),
                 pitch=float(c["pitch_rad"][i]),
-                theta=(float(c["theta1_rad"][i]), float(c["theta2_rad"][i])),
-                contact_points=np.stack([c["contact1_point_m"][i], c["contact2_point_m"][i]]),
-                contact_forces=np.stack([c["contact1_force_n"][i], c["contact2_force_n"][i]]),
+                theta=tuple(float(c[f"theta{b}_rad"][i]) for b in beams),
+                contact_points=np.stack([c[f"contact{b}_point_m"][i] for b in beams]),
+                contact_forces=np.stack([c[f"contact{b}_force_n"][i] for b in beams]),
             )
 
     def path(self, end_index: int, max_points: int) -> np.ndarray:
