@@ -7,6 +7,7 @@ import { api, el } from "./api.js";
 const SECTIONS = [
   ["", "Run"],
   ["beams", "Beams"],
+  ["field", "Field: rows of beams (count 0 and no rows: the beams above, one row)"],
   ["oscillation", "Oscillation"],
   ["sensing", "Sensing"],
   ["control", "Control"],
@@ -57,7 +58,8 @@ function makeInput(path, s) {
     type: "text",
     inputMode: s.type === "integer" ? "numeric" : "decimal",
     value: s.default === undefined ? "" : String(s.default),
-    size: 10,
+    size: s.type === "array" ? 30 : 10,
+    placeholder: s.type === "array" ? "JSON list" : "",
   });
 }
 
@@ -119,7 +121,17 @@ export class RunForm {
       let value;
       if (schema.type === "boolean") value = input.checked;
       else if (schema.enum) value = input.value;
-      else {
+      else if (schema.type === "array") {
+        // A list is typed as JSON (field.rows: [{"k1": 0.01, "k2": 0.01}, ...]); text that is
+        // not JSON is sent as it is, for the API to explain.
+        const raw = input.value.trim();
+        if (raw === "") continue;
+        try {
+          value = JSON.parse(raw);
+        } catch {
+          value = raw;
+        }
+      } else {
         const raw = input.value.trim();
         if (raw === "") continue;
         const num = Number(raw);

@@ -18,6 +18,14 @@ function num(v, digits = 4) {
   return v === null || v === undefined ? "–" : (+v).toPrecision(digits).replace(/\.?0+$/, "");
 }
 
+// A field run's rows and the mode each was crossed in ("5 rows: pitch, roll, ..."); empty for
+// the paper's one row.
+export function rowsText(summary) {
+  if (!summary || !(summary.rows > 1)) return "";
+  const modes = (summary.row_modes || []).map((m) => m || "–");
+  return `${summary.rows} rows` + (modes.length ? `: ${modes.join(", ")}` : "");
+}
+
 function when(iso) {
   if (!iso) return "";
   const d = new Date(iso);
@@ -111,7 +119,7 @@ export class RunsTable {
   makeRow(run) {
     const cells = {};
     const tr = el("tr", { dataset: { runId: run.id } });
-    for (const name of ["select", "id", "strategy", "pace", "k", "status", "progress", "outcome", "energy", "created", "links"]) {
+    for (const name of ["select", "id", "strategy", "pace", "k", "rows", "status", "progress", "outcome", "energy", "created", "links"]) {
       cells[name] = el("td", { class: name });
       tr.append(cells[name]);
     }
@@ -171,6 +179,7 @@ export class RunsTable {
     c.strategy.textContent = run.strategy;
     c.pace.textContent = run.pace;
     c.k.textContent = summary.k1_hat == null ? "" : `${num(summary.k1_hat, 3)}, ${num(summary.k2_hat, 3)}`;
+    c.rows.textContent = rowsText(summary);
     c.status.replaceChildren(el("span", { class: `status ${run.status}`, textContent: run.status }));
     row.tr.dataset.status = run.status;
     const active = ACTIVE.has(run.status);
