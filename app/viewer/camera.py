@@ -56,11 +56,12 @@ def shifted(pose: CameraPose, dx: float) -> CameraPose:
 def field_pose(first_x: float, last_x: float, *, landscape_y: float) -> CameraPose:
     """*Field*: every row of a field hinged from ``first_x`` to ``last_x`` (m) in view, from the
     front and above, far enough back that the field's length fits the view, the landscape
-    layers (at ``landscape_y``) behind the rows included."""
+    layers (at ``landscape_y``) behind the rows included. Aimed a little past the middle, so
+    the field sits in the part of the page the panel leaves free (its left)."""
     length = last_x - first_x + 0.7
     mid = (first_x + last_x) / 2 + 0.05
-    look: Vec3 = (mid, landscape_y / 3, 0.1)
-    return CameraPose((mid, look[1] - 0.25 - 0.75 * length, 0.2 + 0.45 * length), look)
+    look: Vec3 = (mid + 0.12 * length, landscape_y / 3, 0.1)
+    return CameraPose((look[0], look[1] - 0.2 - 0.5 * length, 0.15 + 0.3 * length), look)
 
 
 def follow_pose(body: Vec3, offset: Vec3 = FOLLOW_OFFSET) -> CameraPose:

@@ -131,14 +131,22 @@ def seek(page: Page, t_s: float) -> None:
     box.press("Enter")
 
 
-def pause(page: Page) -> None:
-    """Press Pause if the panel shows it; playback may stop at the end on its own, even while
-    we reach for the button. Either way the panel ends up offering Play."""
-    button = page.get_by_role("button", name="Pause")
-    if button.count():
-        with contextlib.suppress(PlaywrightTimeoutError):
-            button.click(timeout=3000)
-    expect(page.get_by_role("button", name="Play")).to_be_visible(timeout=30_000)
+def pause(page: Page, timeout_s: float = 60.0) -> None:
+    """Press Pause until the panel offers Play. Playback may stop at the end on its own, even
+    while we reach for the button, and a busy software-rendered page can take seconds to
+    answer a click, so each press is given a few seconds and then the button is read again."""
+    play = page.get_by_role("button", name="Play")
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if play.count():
+            break
+        button = page.get_by_role("button", name="Pause")
+        if button.count():
+            with contextlib.suppress(PlaywrightTimeoutError):
+                button.click(timeout=5000)
+        with contextlib.suppress(AssertionError):
+            expect(play).to_be_visible(timeout=5000)
+    expect(play).to_be_visible(timeout=5000)
 
 
 NODES_JS = """
@@ -162,6 +170,7 @@ NODES_JS = """
       visible: !!((node ? node.visible : s.visibility) && s.effectiveVisibility),
       text: props.text === undefined ? null : props.text,
       image_hash: hash,
+      color: props.color === undefined ? null : Array.from(props.color),
     };
   }
   return out;
@@ -172,12 +181,13 @@ NODES_JS = """
 @dataclass(frozen=True)
 class Node:
     """One scene node as the page has it: its position in its parent's frame, whether it
-    shows, a label's text and an image's content hash."""
+    shows, a label's text, an image's content hash and a mesh's colour."""
 
     position: tuple[float, float, float] | None
     visible: bool
     text: str | None
     image_hash: int | None
+    color: tuple[int, ...] | None = None
 
 
 def read_nodes(page: Page, *names: str) -> dict[str, Node | None]:
@@ -191,6 +201,53 @@ def read_nodes(page: Page, *names: str) -> dict[str, Node | None]:
             visible=raw[name]["visible"],
             text=raw[name]["text"],
             image_hash=raw[name]["image_hash"],
+            color=None if raw[name]["color"] is None else tuple(raw[name]["color"]),
+        )
+        for name in names
+    }
+
+
+ARROWS_JS = """
+(names) => {
+  const m = window.__viserMutable;
+  const tree = window.__viserSceneTree;
+  if (!m || !tree) return null;
+  const state = tree.getState();
+  const out = {};
+  for (const name of names) {
+    const node = m.nodeRefFromName[name], s = state[name];
+    if (!node || !s) { out[name] = null; continue; }
+    const p = Array.from(s.message.props.points);
+    out[name] = {
+      visible: !!(node.visible && s.effectiveVisibility),
+      start: p.length >= 6 ? p.slice(0, 3) : null,
+      length: p.length >= 6 ? Math.hypot(p[3] - p[0], p[4] - p[1], p[5] - p[2]) : 0,
+    };
+  }
+  return out;
+}
+"""
+
+
+@dataclass(frozen=True)
+class Arrow:
+    """A force arrow as the page draws it: shown or not, where it starts, how long it is (m)."""
+
+    visible: bool
+    start: tuple[float, float, float] | None
+    length: float
+
+
+def read_arrows(page: Page, *names: str) -> dict[str, Arrow | None]:
+    """The named arrows (``/robot/forceI``) as the page has them (None: not in its scene)."""
+    raw = page.evaluate(ARROWS_JS, list(names)) or {}
+    return {
+        name: None
+        if raw.get(name) is None
+        else Arrow(
+            visible=raw[name]["visible"],
+            start=None if raw[name]["start"] is None else tuple(raw[name]["start"]),
+            length=raw[name]["length"],
         )
         for name in names
     }
