@@ -108,13 +108,19 @@ def config_rows(config: dict[str, Any] | None) -> tuple[FieldRow, ...]:
 
 
 def result_rows(result: dict[str, Any]) -> tuple[FieldRow, ...]:
-    """The rows of a stored result (``result["rows"]``, schema 2). One row (the paper's run, or
-    a result without ``rows``) is described by the result's top level: its configured beams,
-    its estimate, mode and plan, as the viewer has always read them."""
+    """The rows of a stored result (``result["rows"]``, schema 2), or without them (a live run)
+    the rows its config's ``field`` lays out. One row (the paper's run, or a result without
+    ``rows``) is described by the result's top level: its configured beams, its estimate, mode
+    and plan, as the viewer has always read them."""
     rows = result.get("rows") or []
     if len(rows) > 1:
         return tuple(_row(r) for r in rows)
-    beams = (result.get("config") or {}).get("beams") or {}
+    config = result.get("config") or {}
+    if not rows and config.get("field"):
+        laid_out = config_rows({"field": config["field"]})
+        if len(laid_out) > 1:
+            return laid_out
+    beams = config.get("beams") or {}
     default = BeamParams()
     stiffness = run_stiffness(result)
     estimated = stiffness is not None and stiffness[2] == "estimated"

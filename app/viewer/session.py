@@ -102,12 +102,10 @@ class Session:
                 self._set_status()
                 row = self.hub.find_run(run_id)
                 panel.summary.content = live_markdown(run_id, row, 0.0)
-                # The listing names the first row's k only: a live run shows the paper's row,
-                # with the landscape of its true k.
-                live = {
-                    "config": {"beams": {"k1": (row or {}).get("k1"), "k2": (row or {}).get("k2")}}
-                }
-                self.view.set_rows(result_rows(live) if row is not None else result_rows({}))
+                # A live run's rows and their true k, as far as its listing row tells them: its
+                # field's config where the listing carries one, else its beams' k (one row).
+                live = {"config": live_config(row or {})}
+                self.view.set_rows(result_rows(live))
                 if row is not None:
                     self._load_landscape(live)
             self.view.invalidate()
@@ -375,6 +373,13 @@ class Session:
         future = self._executor.submit(fn)
         self._pending[key] = future
         future.add_done_callback(lambda f: None if f.exception() else then(f.result()))
+
+
+def live_config(row: dict[str, Any]) -> dict[str, Any]:
+    """What a live run's listing row (``RunSource.list_runs``) tells of its config: its beams'
+    k and, where the source lists it, its ``field`` section."""
+    beams = {k: row[k] for k in ("k1", "k2") if row.get(k) is not None}
+    return {"beams": beams, **({"field": row["field"]} if row.get("field") else {})}
 
 
 def field_moments(

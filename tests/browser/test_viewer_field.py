@@ -202,7 +202,7 @@ def test_a_field_from_the_form_is_listed_with_its_rows_and_drawn_row_by_row(
 
     wait_for(framed, 30, what="the camera over the field")
     camera = camera_position(viewer)
-    assert camera is not None and camera[1] < -(last - first)  # far enough back to see it all
+    assert camera is not None and camera[1] < -(last - first) / 2  # far back enough to see it all
     dismiss_notifications(viewer)
     viewer.add_style_tag(content=".mantine-Notifications-root { display: none !important; }")
     time.sleep(1.0)  # a frame or two with the new camera

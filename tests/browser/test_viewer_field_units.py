@@ -16,7 +16,7 @@ from app.viewer.field import config_rows, result_rows, row_entries, row_label, r
 from app.viewer.plots import plot_points, row_beams
 from app.viewer.robot_scene import BEAM_COLORS, RobotScene, muted
 from app.viewer.runs import RunHub
-from app.viewer.session import field_moments
+from app.viewer.session import field_moments, live_config
 from app.viewer.summary import result_markdown
 from app.viewer.track import Track
 from planner.params import BeamParams
@@ -239,3 +239,16 @@ def test_a_rows_landscape_is_on_its_own_geometry() -> None:
     beams = rows[0].landscape_beams()
     assert isinstance(beams, BeamParams)
     assert (beams.hinge_x, beams.offset_y) == (0.0, 0.02)
+
+
+def test_a_live_field_is_laid_out_from_its_listed_config() -> None:
+    # What a live tab has: the service's listing row; its field where the source lists it.
+    listed = {"id": "r", "k1": 0.2, "k2": 0.2, "field": FIELD}
+    rows = result_rows({"config": live_config(listed)})
+    assert [r.hinge_x for r in rows] == [
+        r.hinge_x for r in field_rows(RunConfig().replace(field=FIELD))
+    ]
+    assert all(r.estimate is None and r.plan is None for r in rows)
+    # Without it (or without a listing row at all): the paper's one row.
+    (row,) = result_rows({"config": live_config({"id": "r", "k1": 0.05, "k2": None})})
+    assert (row.hinge_x, row.k1, row.k2) == (0.0, 0.05, BeamParams().k2)
