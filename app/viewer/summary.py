@@ -163,4 +163,14 @@ def compare_markdown(runs: list[tuple[str, dict[str, Any]]]) -> str:
         row("k1 true / est.", k_cell(1)),
         row("k2 true / est.", k_cell(2)),
     ]
+    if any(len(result.get("rows") or []) > 1 for _, result in runs):
+        lines.append(row("rows: modes", rows_cell))
     return "\n".join(lines)
+
+
+def rows_cell(result: dict[str, Any]) -> str:
+    """A run's rows and the mode each was crossed in ("2: pitch, roll"); 1 for one row."""
+    rows = result.get("rows") or []
+    if len(rows) <= 1:
+        return "1"
+    return f"{len(rows)}: " + ", ".join(str(r.get("mode") or "-") for r in rows)

@@ -17,7 +17,7 @@ from app.viewer.plots import plot_points, row_beams
 from app.viewer.robot_scene import BEAM_COLORS, RobotScene, muted
 from app.viewer.runs import RunHub
 from app.viewer.session import field_moments, live_config
-from app.viewer.summary import result_markdown
+from app.viewer.summary import compare_markdown, result_markdown
 from app.viewer.track import Track
 from planner.params import BeamParams
 from sim.config import RunConfig
@@ -252,3 +252,13 @@ def test_a_live_field_is_laid_out_from_its_listed_config() -> None:
     # Without it (or without a listing row at all): the paper's one row.
     (row,) = result_rows({"config": live_config({"id": "r", "k1": 0.05, "k2": None})})
     assert (row.hinge_x, row.k1, row.k2) == (0.0, 0.05, BeamParams().k2)
+
+
+def test_comparing_a_field_with_one_row_names_each_runs_rows_and_modes(
+    sensed: dict[str, Any],
+) -> None:
+    one = simulate(RunConfig(strategy="push", time_limit_s=2.0)).to_json()
+    md = compare_markdown([("f", sensed), ("p", one)])
+    modes = ", ".join(r["mode"] for r in sensed["rows"])
+    assert f"| rows: modes | 2: {modes} | 1 |" in md
+    assert "rows: modes" not in compare_markdown([("p", one), ("q", one)])
