@@ -61,7 +61,6 @@ class RunView:
         self.row_views: dict[int, LandscapeView | None] = {}  # by row, as they are computed
         self.row_clouds: dict[int, LandscapeCloud | None] = {}
         self.fraction = 0.1  # of the landscape's states the cloud shows
-        self.landscape_note = ""  # the panel's line about the current row's cloud
         self.camera_preset = initial_camera  # the fixed preset (about the first row), if any
         self._camera_hinge = 0.0  # hinge X the fixed preset is aimed at
         self._periodic = Periodic("trail", "slider", "plot", "slice", "marker")
@@ -153,8 +152,8 @@ class RunView:
             self._show_cloud()
 
     def _show_cloud(self) -> None:
-        self.landscape_note = self.landscape.set_cloud(self.row_clouds.get(self.row), self.fraction)
-        self.panel.landscape_note.content = self.landscape_note
+        note = self.landscape.set_cloud(self.row_clouds.get(self.row), self.fraction)
+        self.panel.landscape_note.content = note
 
     def set_landscape_view(self, view: LandscapeView | None) -> None:
         with self.client.atomic():
