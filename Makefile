@@ -50,7 +50,7 @@ bench: install
 	@for b in bench/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
 
 screenshots: install  # docs/viewer/*.png, from the browser test that takes them
-	BEAMSENSE_REDRAW_DOCS=1 $(PY) -m pytest tests/browser/test_viewer_landscape.py
+	BEAMSENSE_REDRAW_DOCS=1 $(PY) -m pytest tests/browser/test_viewer_landscape.py tests/browser/test_viewer_field.py
 
 reproduce: install
 	$(VENV)/bin/beamsense reproduce all --out reports/latest

@@ -33,6 +33,7 @@ class DatabaseResultsSource:
                     "pace": job.pace,
                     "k1": config["beams"]["k1"],
                     "k2": config["beams"]["k2"],
+                    "field": config.get("field"),
                     "progress_s": job.progress_s,
                     "sweep_id": job.sweep_id,
                 }
