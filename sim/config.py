@@ -177,7 +177,8 @@ class RunConfig:
     )
 
     def to_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+        """The JSON shape: sections as dicts, lists (``field.rows``) as lists."""
+        return dataclasses.asdict(self, dict_factory=_json_dict)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any] | None) -> RunConfig:
@@ -194,6 +195,10 @@ class RunConfig:
         for path, value in changes.items():
             _set(data, path, value)
         return RunConfig.from_dict(data)
+
+
+def _json_dict(items: list[tuple[str, Any]]) -> dict[str, Any]:
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in items}
 
 
 def _set(data: dict[str, Any], path: str, value: Any) -> None:

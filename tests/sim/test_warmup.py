@@ -33,10 +33,17 @@ def test_the_warmup_warms_the_paces_force_feedback_plans_on():
     assert default_paces() == [None, plan_pace(ControlConfig())]
 
 
+def _stamps(folder: Path) -> dict[str, int]:
+    return {p.name: p.stat().st_mtime_ns for p in folder.iterdir()}
+
+
 def test_a_warm_cache_is_only_read_and_described_as_warm_caches_does(planner_cache):
+    # other tests may have added files (optima, other geometries) since the session's warm-up
+    before = _stamps(planner_cache.folder)
+    assert set(planner_cache.after) <= set(before)
     held = run_warmup(planner_cache.folder)
     assert held == planner_cache.held
-    assert sorted(os.listdir(planner_cache.folder)) == planner_cache.after
+    assert _stamps(planner_cache.folder) == before  # nothing built, nothing rewritten
 
 
 @pytest.mark.slow
