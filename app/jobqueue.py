@@ -30,6 +30,7 @@ from sqlalchemy.orm import Session
 from sqlalchemy.sql.dml import ReturningUpdate
 
 from app.models import Attempt, AttemptOutcome, Job, JobStatus, Result
+from sim.config import run_time_limit
 
 
 def new_id() -> str:
@@ -81,7 +82,7 @@ def enqueue(
                 "config_json": json.dumps(config, sort_keys=True),
                 "strategy": config["strategy"],
                 "pace": config["pace"],
-                "time_limit_s": config["time_limit_s"],
+                "time_limit_s": run_time_limit(config),  # the run's: per row of a field
                 "sweep_id": sweep_id,
                 "sweep_index": index if sweep_id else None,
                 "seq": index,

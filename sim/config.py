@@ -197,6 +197,18 @@ class RunConfig:
         return RunConfig.from_dict(data)
 
 
+def row_count(field: dict[str, Any]) -> int:
+    """How many rows of beams a ``field`` section (its JSON shape) makes: its explicit rows, its
+    drawn rows, or the ``beams`` section's one row (sim.field)."""
+    return len(field.get("rows") or ()) or int(field.get("count") or 0) or 1
+
+
+def run_time_limit(data: dict[str, Any]) -> float:
+    """The simulated time a run of a (validated) config's JSON shape ends stuck at:
+    ``time_limit_s`` per row of beams."""
+    return float(data["time_limit_s"]) * row_count(data.get("field") or {})
+
+
 def _json_dict(items: list[tuple[str, Any]]) -> dict[str, Any]:
     return {k: list(v) if isinstance(v, tuple) else v for k, v in items}
 
@@ -447,7 +459,7 @@ def validate(config: RunConfig) -> None:
         raise ConfigError("field.count", f"must be 0 with explicit field.rows, got {f.count!r}")
     if f.k_min > f.k_max:
         raise ConfigError("field.k_min", f"must be <= field.k_max={f.k_max}, got {f.k_min!r}")
-    rows = len(f.rows) or f.count or 1
+    rows = row_count({"rows": f.rows, "count": f.count})
     samples = config.time_limit_s * rows * config.record_hz
     if samples > MAX_SAMPLES + 1e-6:
         raise ConfigError(

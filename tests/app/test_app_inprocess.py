@@ -144,6 +144,16 @@ def test_listing_filters_and_pages(db_url):
         assert client.get(f"/api/runs/{run_id}/result").status_code == 409
 
 
+def test_a_fields_progress_counts_against_the_whole_runs_time_limit(db_url):
+    with TestClient(create_app(_settings(db_url))) as client:
+        body = {"strategy": "push", "time_limit_s": 15, "field": {"rows": [{}, {}, {}]}}
+        field = client.post("/api/runs", json=body).json()
+        drawn = client.post("/api/runs", json={**body, "field": {"count": 4}}).json()
+        one = client.post("/api/runs", json={"strategy": "push", "time_limit_s": 15}).json()
+        limits = [client.get(f"/api/runs/{r['id']}").json() for r in (field, drawn, one)]
+    assert [r["progress"]["time_limit_s"] for r in limits] == [45.0, 60.0, 15.0]
+
+
 def test_named_study_sweep(db_url):
     name = study_names()[0]
     with TestClient(create_app(_settings(db_url))) as client:
