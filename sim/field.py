@@ -1,7 +1,7 @@
 """Beam fields (docs/model.md#beam-fields): the rows of beams a run crosses, in order.
 
-A row is a pair of beams like the paper's, hinged at ``hinge_x`` with its gap centred at
-``offset_y``. Rows come from the config's ``field`` section: explicit rows, or ``count`` rows
+A row is a pair of beams like the paper's (a :class:`planner.params.BeamParams`), hinged at
+``hinge_x`` with its gap centred at ``offset_y``. Rows come from the config's ``field`` section: explicit rows, or ``count`` rows
 whose beams' stiffnesses are drawn log-uniform in [k_min, k_max] (stem to stem, independently);
 with neither, the ``beams`` section is the one row, at X = 0, and a run is the paper's.
 
@@ -14,33 +14,12 @@ strategy for that row is made from.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
+from planner.params import BeamParams
 from sim.config import FieldConfig, RowConfig, RunConfig
 from sim.protocol import START_X
-
-
-@dataclass(frozen=True)
-class Row:
-    """One row of a field: its beams' stiffness, gap, lateral offset and hinge X (world)."""
-
-    k1: float
-    k2: float
-    gap: float
-    offset_y: float
-    hinge_x: float
-
-    def to_dict(self, index: int) -> dict[str, float | int]:
-        return {
-            "index": index,
-            "hinge_x_m": self.hinge_x,
-            "offset_y_m": self.offset_y,
-            "gap_m": self.gap,
-            "k1": self.k1,
-            "k2": self.k2,
-        }
 
 
 def drawn_rows(field: FieldConfig, gap: float) -> tuple[RowConfig, ...]:
@@ -53,21 +32,24 @@ def drawn_rows(field: FieldConfig, gap: float) -> tuple[RowConfig, ...]:
     )
 
 
-def field_rows(config: RunConfig) -> tuple[Row, ...]:
-    """The rows ``config`` crosses, the first hinged at X = 0."""
+def field_rows(config: RunConfig) -> tuple[BeamParams, ...]:
+    """Every row's beams ``config`` crosses, in world frame: the first hinged at X = 0, each
+    with the ``beams`` section's damping."""
     b = config.beams
     f = config.field
     rows = f.rows or (drawn_rows(f, b.gap) if f.count else ())
     if not rows:
-        return (Row(k1=b.k1, k2=b.k2, gap=b.gap, offset_y=b.offset_y, hinge_x=0.0),)
+        rows = (RowConfig(k1=b.k1, k2=b.k2, gap=b.gap, offset_y=b.offset_y),)
     hinges = np.concatenate([[0.0], np.cumsum([r.spacing for r in rows[:-1]])])
     return tuple(
-        Row(k1=r.k1, k2=r.k2, gap=r.gap, offset_y=r.offset_y, hinge_x=float(x))
+        BeamParams(
+            k1=r.k1, k2=r.k2, damping=b.damping, gap=r.gap, offset_y=r.offset_y, hinge_x=float(x)
+        )
         for r, x in zip(rows, hinges, strict=True)
     )
 
 
-def row_config(config: RunConfig, row: Row) -> RunConfig:
+def row_config(config: RunConfig, row: BeamParams) -> RunConfig:
     """The one-row config of ``row``: its beams in the ``beams`` section, no field; everything
     else (strategy, sensing, control, seed) the field's. X is the row's: hinges at 0."""
     return config.replace(

@@ -156,7 +156,6 @@ class Loop:
         self.model = world.model
         self.data = world.new_data()
         self.energy = [0.0, 0.0, 0.0]  # J: x, roll, pitch
-        self.rows = world.rows
         self.hinges = [r.hinge_x for r in world.rows]
         self.row = 0  # the row the body is at (sim.field.row_at)
         self.first_contact_t: float | None = None  # the current row's

@@ -31,7 +31,6 @@ lever, is somewhat softer).
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -98,11 +97,6 @@ class World:
     def n_rows(self) -> int:
         return len(self.rows)
 
-    def row_params(self, row: int) -> BeamParams:
-        """Row ``row``'s beams in the row's own frame (hinges at X = 0): what a strategy for
-        that row plans with."""
-        return dataclasses.replace(self.rows[row], hinge_x=0.0)
-
 
 def body_rates(data: mujoco.MjData) -> np.ndarray:
     """(5,) view: the rates of :func:`body_pose`."""
@@ -116,18 +110,7 @@ def beam_angles(data: mujoco.MjData) -> np.ndarray:
 
 def beam_params(config: RunConfig) -> BeamParams:
     """The first row's beams (world frame)."""
-    return field_beam_params(config)[0]
-
-
-def field_beam_params(config: RunConfig) -> tuple[BeamParams, ...]:
-    """Every row's beams (``sim.field``), world frame: hinges at each row's X."""
-    damping = config.beams.damping
-    return tuple(
-        BeamParams(
-            k1=r.k1, k2=r.k2, damping=damping, gap=r.gap, offset_y=r.offset_y, hinge_x=r.hinge_x
-        )
-        for r in field_rows(config)
-    )
+    return field_rows(config)[0]
 
 
 def contact_solref(
@@ -144,7 +127,7 @@ def contact_solref(
 def build_mjcf(config: RunConfig, body: BodyParams | None = None) -> str:
     """MJCF text of the world for ``config`` (all angles in radians)."""
     body = body or BodyParams()
-    rows = field_beam_params(config)
+    rows = field_rows(config)
     limited = force_limited(config)
     K, B = contact_solref(
         config.contact.stiffness_n_per_m, config.contact.damping_ratio, body, rows[0]
@@ -228,7 +211,7 @@ def build_world(config: RunConfig, body: BodyParams | None = None) -> World:
     model = compiled_model(build_mjcf(config, body))
     name = mujoco.mj_name2id
     J = mujoco.mjtObj.mjOBJ_JOINT
-    rows = field_beam_params(config)
+    rows = field_rows(config)
     beams = tuple(f"beam{i}" for i in range(1, 2 * len(rows) + 1))
     joints = JOINTS[:5] + tuple(f"theta{i}" for i in range(1, len(beams) + 1))
     adr = [int(model.jnt_qposadr[name(model, J, j)]) for j in joints]

@@ -24,7 +24,6 @@ from sim.config import RunConfig
 from sim.field import field_rows, row_at
 from sim.protocol import START_X
 from sim.run import simulate
-from sim.world import field_beam_params
 
 FIELD = {"count": 5, "seed": 1}
 ALTERNATING = {"rows": [{"k1": 0.01, "k2": 0.01}, {"k1": 0.5, "k2": 0.5}]}
@@ -87,7 +86,7 @@ def test_rows_are_read_from_the_result_where_the_sim_laid_them_out(
 ) -> None:
     rows = result_rows(pushed)
     config = RunConfig.from_dict(pushed["config"])
-    laid_out = field_beam_params(config)
+    laid_out = field_rows(config)
     assert len(rows) == len(laid_out) == 5
     for row, beams in zip(rows, laid_out, strict=True):
         assert row.beams() == beams
