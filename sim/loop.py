@@ -168,8 +168,8 @@ class Loop:
         self.sensor = self.sensors[0]
         self.beams = row_beams(0)
         self.record_every = round(CONTROL_RATE_HZ / config.record_hz)
-        ticks = math.ceil(config.time_limit_s * world.n_rows / CONTROL_DT)
-        self.time_limit_s = config.time_limit_s * world.n_rows
+        self.time_limit_s = config.time_limit_s * world.n_rows  # per row of beams
+        ticks = math.ceil(self.time_limit_s / CONTROL_DT)
         self.max_ticks = ticks
         self.recorder = _Recorder(ticks // self.record_every + 2, world.n_beams)
         self.x_history: list[tuple[float, float]] = []
