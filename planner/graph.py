@@ -144,7 +144,7 @@ class SearchProblem:
             return tail, head, rise
         pushed = self._pushed_sq_parts(tail_flags, cells[tail], head_flags, head_cell)
         damping = self.damping_weight[_DIRECTION_AXIS[direction]] * pushed
-        cost = rise + damping + np.where(direction == 1, self.backoff_cost, 0.0)
+        cost = rise + damping + np.where(_DIRECTION_BACKWARD[direction], self.backoff_cost, 0.0)
         return tail, head, cost
 
     def _pushed_sq(self, tails: np.ndarray, heads: np.ndarray) -> np.ndarray:

@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from planner.params import FORWARD_SPEED
 from sim.protocol import CONTROL_RATE_HZ, MAX_ROWS, ROW_SPACING_MIN
 
 STRATEGIES = ("push", "push_limited", "avoid", "force_feedback", "optimal")
@@ -127,6 +128,15 @@ class ControlConfig:
         "backing off; the switch plans on the rise in potential energy alone (the paper's cost)",
         flag="quasi-static-plan",
     )
+
+
+def plan_pace(control: ControlConfig) -> tuple[float, float] | None:
+    """The pace (v_X m/s, turn rate rad/s) force feedback's planner prices the beams' damping and
+    back-offs at, or None for the paper's quasi-static cost (``control.plan_damping`` false).
+    Here, beside the config it reads, so the warm-up can ask it without importing a strategy."""
+    if not control.plan_damping:
+        return None
+    return (FORWARD_SPEED, math.radians(control.turn_rate_deg_s))
 
 
 @dataclass(frozen=True)

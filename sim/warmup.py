@@ -9,13 +9,11 @@ taking back what the other has not started: :func:`shared_map`), and then the tw
 stiffnesses (quasi-static and damping-aware), independent searches on the grid, run one in each.
 The module imports only the planner's cache and the run config: the strategy module
 pulls in MuJoCo and the trajectory optimiser, whose import would cost more than the searches,
-in this process and again in the one it starts. So :func:`default_paces` states
-``plan_pace``'s rule for the default control config (a test holds it to ``plan_pace``).
+in this process and again in the one it starts; ``plan_pace`` lives beside the config for it.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
@@ -28,8 +26,7 @@ from planner.cache import (
     critical_stiffness_path,
     geometry_grid_path,
 )
-from planner.params import FORWARD_SPEED
-from sim.config import ControlConfig
+from sim.config import ControlConfig, plan_pace
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -38,11 +35,8 @@ R = TypeVar("R")
 def default_paces() -> list[tuple[float, float] | None]:
     """The costs a default force-feedback run plans on and classifies against: the paper's
     quasi-static one (None, what ``GET /api/landscape`` reports) and, with ``plan_damping``,
-    the reference's pace (v_X m/s, turn rate rad/s), as
-    :func:`sim.strategies.force_feedback.plan_pace` gives it."""
-    control = ControlConfig()
-    paced = (FORWARD_SPEED, math.radians(control.turn_rate_deg_s)) if control.plan_damping else None
-    return [None, paced]
+    the reference's pace (v_X m/s, turn rate rad/s): :func:`sim.config.plan_pace`."""
+    return [None, plan_pace(ControlConfig())]
 
 
 def _critical(pace: tuple[float, float] | None) -> float:

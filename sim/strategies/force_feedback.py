@@ -33,7 +33,7 @@ from planner.landscape import build_landscape
 from planner.params import FORWARD_SPEED, BeamParams, BodyParams, Geometry
 from planner.plan import Plan
 from planner.reference import Reference, plan_reference
-from sim.config import ControlConfig, RunConfig
+from sim.config import ControlConfig, RunConfig, plan_pace
 from sim.protocol import STUCK_WINDOW
 from sim.sensing import Observation
 from sim.strategies.base import PUSH, Command, Strategy, StrategyReport
@@ -43,14 +43,6 @@ from sim.strategies.stiffness_sensing import StiffnessSensing
 
 ENGAGED_THETA = math.radians(1.0)  # a beam deflected more than this counts as engaged at t_s
 MIN_TURN_IN_PLACE = math.radians(10.0)  # shorter in-place turns are taken while moving on
-
-
-def plan_pace(control: ControlConfig) -> tuple[float, float] | None:
-    """The pace (v_X m/s, turn rate rad/s) the planner prices the beams' damping and back-offs
-    at, or None for the paper's quasi-static cost (``control.plan_damping`` false)."""
-    if not control.plan_damping:
-        return None
-    return (FORWARD_SPEED, math.radians(control.turn_rate_deg_s))
 
 
 def warm_caches() -> list[str]:
