@@ -6,8 +6,8 @@ import { api, el, showMessage } from "./api.js";
 
 const PAGE = 20;
 const ACTIVE = new Set(["queued", "running"]);
-// A run's downloads, served under /api/runs/{id}/ (docs/api.md).
-const EXPORTS = [["CSV", "series.csv"], ["NPZ", "series.npz"], ["MJCF", "mjcf.zip"]];
+// A run's downloads, by the names of its links (docs/api.md#exports).
+const EXPORTS = [["CSV", "csv"], ["NPZ", "npz"], ["MJCF", "mjcf"]];
 
 // The viewer showing ``ids`` together: the first as the tab's run, the others compared with it.
 export function viewerUrl(ids) {
@@ -159,9 +159,9 @@ export class RunsTable {
       this.refresh();
     });
     const exports = el("span", { class: "exports" });
-    EXPORTS.forEach(([name, path], i) => {
+    EXPORTS.forEach(([name, link], i) => {
       if (i) exports.append(" · ");
-      exports.append(el("a", { href: `/api/runs/${encodeURIComponent(run.id)}/${path}`, textContent: name, class: `export-${name.toLowerCase()}` }));
+      exports.append(el("a", { href: run.links[link], textContent: name, class: `export-${name.toLowerCase()}` }));
     });
     cells.links.append(view, json, exports, cancel);
     return { tr, cells, bar, barText, json, exports, pick, cancel };

@@ -21,7 +21,7 @@ import numpy as np
 from app.viewer.landscape_source import plan_path, run_stiffness
 from planner.params import BeamParams
 from sim.config import RunConfig
-from sim.field import field_rows
+from sim.field import field_rows, row_at
 from sim.protocol import START_X
 
 
@@ -146,8 +146,7 @@ def row_of(rows: Sequence[FieldRow], x: float) -> int:
     hinges) it has reached; the first row before that, and for a non-finite ``x``."""
     if not np.isfinite(x):
         return 0
-    starts = np.array([r.hinge_x for r in rows[1:]]) + START_X
-    return int(np.searchsorted(starts, x, side="right"))
+    return row_at([r.hinge_x for r in rows], x)
 
 
 def rows_of(rows: Sequence[FieldRow], x: np.ndarray) -> np.ndarray:
@@ -176,8 +175,3 @@ def row_label(row: FieldRow, n_rows: int) -> str:
         parts.append(f"estimate {row.estimate[0]:.3g}, {row.estimate[1]:.3g}")
     parts.append(f"mode {row.mode or '-'}")
     return " · ".join(parts)
-
-
-def field_extent(rows: Sequence[FieldRow]) -> tuple[float, float]:
-    """(first, last) hinge X of the field, m."""
-    return rows[0].hinge_x, rows[-1].hinge_x

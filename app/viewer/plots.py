@@ -221,10 +221,6 @@ class PlotPanel:
             for spec, handle in zip(PLOTS, self.handles, strict=True):
                 handle.series = _series(spec, len(tracks), layout[1], field=field)
 
-    def set_track(self, track: Track) -> None:
-        """One run, no moments."""
-        self.set_tracks([track])
-
     def set_time(self, t_now: float) -> None:
         """Redraw every plot with the cursor at ``t_now``."""
         times = (*(m.t_s for m in self._moments), t_now)

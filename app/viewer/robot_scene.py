@@ -179,11 +179,6 @@ class RobotScene:
             raise ValueError("a run has at least one row of beams, got none")
         self._place(rows)
 
-    def set_gap(self, gap_m: float) -> None:
-        """Move the hinges of a one-row run for its beam gap d (inner edges 2 (d/2) apart)."""
-        t = self._template
-        self._place((FieldRow(0, t.hinge_x, t.offset_y, gap_m, t.k1, t.k2),))
-
     def set_current_row(self, index: int) -> None:
         """Mark row ``index`` as the one being crossed: in a field, its beams in their colours,
         the others muted, and the row label above it (one row: nothing changes)."""
