@@ -50,9 +50,9 @@ from sim.world import (
     XServo,
     Y,
     Z,
+    contact_forces,
     row_beams,
     servo_ctrl,
-    world_contact_forces,
 )
 
 SUBSTEPS = round(CONTROL_DT / TIMESTEP)
@@ -62,6 +62,7 @@ CHECK_EVERY = 25  # ticks between end-of-run checks (0.05 s)
 HOOK_EVERY = 50  # ticks between progress/cancel hooks (0.1 s)
 SETTLE_S = 3.0  # s a coasting run leaves pushed-over beams to come back upright (``settle``)
 MAX_REALTIME_LAG = 0.5  # s a realtime run may fall behind the wall clock before it re-anchors
+_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
 
 def traversal_fraction(x: float, last_hinge_x: float = 0.0) -> float:
@@ -97,19 +98,13 @@ class _Recorder:
             raise RuntimeError("the recorder's columns must be the result's series")
         self.matrix = np.full((capacity, len(scalars)), np.nan)
         self.vector_matrix = np.full((capacity, len(vectors), 3), np.nan)
+        self.vector_rows = self.vector_matrix.reshape(capacity, 3 * len(vectors))  # a view
         columns = {name: self.matrix[:, j] for j, name in enumerate(scalars)}
         self.scalars = {name: columns[name] for name in names}  # in the result's order
         vector_columns = {name: self.vector_matrix[:, j] for j, name in enumerate(vectors)}
         self.vectors = {name: vector_columns[name] for name in vector_names}
-        nq = 5 + n_beams
-        self.q = slice(1, 1 + nq)
-        self.qd = slice(1 + nq, 1 + nq + 3 + n_beams)
-        self.qd_index = np.array([X, ROLL, PITCH, *range(5, nq)])
-        self.effort = slice(self.qd.stop, self.qd.stop + 3)
-        self.effort_index = np.array([X, ROLL, PITCH])
-        self.rest = slice(self.effort.stop, len(scalars))
-        self.forces = slice(1, 1 + n_beams)
-        self.points = slice(1 + n_beams, 1 + 2 * n_beams)
+        self.qd_index = (X, ROLL, PITCH, *range(5, 5 + n_beams))
+        self.effort_index = (X, ROLL, PITCH)
 
     def row(self) -> int:
         i = self.n
@@ -175,7 +170,7 @@ class Loop:
         self.x_history: list[tuple[float, float]] = []
         self.x_servo = XServo(x_ref=START_X)
         self.force_limit = FORCE_LIMIT if world.limited else None
-        self.torque_limit = TORQUE_LIMIT if world.limited else math.inf
+        self.torque_limit = TORQUE_LIMIT  # applied with the force limit, in a limited world
         self.z_feedforward = world.body.mass * -self.model.opt.gravity[2]
         # MjData arrays are views of fixed buffers: bind them once, off the per-tick path.
         d = self.data
@@ -204,19 +199,21 @@ class Loop:
             self.max_ticks = max(0, ticks - round(start.t / CONTROL_DT))
 
     # -- one tick -------------------------------------------------------------------------------
-    def observe(self) -> Observation:
+    def observe(self, t: float) -> Observation:
+        """The strategy's view of the state at time ``t`` (copies: a strategy may keep it)."""
         qpos, qvel = self.qpos.copy(), self.qvel.copy()  # one copy each; fields are views of it
-        if self.row:
-            qpos[X] -= self.hinges[self.row]  # the row's frame
-        return Observation(
-            t=self.data.time,
-            q=qpos[BODY],
-            qd=qvel[BODY],
-            theta=qpos[self.beams],
-            omega=qvel[self.beams],
-            first_contact_t=self.first_contact_t,
-            sensor=self.sensor,
-            row=self.row,
+        row, beams = self.row, self.beams
+        if row:
+            qpos[X] -= self.hinges[row]  # the row's frame
+        return Observation(  # positional: built every tick
+            t,
+            qpos[BODY],
+            qvel[BODY],
+            qpos[beams],
+            qvel[beams],
+            self.first_contact_t,
+            self.sensor,
+            row,
         )
 
     def next_row(self) -> None:
@@ -238,17 +235,21 @@ class Loop:
         w, ctrl = self.world, self.ctrl
         fx = cmd.x_force
         if cmd.x_velocity is None:
-            self.x_servo.x_ref = float(self.qpos[X])  # bumpless when the servo takes over again
+            self.x_servo.x_ref = self.qpos.item(X)  # bumpless when the servo takes over again
         else:
             fx = self.x_servo.force(
-                float(self.qpos[X]), float(self.qvel[X]), cmd.x_velocity, self.force_limit, fx
+                self.qpos.item(X), self.qvel.item(X), cmd.x_velocity, self.force_limit, fx
             )
-        if self.force_limit is not None:
-            fx = min(max(fx, -self.force_limit), self.force_limit)
-        lim = self.torque_limit
-        ctrl[w.act_x_motor] = fx
-        ctrl[w.act_roll] = min(max(cmd.roll_torque, -lim), lim)
-        ctrl[w.act_pitch] = min(max(cmd.pitch_torque, -lim), lim)
+        if self.force_limit is None:  # an unlimited world: nothing to clamp
+            ctrl[w.act_x_motor] = fx
+            ctrl[w.act_roll] = cmd.roll_torque
+            ctrl[w.act_pitch] = cmd.pitch_torque
+        else:
+            lim = self.force_limit
+            ctrl[w.act_x_motor] = min(max(fx, -lim), lim)
+            lim = self.torque_limit
+            ctrl[w.act_roll] = min(max(cmd.roll_torque, -lim), lim)
+            ctrl[w.act_pitch] = min(max(cmd.pitch_torque, -lim), lim)
         if not self.oscillating:
             return
         # Oscillation references at the middle of the tick: the ripple of the held reference is
@@ -272,41 +273,55 @@ class Loop:
             e[2] += pp * CONTROL_DT
         return px, pr, pp
 
-    def record(self, power: tuple[float, float, float], forces: np.ndarray) -> dict[str, Any]:
+    def record(
+        self,
+        power: tuple[float, float, float],
+        q: list[float],
+        contact: tuple[list[float], list[float], list[float]],
+    ) -> dict[str, Any]:
+        """Write one sample: the state ``q`` (qpos as floats), ``power`` (eq 8's last tick) and
+        ``contact`` (the total force on the body and the per-beam forces and points, flat)."""
         d, r = self.data, self.recorder
         i = r.row()
-        s, v = r.scalars, r.vectors
-        row, vectors = r.matrix[i], r.vector_matrix[i]
-        total = forces[:, 0].sum(axis=0)
-        row[0] = d.time
-        row[r.q] = d.qpos
-        row[r.qd] = d.qvel[r.qd_index]
-        row[r.effort] = d.qfrc_actuator[r.effort_index]
-        row[r.rest] = (*power, 1e3 * sum(self.energy), math.sqrt(total.dot(total)))
-        vectors[0] = total
-        vectors[r.forces] = forces[:, 0]
-        vectors[r.points] = forces[:, 1]
+        v, f = self.qvel.tolist(), self.qfrc_actuator.tolist()
+        total, forces, points = contact
+        tx, ty, tz = total
+        r.matrix[i] = [
+            d.time,
+            *q,
+            *[v[k] for k in r.qd_index],
+            *[f[k] for k in r.effort_index],
+            *power,
+            1e3 * sum(self.energy),
+            math.sqrt(tx * tx + ty * ty + tz * tz),
+        ]
+        r.vector_rows[i] = total + forces + points
         if self.hooks.frame is None:
             return {}
+        s, vs = r.scalars, r.vectors
         frame: dict[str, Any] = {k: float(a[i]) for k, a in s.items()}
-        frame.update({k: [None if math.isnan(x) else float(x) for x in a[i]] for k, a in v.items()})
+        frame.update(
+            {k: [None if math.isnan(x) else float(x) for x in a[i]] for k, a in vs.items()}
+        )
         return frame
 
     # -- end of run ----------------------------------------------------------------------------
     def diverged(self) -> str | None:
         d = self.data
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        q, v = self.qpos.tolist(), self.qvel.tolist()
+        if not (all(map(math.isfinite, q)) and all(map(math.isfinite, v))):
             return "simulation diverged: non-finite state"
-        if np.max(np.abs(d.qvel)) > MAX_SPEED:
+        if max(map(abs, v)) > MAX_SPEED:
             return f"simulation diverged: speed above {MAX_SPEED} (m/s or rad/s)"
-        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+        if d.warning.number[_BADQACC] > 0:
             return "simulation diverged: MuJoCo reported bad accelerations"
-        for i in range(d.ncon):
-            if -d.contact[i].dist > MAX_PENETRATION:
-                depth = -1e3 * d.contact[i].dist
-                return (
-                    f"simulation diverged: penetration {depth:.1f} mm > {1e3 * MAX_PENETRATION} mm"
-                )
+        if d.ncon:
+            for dist in d.contact.dist.tolist():
+                if -dist > MAX_PENETRATION:
+                    return (
+                        f"simulation diverged: penetration {-1e3 * dist:.1f} mm > "
+                        f"{1e3 * MAX_PENETRATION} mm"
+                    )
         return None
 
     def finished(self) -> tuple[str, str] | None:
@@ -383,17 +398,44 @@ class Loop:
             )
         return out
 
+    def sample(
+        self, t: float, recording: bool, sensing: bool, in_contact: bool, power: tuple
+    ) -> None:
+        """The contact forces, for the force log (``sensing``, in the row's frame) and the
+        recorded series (``recording``) of this tick."""
+        d, n_beams = self.data, self.world.n_beams
+        q = self.qpos.tolist()
+        if in_contact:
+            forces, points = contact_forces(self.world, d)
+            total = forces[:3]
+            for j in range(3, 3 * n_beams, 3):  # beam by beam, as numpy sums them
+                total[0] += forces[j]
+                total[1] += forces[j + 1]
+                total[2] += forces[j + 2]
+            contact = (total, forces, points)
+        else:
+            contact = ([0.0, 0.0, 0.0], [0.0] * (3 * n_beams), [math.nan] * (3 * n_beams))
+        if sensing:
+            pose = q[:5]
+            pose[X] -= self.hinges[self.row]  # the row's frame
+            v, beams = self.qvel.tolist(), self.beams
+            self.sensor.add(t, contact[0], pose, q[beams], v[beams])
+        if recording:
+            frame = self.record(power, q, contact)
+            if frame and self.hooks.frame is not None:
+                self.hooks.frame(frame)
+
     def run(self) -> tuple[str, str]:
         d, m, hooks = self.data, self.model, self.hooks
         realtime = self.config.pace == "realtime"
         wall0 = time.perf_counter()
-        no_contact = np.zeros((self.world.n_beams, 2, 3))
-        no_contact[:, 1] = np.nan
         field = self.world.n_rows > 1
         last_hinge = self.hinges[-1]
         power = (0.0, 0.0, 0.0)
-        forces = no_contact
-        for tick in range(self.max_ticks + 1):
+        strategy, constant = self.strategy, self.strategy.constant
+        record_every, max_ticks, settle = self.record_every, self.max_ticks, self.settle
+        actuate, account, step = self.actuate, self.account, mujoco.mj_step
+        for tick in range(max_ticks + 1):
             t = d.time
             if field:
                 self.next_row()
@@ -406,23 +448,13 @@ class Loop:
             if (
                 self.row_observed
                 and "control" not in self.energy_marks
-                and self.strategy.control_start() is not None
+                and strategy.control_start() is not None
             ):
                 self.energy_marks["control"] = sum(self.energy)
-            recording = tick % self.record_every == 0
+            recording = tick % record_every == 0
             sensing = self.sensor.due(t)
             if recording or sensing:
-                forces = world_contact_forces(self.world, d) if in_contact else no_contact
-                if sensing:
-                    pose = d.qpos[BODY].copy()
-                    pose[X] -= self.hinges[self.row]  # the row's frame
-                    self.sensor.add(
-                        t, forces[:, 0].sum(axis=0), pose, d.qpos[self.beams], d.qvel[self.beams]
-                    )
-            if recording:
-                frame = self.record(power, forces)
-                if frame and hooks.frame is not None:
-                    hooks.frame(frame)
+                self.sample(t, recording, sensing, in_contact, power)
             if tick % CHECK_EVERY == 0:
                 reason = self.diverged()
                 if reason:
@@ -442,20 +474,20 @@ class Loop:
                     elif lag < -MAX_REALTIME_LAG:  # fell behind (a stall): go on at real time
                         wall0 -= lag  # from here, rather than race through to catch up
 
-            if tick == self.max_ticks:
+            if tick == max_ticks:
                 break
-            cmd = self.strategy.control(self.observe())
+            cmd = constant if constant is not None else strategy.control(self.observe(t))
             self.row_observed = True
-            if self.settle:
+            if settle:
                 self.idle = (
                     cmd.x_velocity is None
                     and cmd.x_force == 0.0
                     and cmd.roll_torque == 0.0
                     and cmd.pitch_torque == 0.0
                 )
-            self.actuate(cmd, t)
-            mujoco.mj_step(m, d, SUBSTEPS)
-            power = self.account()
+            actuate(cmd, t)
+            step(m, d, SUBSTEPS)
+            power = account()
         x = float(d.qpos[X])
         return "stuck", f"time limit {self.time_limit_s:g} s reached at X = {x:.3f} m"
 

@@ -271,25 +271,44 @@ def servo_ctrl(target: float, velocity: float, kp: float, kv: float, feedforward
     return target + (kv * velocity + feedforward) / kp
 
 
-def world_contact_forces(world: World, data: mujoco.MjData) -> np.ndarray:
-    """Per-beam contact force ON THE BODY and contact point, world frame.
+def contact_forces(world: World, data: mujoco.MjData) -> tuple[list[float], list[float]]:
+    """Per-beam contact force ON THE BODY and contact point, world frame, as flat lists of
+    floats: ``forces[3 j : 3 j + 3]`` (N) and ``points[3 j : 3 j + 3]`` (m, NaN without contact)
+    of beam j. Read from MuJoCo's contact arrays at once and summed in Python floats: with a
+    row's one or two contacts, small numpy operations per contact would cost more than the
+    physics tick they are sampled in."""
+    n_beams = world.n_beams
+    forces = [0.0] * (3 * n_beams)
+    points = [math.nan] * (3 * n_beams)
+    n = data.ncon
+    if n:
+        con = data.contact
+        geom1, geom2 = con.geom1.tolist(), con.geom2.tolist()
+        frames, pos = con.frame.tolist(), con.pos.tolist()
+        body, beams, model = world.body_geom, world.beam_geoms, world.model
+        wrench = np.zeros(6)
+        for i in range(n):
+            g1, g2 = geom1[i], geom2[i]
+            if g1 == body:
+                j, sign = 3 * beams.index(g2), -1.0
+            elif g2 == body:
+                j, sign = 3 * beams.index(g1), 1.0
+            else:
+                continue
+            mujoco.mj_contactForce(model, data, i, wrench)
+            # Contact frame rows: normal first; the force is in the contact frame, on geom2 from
+            # geom1 along the normal (normal points from geom1 to geom2): world = frame^T f.
+            f0, f1, f2 = wrench.tolist()[:3]
+            r = frames[i]
+            forces[j] += sign * (r[0] * f0 + r[3] * f1 + r[6] * f2)
+            forces[j + 1] += sign * (r[1] * f0 + r[4] * f1 + r[7] * f2)
+            forces[j + 2] += sign * (r[2] * f0 + r[5] * f1 + r[8] * f2)
+            points[j : j + 3] = pos[i]
+    return forces, points
 
-    Returns an array (n_beams, 2, 3): [beam][0] force (N), [beam][1] point (m, NaN without
-    contact)."""
-    out = np.zeros((world.n_beams, 2, 3))
-    out[:, 1, :] = np.nan
-    wrench = np.zeros(6)
-    for i in range(data.ncon):
-        con = data.contact[i]
-        geoms = (con.geom1, con.geom2)
-        if world.body_geom not in geoms:
-            continue
-        j = world.beam_geoms.index(con.geom2 if con.geom1 == world.body_geom else con.geom1)
-        mujoco.mj_contactForce(world.model, data, i, wrench)
-        # Contact frame rows: normal first; force is in the contact frame, on geom2 from geom1
-        # along the normal (normal points from geom1 to geom2).
-        f_world = con.frame.reshape(3, 3).T @ wrench[:3]
-        on_body = -f_world if con.geom1 == world.body_geom else f_world
-        out[j, 0] += on_body
-        out[j, 1] = con.pos
-    return out
+
+def world_contact_forces(world: World, data: mujoco.MjData) -> np.ndarray:
+    """:func:`contact_forces` as one array (n_beams, 2, 3): [beam][0] force (N), [beam][1]
+    point (m, NaN without contact)."""
+    forces, points = contact_forces(world, data)
+    return np.array((forces, points)).reshape(2, world.n_beams, 3).transpose(1, 0, 2)

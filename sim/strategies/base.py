@@ -1,7 +1,9 @@
 """The strategy contract (docs/strategies.md): a small object that maps each observation to a
 command and never steps the physics; the one run loop (``sim.run``) drives every strategy alike.
 
-The loop calls, per control tick, :meth:`Strategy.control`; it asks :meth:`Strategy.control_start`
+The loop calls, per control tick, :meth:`Strategy.control` (unless the strategy declares one
+``constant`` command: a feed-forward strategy never reads what it would be shown, so the loop
+builds no observation for it); it asks :meth:`Strategy.control_start`
 (to split the energy into phases) and :meth:`Strategy.deliberate_pause` (so a planned in-place
 manoeuvre is not called stuck), and at the end :meth:`Strategy.report`. The last three have
 defaults here, so a strategy overrides only what it uses.
@@ -54,6 +56,9 @@ class Strategy(ABC):
     """Base of every strategy (module docstring); ``name`` is its registry name."""
 
     name: str
+    #: The command of every tick, for a strategy whose command never depends on what it
+    #: observes; the loop then neither builds observations nor calls :meth:`control`.
+    constant: Command | None = None
 
     @abstractmethod
     def control(self, obs: Observation) -> Command:

@@ -15,6 +15,7 @@ from sim.strategies.base import PUSH, Command, Strategy
 @dataclass
 class Push(Strategy):
     name: str = "push"
+    constant = PUSH  # open loop: the loop skips observing it
 
     def control(self, obs: Observation) -> Command:
         return PUSH
