@@ -29,15 +29,12 @@ import tempfile
 import time
 from pathlib import Path
 
-import mujoco
-
-from sim.config import BeamsConfig, RunConfig
-from sim.loop import SUBSTEPS, Loop
+from bench.sim_speed import bare, config_of
+from sim.loop import Loop
 from sim.reproduce import reproduce
 from sim.reproduce.running import run_one, run_studies
 from sim.run import simulate
 from sim.studies import get_study, study_names
-from sim.world import YZ_KP, YZ_KV, build_world, servo_ctrl
 
 SLOW_STUDIES = ("optimal", "field")
 
@@ -45,22 +42,9 @@ SLOW_STUDIES = ("optimal", "field")
 def bare_realtime_factor(repeats: int = 3) -> float:
     """Simulated seconds per CPU second of bare mj_step on a stiff-beam push's trajectory (its
     actuator efforts replayed tick by tick, so the same contacts)."""
-    config = RunConfig(strategy="push", beams=BeamsConfig(k1=0.2, k2=0.2), record_hz=500.0)
-    run = simulate(config)
-    s = run.series
-    efforts = list(zip(s["force_x_n"][1:], s["torque_roll_nm"][1:], s["torque_pitch_nm"][1:]))
-    world = build_world(config)
-    times = []
-    for _ in range(repeats):
-        m, d = world.model, world.new_data()
-        d.ctrl[world.act_z] = servo_ctrl(world.body.centre_height, 0, YZ_KP, YZ_KV, 9.81)
-        ctrl = d.ctrl
-        t0 = time.process_time()
-        for fx, tr, tp in efforts:
-            ctrl[world.act_x_motor], ctrl[world.act_roll], ctrl[world.act_pitch] = fx, tr, tp
-            mujoco.mj_step(m, d, SUBSTEPS)
-        times.append(time.process_time() - t0)
-    return run.sim_time_s / statistics.median(times)
+    config = config_of("push")
+    replay = simulate(config.replace(record_hz=500.0))
+    return replay.sim_time_s / statistics.median(bare(config, replay) for _ in range(repeats))
 
 
 class SimulatedSeconds:
@@ -121,7 +105,9 @@ def main() -> None:
             f"{wall / floor:>11.1f}x"
         )
     wall, runs_s, sim_s, floor = totals
-    print(f"{'sum':10}{'':>6}{wall:>9.1f}{runs_s:>9.1f}{sim_s:>9.0f}{floor:>9.1f}{wall / floor:>11.1f}x")
+    print(
+        f"{'sum':10}{'':>6}{wall:>9.1f}{runs_s:>9.1f}{sim_s:>9.0f}{floor:>9.1f}{wall / floor:>11.1f}x"
+    )
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
         devnull = open(os.devnull, "w")  # noqa: SIM115 - the reproduction's own progress
