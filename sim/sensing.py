@@ -33,25 +33,25 @@ class Observation(NamedTuple):
     @property
     def x(self) -> float:
         """X of the body's geometric centre, m."""
-        return float(self.q[X])
+        return self.q.item(X)
 
     @property
     def roll(self) -> float:
         """alpha, rad."""
-        return float(self.q[ROLL])
+        return self.q.item(ROLL)
 
     @property
     def pitch(self) -> float:
         """beta, rad (> 0 tips the nose down)."""
-        return float(self.q[PITCH])
+        return self.q.item(PITCH)
 
     @property
     def roll_rate(self) -> float:
-        return float(self.qd[ROLL])
+        return self.qd.item(ROLL)
 
     @property
     def pitch_rate(self) -> float:
-        return float(self.qd[PITCH])
+        return self.qd.item(PITCH)
 
 
 @dataclass

@@ -41,11 +41,10 @@ from sim.protocol import CONTROL_DT, START_X, TRAVERSED_X
 from sim.sensing import Observation
 from sim.strategies.base import (
     PUSH,
+    AttitudeGains,
     Command,
     Strategy,
     StrategyReport,
-    attitude_torques,
-    gravity_torques,
 )
 
 Family = Literal["push", "roll", "lean"]
@@ -227,6 +226,7 @@ class ProfileController(Strategy):
     _lean_ticks: int = 0
     _x: dict[str, np.ndarray] = field(default_factory=dict)
     _ref: dict[str, list[float]] = field(default_factory=dict)
+    _gains: AttitudeGains | None = None
 
     def _prepare(self, obs: Observation) -> None:
         """Precompute the X references on the control ticks from this start on."""
@@ -289,9 +289,11 @@ class ProfileController(Strategy):
                 return PUSH
         if not self._ref:
             self._prepare(obs)
+            self._gains = AttitudeGains.of(self.body, ROLL_KP)
             if self.after_sensing:
                 self.control_start_t = obs.t
-        self.peak_roll = max(self.peak_roll, abs(obs.roll))
+        roll = obs.roll
+        self.peak_roll = max(self.peak_roll, abs(roll))
         if obs.x > self.profile.release_x:
             return Command(x_velocity=None, x_force=0.0)
         j = min(round(obs.t / CONTROL_DT) - self._j0, self._last)
@@ -303,16 +305,22 @@ class ProfileController(Strategy):
             return Command(x_velocity=v, x_force=force, roll_torque=self.profile.seed_torque)
         if "roll" not in r:
             self._prepare_attitude(obs, j)
-        roll, pitch = attitude_torques(
-            obs,
-            body=self.body,
-            kp=ROLL_KP,
+        gains = self._gains
+        assert gains is not None
+        pitch = obs.pitch
+        roll_torque, pitch_torque = gains.torques(
+            roll,
+            pitch,
+            obs.roll_rate,
+            obs.pitch_rate,
             target=(r["roll"][j], r["pitch"][j]),
             rate=(r["roll_rate"][j], r["pitch_rate"][j]),
             accel=(r["roll_accel"][j], r["pitch_accel"][j]),
-            load=gravity_torques(self.body, obs.roll, obs.pitch),
+            load=gains.gravity(roll, pitch),
         )
-        return Command(x_velocity=v, x_force=force, roll_torque=roll, pitch_torque=pitch)
+        return Command(
+            x_velocity=v, x_force=force, roll_torque=roll_torque, pitch_torque=pitch_torque
+        )
 
     def control_start(self) -> float | None:
         return self.control_start_t
