@@ -65,6 +65,11 @@ MAX_REALTIME_LAG = 0.5  # s a realtime run may fall behind the wall clock before
 _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
 
+def _clamp(u: float, limit: float) -> float:
+    """u within +-limit (NaN stays NaN, for the divergence check to see)."""
+    return limit if u > limit else -limit if u < -limit else u
+
+
 def traversal_fraction(x: float, last_hinge_x: float = 0.0) -> float:
     """How far body position ``x`` is along the run, from START_X (0) to TRAVERSED_X past the
     last row's hinges (1)."""
@@ -245,11 +250,9 @@ class Loop:
             ctrl[w.act_roll] = cmd.roll_torque
             ctrl[w.act_pitch] = cmd.pitch_torque
         else:
-            lim = self.force_limit
-            ctrl[w.act_x_motor] = min(max(fx, -lim), lim)
-            lim = self.torque_limit
-            ctrl[w.act_roll] = min(max(cmd.roll_torque, -lim), lim)
-            ctrl[w.act_pitch] = min(max(cmd.pitch_torque, -lim), lim)
+            ctrl[w.act_x_motor] = _clamp(fx, self.force_limit)
+            ctrl[w.act_roll] = _clamp(cmd.roll_torque, self.torque_limit)
+            ctrl[w.act_pitch] = _clamp(cmd.pitch_torque, self.torque_limit)
         if not self.oscillating:
             return
         # Oscillation references at the middle of the tick: the ripple of the held reference is
