@@ -22,7 +22,7 @@ import numpy as np
 from sim.config import RunConfig, validate
 from sim.field import row_at
 from sim.hooks import RunCancelled, RunHooks
-from sim.oscillation import Oscillation
+from sim.oscillation import Oscillation, VerticalTrack
 from sim.protocol import (
     CONTROL_DT,
     CONTROL_RATE_HZ,
@@ -182,6 +182,11 @@ class Loop:
         self.qpos, self.qvel, self.ctrl = d.qpos, d.qvel, d.ctrl
         self.qfrc_actuator = d.qfrc_actuator
         self.oscillating = oscillation.active
+        self.vertical = (
+            VerticalTrack(oscillation, TIMESTEP, SUBSTEPS, CONTROL_DT / 2)
+            if oscillation.vertical_on
+            else lambda t: (0.0, 0.0)
+        )
         if self.oscillating:  # start on the oscillation, not with a jump onto it
             (d.qpos[Y], d.qvel[Y]), (dz, d.qvel[Z]) = (
                 oscillation.lateral(0.0),
@@ -259,7 +264,7 @@ class Loop:
         # then symmetric (zero mean).
         tm = t + CONTROL_DT / 2
         y, vy = self.oscillation.lateral(tm)
-        z, vz = self.oscillation.vertical(tm)
+        z, vz = self.vertical(t)
         ctrl[w.act_y] = servo_ctrl(y, vy, YZ_KP, YZ_KV)
         ctrl[w.act_z] = servo_ctrl(w.body.centre_height + z, vz, YZ_KP, YZ_KV, self.z_feedforward)
 

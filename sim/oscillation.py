@@ -78,3 +78,46 @@ class Oscillation:
         return float(self.sine_amplitudes @ np.sin(arg)), float(
             self.sine_amplitudes @ (w * np.cos(arg))
         )
+
+    def vertical_many(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`vertical` at each time in ``t``, the same values bit for bit: the sines of all
+        times at once, each sum its own dot product as :meth:`vertical` takes it."""
+        if not self.vertical_on:
+            return np.zeros(len(t)), np.zeros(len(t))
+        w = self._angular_frequencies
+        arg = w * t[:, None] + self.sine_phases
+        a, sines, rates = self.sine_amplitudes, np.sin(arg), w * np.cos(arg)
+        return np.array([a @ row for row in sines]), np.array([a @ row for row in rates])
+
+
+class VerticalTrack:
+    """:meth:`Oscillation.vertical` at the middle of each control tick (``offset`` after its
+    start), looked up by the tick's start time and worked out ``chunk`` ticks ahead at once:
+    the servos ask every tick, and 30 sines one tick at a time cost more than the tick's physics.
+    The ticks ahead start ``step`` x ``substeps`` apart, added as the physics advances its clock;
+    a start time not foreseen is worked out anew from there."""
+
+    def __init__(
+        self, oscillation: Oscillation, step: float, substeps: int, offset: float, chunk: int = 500
+    ):
+        self.oscillation, self.step, self.substeps = oscillation, step, substeps
+        self.offset, self.chunk = offset, chunk
+        self.table: dict[float, tuple[float, float]] = {}
+
+    def __call__(self, t: float) -> tuple[float, float]:
+        """(z offset, dz/dt) at the middle of the tick that starts at ``t``."""
+        found = self.table.get(t)
+        if found is None:
+            self._extend(t)
+            found = self.table[t]
+        return found
+
+    def _extend(self, t: float) -> None:
+        starts = []
+        for _ in range(self.chunk):
+            starts.append(t)
+            for _ in range(self.substeps):
+                t += self.step
+        mids = np.array([s + self.offset for s in starts])
+        z, vz = self.oscillation.vertical_many(mids)
+        self.table.update(zip(starts, zip(z.tolist(), vz.tolist(), strict=True), strict=True))

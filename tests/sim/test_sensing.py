@@ -69,3 +69,28 @@ def test_oscillation_moves_the_body():
     y = result.series["y_m"]
     assert np.max(y) == pytest.approx(2e-3, rel=0.1)
     assert np.ptp(result.series["z_m"]) > 2e-4
+
+
+def test_the_vertical_track_gives_the_sines_bit_for_bit_at_each_tick():
+    """The loop's table of the vertical sines (worked out ahead, by tick start) holds exactly what
+    evaluating them one tick at a time gives, on the ticks foreseen and from a start not foreseen."""
+    from sim.oscillation import VerticalTrack
+
+    osc = Oscillation.from_config(
+        OscillationConfig(lateral_amplitude_mm=2.0, vertical=True), np.random.default_rng(4)
+    )
+    track = VerticalTrack(osc, 0.001, 2, 0.001, chunk=64)
+    t, starts = 0.0, []
+    for _ in range(300):  # the clock as MuJoCo advances it: two steps per tick
+        starts.append(t)
+        t += 0.001
+        t += 0.001
+    odd = [0.123456789, 3.3333333333]  # say a loop started from a sensed state
+    for s in starts + odd:
+        assert track(s) == osc.vertical(s + 0.001)
+    z, vz = osc.vertical_many(np.array(starts) + 0.001)
+    assert [(a, b) for a, b in zip(z.tolist(), vz.tolist(), strict=True)] == [
+        osc.vertical(s + 0.001) for s in starts
+    ]
+    # Worked out in chunks of 64, each foreseen tick found: five chunks, one per odd start.
+    assert len(track.table) == 5 * 64 + 2 * 64
