@@ -33,7 +33,6 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
 from planner.params import FORWARD_SPEED, BodyParams
 from planner.plan import path_mode
@@ -199,6 +198,8 @@ def speed_knot_fractions(n: int) -> np.ndarray:
 def _pchip(knots_x: np.ndarray, knots_y: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, ...]:
     """Monotone cubic through the knots (no overshoot between them) and its first two
     derivatives at x, held flat outside the knots."""
+    from scipy.interpolate import PchipInterpolator  # here: the module costs a process's start
+
     f = PchipInterpolator(knots_x, knots_y, extrapolate=False)
     xc = np.clip(x, knots_x[0], knots_x[-1])
     inside = (x >= knots_x[0]) & (x <= knots_x[-1])

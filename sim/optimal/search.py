@@ -31,7 +31,6 @@ from multiprocessing import get_context
 from typing import Any
 
 import numpy as np
-from cmaes import CMA
 
 from planner.avoidance import slice_clearance_roll
 from planner.params import BodyParams, Geometry
@@ -556,6 +555,8 @@ def _cma(
     done: int,
 ) -> list[Candidate]:
     """CMA-ES in the family's cube from ``mean`` for ``budget`` evaluations."""
+    from cmaes import CMA  # imported here: with scipy.stats behind it, a second of every start-up
+
     dim = len(mean)
     bounds = np.tile([-1.0, 1.0], (dim, 1))
     popsize = 4 + int(3 * math.log(dim))
