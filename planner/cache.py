@@ -13,7 +13,10 @@ Writes are atomic (temporary file, then rename), so concurrent workers never rea
 file; a file that fails to load is rebuilt. A build holds an exclusive lock on a file of its own
 (in ``locks/``), so processes that need the same missing file at once (a reproduction's workers, the
 service warming up while a worker claims a run) build it once: the others wait for the lock and
-then read what the first wrote. Within a process, a loaded grid is kept (keyed by the
+then read what the first wrote. The holder writes its name into the lock file (``$BEAMSENSE_CACHE_BUILDER``,
+e.g. "the start-up warm-up"), and within :func:`reporting` a process is told when it waits for
+another's build or builds a file itself, so a caller can say why a run stalls instead of stalling
+silently. Within a process, a loaded grid is kept (keyed by the
 file's identity), so a worker that plans many runs reads it once: this module is the one holder
 of geometry grids, for the strategies, the API and the viewer alike.
 """
@@ -29,7 +32,8 @@ import os
 import tempfile
 import threading
 import zipfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from contextvars import ContextVar
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +54,7 @@ from planner.params import Geometry
 GRID_FORMAT = 1  # bump when the grid file changes shape
 CRITICAL_FORMAT = 3  # bump when the critical-stiffness record changes shape or value
 CACHE_ENV = "BEAMSENSE_CACHE_DIR"
+BUILDER_ENV = "BEAMSENSE_CACHE_BUILDER"  # who builds, as the processes waiting for it name it
 _ARRAYS = ("z_com", "theta_push", "cut", "in_reach")
 _LOADED_MAX = 4  # grids kept per process, oldest dropped first
 
@@ -82,18 +87,55 @@ def write_atomic(path: Path, write: Any, *, binary: bool) -> None:
         raise
 
 
+BuildReport = Callable[[str | None, str, str | None], None]
+_report: ContextVar[BuildReport | None] = ContextVar("planner_cache_report", default=None)
+
+
 @contextlib.contextmanager
-def build_lock(path: Path) -> Iterator[None]:
+def reporting(report: BuildReport) -> Iterator[None]:
+    """Within the block (this thread's context), call ``report(activity, what, builder)`` when
+    a missing cache file (``what``: "geometry grid", "critical stiffness") makes this process
+    wait for another's build of it (activity "waiting", ``builder`` the name the holder wrote,
+    None if it wrote none) or build it itself ("building"), and ``report(None, what, None)``
+    once that is over. A run's progress says so rather than freezing for seconds."""
+    token = _report.set(report)
+    try:
+        yield
+    finally:
+        _report.reset(token)
+
+
+@contextlib.contextmanager
+def build_lock(path: Path, what: str = "file") -> Iterator[None]:
     """Hold an exclusive lock on ``path``'s lock file (``locks/<name>.lock`` beside it) while
-    building it."""
+    building it, with this process's name (``$BEAMSENSE_CACHE_BUILDER``, else its pid) in the
+    lock file meanwhile; a wait for the lock and the build are reported (:func:`reporting`)."""
     folder = path.parent / "locks"
     folder.mkdir(parents=True, exist_ok=True)
-    with open(folder / (path.name + ".lock"), "a") as lock:
-        fcntl.flock(lock.fileno(), fcntl.LOCK_EX)
+    report = _report.get()
+    reported = False
+    with open(folder / (path.name + ".lock"), "a+") as lock:
         try:
+            fcntl.flock(lock.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:  # another process builds it
+            if report is not None:
+                lock.seek(0)
+                report("waiting", what, lock.read().strip() or None)
+                reported = True
+            fcntl.flock(lock.fileno(), fcntl.LOCK_EX)
+        try:
+            lock.truncate(0)
+            lock.write(os.environ.get(BUILDER_ENV) or f"process {os.getpid()}")
+            lock.flush()
+            if report is not None and not path.exists():
+                report("building", what, None)
+                reported = True
             yield
         finally:
+            lock.truncate(0)
             fcntl.flock(lock.fileno(), fcntl.LOCK_UN)
+            if reported and report is not None:
+                report(None, what, None)
 
 
 def geometry_grid_path(
@@ -128,7 +170,7 @@ def cached_geometry_grid(
         loaded = _load_grid(path, geometry, grid)
         if loaded is not None:
             return loaded
-        with build_lock(path):
+        with build_lock(path, "geometry grid"):
             loaded = _load_grid(path, geometry, grid)  # built by another process meanwhile
             if loaded is not None:
                 return loaded
@@ -202,7 +244,7 @@ def cached_critical_stiffness(
     if found is not None:
         return found
     grid_ = cached_geometry_grid(geometry, grid, cache_dir=cache_dir)
-    with build_lock(path):
+    with build_lock(path, "critical stiffness"):
         found = _load_critical(path)  # computed by another process meanwhile
         if found is not None:
             return found

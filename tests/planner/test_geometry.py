@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import shutil
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
@@ -15,7 +16,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.cache import build_lock, cached_geometry_grid, geometry_grid_path
+from planner.cache import (
+    BUILDER_ENV,
+    build_lock,
+    cached_geometry_grid,
+    geometry_grid_path,
+    reporting,
+)
 from planner.geometry import (
     GridSpec,
     beam_angles,
@@ -215,6 +222,32 @@ def test_a_process_waits_for_the_build_in_progress_and_reads_it(tmp_path):
             shutil.copy(geometry_grid_path(GEO, COARSE, cache_dir=tmp_path / "builder"), path)
             written = path.stat().st_mtime_ns  # ... lands where the waiting process looks
         assert waiting.result(timeout=120) == written  # read, not rebuilt
+
+
+def test_a_wait_for_another_build_and_a_build_are_reported(tmp_path, monkeypatch):
+    """Within ``reporting``, a caller is told that it waits for a build and who builds (the
+    holder's $BEAMSENSE_CACHE_BUILDER), that it builds the file itself (the holder wrote none),
+    and when that is over; a file already there is read without a word."""
+    monkeypatch.setenv(BUILDER_ENV, "the test's builder")
+    path = geometry_grid_path(GEO, COARSE, cache_dir=tmp_path)
+    events: list[tuple] = []
+
+    def needs_the_grid() -> None:
+        with reporting(lambda *event: events.append(event)):
+            cached_geometry_grid(GEO, COARSE, cache_dir=tmp_path)
+
+    with build_lock(path):
+        waiter = threading.Thread(target=needs_the_grid)
+        waiter.start()
+        deadline = time.monotonic() + 30
+        while not events and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert events == [("waiting", "geometry grid", "the test's builder")]
+    waiter.join(timeout=120)
+    assert events[1:] == [("building", "geometry grid", None), (None, "geometry grid", None)]
+    events.clear()
+    needs_the_grid()
+    assert events == []
 
 
 def test_cache_dir_from_environment(tmp_path, monkeypatch):
