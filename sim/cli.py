@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 from sim.config import ConfigError, ConfigField, RunConfig, config_fields
+from sim.hooks import RunHooks
 from sim.versions import package_version, source_revision
 
 if TYPE_CHECKING:
@@ -185,6 +186,12 @@ def _write_outputs(args: argparse.Namespace, result: RunResult, stream: TextIO) 
         print(f"wrote {path}", file=stream)
 
 
+def _say_phase(name: str, message: str | None) -> None:
+    """A wait for the planner cache on stderr (a cold cache costs seconds before the summary)."""
+    if message is not None:
+        print(f"beamsense: {message}", file=sys.stderr, flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.command == "run":
@@ -195,7 +202,7 @@ def main(argv: list[str] | None = None) -> int:
         except ConfigError as e:
             print(f"beamsense: {e}", file=sys.stderr)
             return 2
-        result = simulate(config)
+        result = simulate(config, hooks=RunHooks(phase=_say_phase))
         # With the result JSON on stdout, the summary goes to stderr.
         stream = sys.stderr if args.json == STDOUT else sys.stdout
         _print_summary(result, stream)

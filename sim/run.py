@@ -7,7 +7,7 @@ from __future__ import annotations
 import time
 
 from sim.config import RunConfig, validate
-from sim.hooks import RunHooks
+from sim.hooks import RunHooks, reporting_cache_phases
 from sim.loop import run_strategy
 from sim.result import RunResult
 from sim.strategies.base import Strategy
@@ -28,9 +28,11 @@ def simulate(
     reuses a world built from ``config`` (:func:`sim.world.build_world`) instead of compiling
     it again. Raises :class:`sim.hooks.RunCancelled` when ``hooks.cancelled()`` turns true; a
     diverging simulation does not raise but ends with outcome ``failed`` and the reason.
+    A wait for (or build of) the planner cache reaches ``hooks.phase``.
     """
     wall_start = time.perf_counter()
     validate(config)
-    world = world or build_world(config)
-    strategy = strategy or make_strategy(config, world)
-    return run_strategy(config, strategy, world=world, hooks=hooks, wall_start=wall_start)
+    with reporting_cache_phases(hooks):
+        world = world or build_world(config)
+        strategy = strategy or make_strategy(config, world)
+        return run_strategy(config, strategy, world=world, hooks=hooks, wall_start=wall_start)

@@ -10,10 +10,13 @@ stiffnesses (quasi-static and damping-aware), independent searches on the grid, 
 The module imports only the planner's cache and the run config: the strategy module
 pulls in MuJoCo and the trajectory optimiser, whose import would cost more than the searches,
 in this process and again in the one it starts; ``plan_pace`` lives beside the config for it.
+A run that needs a file meanwhile waits for it, and its progress names the builder: this process
+and the one it starts sign their build locks ``$BEAMSENSE_CACHE_BUILDER`` (the service sets it).
 """
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
@@ -21,6 +24,7 @@ from multiprocessing import get_context
 from typing import TypeVar
 
 from planner.cache import (
+    BUILDER_ENV,
     cached_critical_stiffness,
     cached_geometry_grid,
     critical_stiffness_path,
@@ -62,6 +66,7 @@ def shared_map(pool: Executor) -> Callable[[Callable[[T], R], Sequence[T]], list
 
 def main() -> None:
     t0 = time.perf_counter()
+    os.environ.setdefault(BUILDER_ENV, "python -m sim.warmup")  # and its pool's
     paces = list(dict.fromkeys(default_paces()))  # None twice when the default is quasi-static
     missing = [pace for pace in paces if not critical_stiffness_path(pace=pace).exists()]
     held = ["geometry grid"]
