@@ -91,7 +91,7 @@ def start_services(settings: Settings) -> Services:
     viewer = None
     warmup = PlannerWarmup()
     if settings.warm_planner_cache:
-        warmup.start()
+        warmup.start(nice=settings.worker_nice)
     try:
         viewer = start_viewer(settings, db)
         sink = viewer.publish_frame if viewer is not None else None

@@ -1,23 +1,29 @@
 """The planner cache's warm-up at start-up: no silent cold start.
 
 On an empty cache the first force-feedback run would build the geometry grid and both critical
-stiffnesses itself, with nothing to show for it. The service instead starts ``python -m
+stiffnesses itself, seconds before it could go on. The service instead starts ``python -m
 sim.warmup`` in a child process as it starts (the API process stays responsive), logs when it
 starts and ends, and reports its state in ``GET /api/health`` (``warm``, ``planner_cache``). A
 worker that claims a force-feedback run meanwhile waits on the cache's build lock
-(``planner.cache``) instead of building the same files again. On a warm cache it only reads them.
+(``planner.cache``) instead of building the same files again, and its progress says so: the
+warm-up signs its build locks (``BUILDER``), so the run's message names it. On a warm cache it
+only reads them.
 """
 
 from __future__ import annotations
 
 import logging
+import os
 import subprocess
 import sys
 import threading
 import time
 from typing import Any
 
+from planner.cache import BUILDER_ENV
+
 log = logging.getLogger("beamsense")
+BUILDER = "the start-up warm-up"  # as a run waiting for its build names it
 
 
 class PlannerWarmup:
@@ -37,12 +43,14 @@ class PlannerWarmup:
     def warm(self) -> bool:
         return self.status == "warm"
 
-    def start(self) -> None:
-        """Start the child process and a thread that waits for it."""
+    def start(self, *, nice: int = 0) -> None:
+        """Start the child process, at niceness ``nice`` (the workers': it is batch work as
+        they are, and a worker must not starve behind it), and a thread that waits for it."""
         with self._lock:
             self.status, self.started = "warming", time.perf_counter()
             self._process = subprocess.Popen(
-                [sys.executable, "-m", "sim.warmup"],
+                [sys.executable, "-m", "sim.warmup", "--nice", str(nice)],
+                env={**os.environ, BUILDER_ENV: BUILDER},
                 stdout=subprocess.PIPE,
                 stderr=subprocess.PIPE,
                 text=True,

@@ -16,6 +16,8 @@ and the one it starts sign their build locks ``$BEAMSENSE_CACHE_BUILDER`` (the s
 
 from __future__ import annotations
 
+import argparse
+import contextlib
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -64,7 +66,19 @@ def shared_map(pool: Executor) -> Callable[[Callable[[T], R], Sequence[T]], list
     return run
 
 
-def main() -> None:
+def main(argv: Sequence[str] | None = None) -> None:
+    """``python -m sim.warmup [--nice N]``: ``--nice`` lowers the priority of this process and
+    so of the one it starts (the service passes its workers' niceness: a worker that claims a
+    run meanwhile must not starve behind the warm-up, or its run stands still at 0% for as
+    long as the warm-up lasts rather than going on and saying that it waits)."""
+    parser = argparse.ArgumentParser(
+        prog="python -m sim.warmup", description="build the planner cache force feedback reads"
+    )
+    parser.add_argument("--nice", type=int, default=0, help="niceness to add, 0 to 19")
+    args = parser.parse_args(argv)
+    if args.nice:
+        with contextlib.suppress(OSError):
+            os.nice(args.nice)
     t0 = time.perf_counter()
     os.environ.setdefault(BUILDER_ENV, "python -m sim.warmup")  # and its pool's
     paces = list(dict.fromkeys(default_paces()))  # None twice when the default is quasi-static
