@@ -25,7 +25,19 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import Float, Insert, Update, bindparam, func, insert, select, update
+from sqlalchemy import (
+    Float,
+    Insert,
+    String,
+    Text,
+    Update,
+    bindparam,
+    case,
+    func,
+    insert,
+    select,
+    update,
+)
 from sqlalchemy.orm import Session
 from sqlalchemy.sql.dml import ReturningUpdate
 
@@ -164,6 +176,11 @@ def _heartbeat_statements() -> tuple[Update, Update]:
         progress_fraction=func.coalesce(
             bindparam("fraction", type_=Float), JOBS.c.progress_fraction
         ),
+        progress_phase=func.coalesce(bindparam("phase", type_=String), JOBS.c.progress_phase),
+        progress_message=case(
+            (bindparam("phase", type_=String).is_(None), JOBS.c.progress_message),
+            else_=bindparam("message", type_=Text),
+        ),
     )
     attempt = update(ATTEMPTS).where(ATTEMPTS.c.id == bindparam("token"))
     return job, attempt.values(heartbeat_at=bindparam("now"))
@@ -177,6 +194,8 @@ def _complete_statement() -> Update:
         finished_at=bindparam("now"),
         lease_expires_at=None,
         progress_s=func.coalesce(bindparam("progress", type_=Float), JOBS.c.progress_s),
+        progress_phase=None,
+        progress_message=None,
         **{c: bindparam(f"v_{c}") for c in columns},
     )
 
@@ -235,10 +254,14 @@ def heartbeat(
     lease_s: float,
     progress_s: float | None = None,
     progress_fraction: float | None = None,
+    phase: str | None = None,
+    message: str | None = None,
     now: float | None = None,
 ) -> bool:
-    """Extend the lease and record progress (simulated time, fraction along the traversal);
-    False if the lease was lost (stop working on it)."""
+    """Extend the lease and record progress (simulated time, fraction along the traversal, and
+    with ``phase`` what the attempt does and ``message`` why it is not simulating: waiting for
+    the planner cache, say); None keeps what was recorded. False if the lease was lost (stop
+    working on it)."""
     now = time.time() if now is None else now
     job, attempt = _heartbeat_statements()
     conn = session.connection()
@@ -247,7 +270,13 @@ def heartbeat(
         conn.execute(
             job,
             params
-            | {"expires": now + lease_s, "progress": progress_s, "fraction": progress_fraction},
+            | {
+                "expires": now + lease_s,
+                "progress": progress_s,
+                "fraction": progress_fraction,
+                "phase": phase,
+                "message": message,
+            },
         ).rowcount
         != 1
     ):
@@ -328,6 +357,8 @@ def release(session: Session, claim: Claim, *, now: float | None = None) -> bool
             attempts=JOBS.c.attempts - 1,
             progress_s=0.0,
             progress_fraction=0.0,
+            progress_phase=None,
+            progress_message=None,
         )
     )
     released = res.rowcount == 1
@@ -357,7 +388,12 @@ def requeue_expired(session: Session, *, now: float | None = None) -> list[Expir
     ).all()
     changed: list[Expired] = []
     for row in rows:
-        values: dict[str, Any] = {"lease_token": None, "lease_expires_at": None}
+        values: dict[str, Any] = {
+            "lease_token": None,
+            "lease_expires_at": None,
+            "progress_phase": None,
+            "progress_message": None,
+        }
         if row.cancel_requested:
             values.update(status=JobStatus.cancelled, finished_at=now, error="cancelled")
         elif row.attempts >= row.max_attempts:

@@ -93,6 +93,9 @@ class Job(Base):
     cancel_requested: Mapped[bool] = mapped_column(Boolean, default=False)
     progress_s: Mapped[float] = mapped_column(Float, default=0.0)  # simulated time reached
     progress_fraction: Mapped[float] = mapped_column(Float, default=0.0)  # along the traversal
+    # What a running attempt is doing (sim.hooks.PHASES; None: simulating) and why it stalls
+    progress_phase: Mapped[str | None] = mapped_column(String(32))
+    progress_message: Mapped[str | None] = mapped_column(Text)
     error: Mapped[str | None] = mapped_column(Text)
 
     # Summary columns for filtering and sweep tables (RunResult.summary()).

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 from sim.config import ConfigError, ConfigField, RunConfig, config_fields
-from sim.hooks import RunHooks
+from sim.hooks import Phase, RunHooks
 from sim.versions import package_version, source_revision
 
 if TYPE_CHECKING:
@@ -186,7 +186,7 @@ def _write_outputs(args: argparse.Namespace, result: RunResult, stream: TextIO) 
         print(f"wrote {path}", file=stream)
 
 
-def _say_phase(name: str, message: str | None) -> None:
+def _say_phase(name: Phase, message: str | None) -> None:
     """A wait for the planner cache on stderr (a cold cache costs seconds before the summary)."""
     if message is not None:
         print(f"beamsense: {message}", file=sys.stderr, flush=True)

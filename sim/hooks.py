@@ -5,14 +5,15 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal, get_args
 
 from planner.cache import reporting
 
-SIMULATING = "simulating"
-WAITING_FOR_CACHE = "waiting_for_cache"
-BUILDING_CACHE = "building_cache"
-PHASES = (SIMULATING, WAITING_FOR_CACHE, BUILDING_CACHE)
+Phase = Literal["simulating", "waiting_for_cache", "building_cache"]
+SIMULATING: Phase = "simulating"
+WAITING_FOR_CACHE: Phase = "waiting_for_cache"
+BUILDING_CACHE: Phase = "building_cache"
+PHASES: tuple[Phase, ...] = get_args(Phase)
 
 
 class RunCancelled(Exception):
@@ -39,7 +40,7 @@ class RunHooks:
     progress: Callable[[float, float], None] | None = None
     cancelled: Callable[[], bool] | None = None
     frame: Callable[[dict[str, Any]], None] | None = None
-    phase: Callable[[str, str | None], None] | None = None
+    phase: Callable[[Phase, str | None], None] | None = None
 
 
 def cache_message(activity: str, what: str, builder: str | None) -> str:

@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 from app.api.links import run_links
-from app.models import Attempt, Job
+from app.models import Attempt, Job, JobStatus
 from app.repository import runs as runs_repo
 from app.schemas.common import iso
 from app.schemas.runs import AttemptPublic, Progress, RunPublic
+from sim.hooks import PHASES, SIMULATING, Phase
 
 
 def run_public(job: Job, *, attempts: list[Attempt] | None = None) -> RunPublic:
     limit = job.time_limit_s or 1.0
+    phase = _phase(job)
     return RunPublic(
         id=job.id,
         status=job.status,
@@ -26,6 +28,8 @@ def run_public(job: Job, *, attempts: list[Attempt] | None = None) -> RunPublic:
             sim_time_s=job.progress_s,
             time_limit_s=limit,
             fraction=1.0 if job.status.terminal else max(0.0, min(1.0, job.progress_fraction)),
+            phase=phase,
+            message=job.progress_message if phase not in (None, SIMULATING) else None,
         ),
         error=job.error,
         summary=runs_repo.summary(job),
@@ -46,3 +50,10 @@ def attempt_public(a: Attempt) -> AttemptPublic:
         outcome=a.outcome,
         error=a.error,
     )
+
+
+def _phase(job: Job) -> Phase | None:
+    """What a running job's attempt does (simulating until its worker says otherwise)."""
+    if job.status != JobStatus.running:
+        return None
+    return next((p for p in PHASES if p == job.progress_phase), SIMULATING)

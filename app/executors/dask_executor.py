@@ -214,15 +214,18 @@ class DaskExecutor:
                 item.frames.close()
             item.frames = None
 
-    def _progress(self, token: str) -> tuple[float | None, float | None]:
-        """(simulated time, fraction along the traversal) the task last published."""
+    def _progress(self, token: str) -> tuple[float | None, float | None, str | None, str | None]:
+        """(simulated time, fraction along the traversal, phase, message) the task last
+        published."""
         from distributed import Variable
 
         try:
-            t, fraction = Variable(progress_variable_name(token), client=self.client).get(timeout=0)
-            return float(t), float(fraction)
+            t, fraction, phase, message = Variable(
+                progress_variable_name(token), client=self.client
+            ).get(timeout=0)
+            return float(t), float(fraction), phase, message
         except Exception:  # not published yet
-            return None, None
+            return None, None, None, None
 
     def _beat(self) -> None:
         from distributed import Event
@@ -230,13 +233,15 @@ class DaskExecutor:
         progress = {token: self._progress(token) for token in self._inflight}
         with self.db.transaction() as session:
             for token, item in self._inflight.items():
-                t, fraction = progress[token]
+                t, fraction, phase, message = progress[token]
                 if not heartbeat(
                     session,
                     item.claim,
                     lease_s=self.settings.lease_s,
                     progress_s=t,
                     progress_fraction=fraction,
+                    phase=phase,
+                    message=message,
                 ):
                     self._abandon(item)
                     continue

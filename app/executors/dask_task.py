@@ -14,7 +14,7 @@ from typing import Any
 
 from app.executors.execution import Throttled, run_attempt
 from app.jobqueue import Claim, Completion
-from sim.hooks import RunHooks
+from sim.hooks import SIMULATING, Phase, RunHooks
 
 
 def cancel_event_name(token: str) -> str:
@@ -57,19 +57,30 @@ class _FramePublisher:
 
 
 class _ProgressPublisher:
-    """hooks.progress for a Dask task: ``[t, fraction]``, published at most once a second."""
+    """hooks.progress and hooks.phase for a Dask task: ``[t, fraction, phase, message]``,
+    published at most once a second, and at once when the phase changes (a wait for the
+    planner cache shows while it lasts)."""
 
     def __init__(self, variable: Any, interval_s: float = 1.0):
         self.variable = variable
         self.interval_s = interval_s
         self._next = 0.0
+        self.t, self.fraction = 0.0, 0.0
+        self.phase: tuple[Phase, str | None] = (SIMULATING, None)
 
     def __call__(self, t: float, fraction: float) -> None:
-        now = time.monotonic()
-        if now >= self._next:
-            self._next = now + self.interval_s
-            with contextlib.suppress(Exception):  # progress is best effort
-                self.variable.set([float(t), float(fraction)])
+        self.t, self.fraction = float(t), float(fraction)
+        if time.monotonic() >= self._next:
+            self.publish()
+
+    def set_phase(self, phase: Phase, message: str | None) -> None:
+        self.phase = (phase, message)
+        self.publish()
+
+    def publish(self) -> None:
+        self._next = time.monotonic() + self.interval_s
+        with contextlib.suppress(Exception):  # progress is best effort
+            self.variable.set([self.t, self.fraction, *self.phase])
 
 
 def run_on_dask(claim: Claim, stream_frames: bool = False) -> Completion | None:
@@ -86,8 +97,10 @@ def run_on_dask(claim: Claim, stream_frames: bool = False) -> Completion | None:
     if stream_frames and config.get("pace") == "realtime":
         with contextlib.suppress(Exception):  # no live frames is better than no run
             frames = _FramePublisher(Queue(frames_queue_name(token)))
+    progress = _ProgressPublisher(Variable(progress_variable_name(token)))
     hooks = RunHooks(
-        progress=_ProgressPublisher(Variable(progress_variable_name(token))),
+        progress=progress,
+        phase=progress.set_phase,
         cancelled=Throttled(event.is_set, interval_s=0.5),
         frame=frames,
     )

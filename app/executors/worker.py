@@ -30,7 +30,8 @@ from app.jobqueue import (
     release,
     should_stop,
 )
-from sim.hooks import RunHooks
+from planner.cache import BUILDER_ENV
+from sim.hooks import SIMULATING, Phase, RunHooks
 
 log = logging.getLogger("beamsense.worker")
 
@@ -47,18 +48,31 @@ class WorkerSpec:
 
 
 class Heartbeat(threading.Thread):
-    """Extends the lease and writes progress every ``interval_s``; sets ``lost`` if fenced out."""
+    """Extends the lease and writes progress every ``interval_s``, and at once when the run's
+    phase changes (a wait for the planner cache shows while it lasts, however short the
+    beat); sets ``lost`` if fenced out."""
 
     def __init__(self, db: Database, job: Claim, *, lease_s: float, interval_s: float):
         super().__init__(name=f"heartbeat-{job.job_id[:8]}", daemon=True)
         self.db, self.job, self.lease_s, self.interval_s = db, job, lease_s, interval_s
         self.progress_s = 0.0
         self.progress_fraction = 0.0
+        self.phase: tuple[Phase, str | None] = (SIMULATING, None)  # one attribute: never torn
         self.lost = threading.Event()
         self._done = threading.Event()
+        self._wake = threading.Event()
+
+    def set_phase(self, phase: Phase, message: str | None) -> None:
+        self.phase = (phase, message)
+        self._wake.set()
 
     def run(self) -> None:
-        while not self._done.wait(self.interval_s):
+        while True:
+            self._wake.wait(self.interval_s)
+            self._wake.clear()
+            if self._done.is_set():
+                return
+            phase, message = self.phase
             try:
                 with self.db.transaction() as session:
                     ok = heartbeat(
@@ -67,6 +81,8 @@ class Heartbeat(threading.Thread):
                         lease_s=self.lease_s,
                         progress_s=self.progress_s,
                         progress_fraction=self.progress_fraction,
+                        phase=phase,
+                        message=message,
                     )
             except Exception:  # a busy database: the lease outlives a few missed beats
                 log.exception("heartbeat failed for job %s", self.job.job_id)
@@ -77,6 +93,7 @@ class Heartbeat(threading.Thread):
 
     def stop(self) -> None:
         self._done.set()
+        self._wake.set()
         self.join(timeout=5)
 
 
@@ -146,8 +163,14 @@ class Worker:
         def progress(t: float, fraction: float) -> None:
             beat.progress_s, beat.progress_fraction = t, fraction
 
+        def phase(name: Phase, message: str | None) -> None:
+            if message is not None:
+                log.info("run %s: %s", job.job_id, message)
+            beat.set_phase(name, message)
+
         hooks = RunHooks(
             progress=progress,
+            phase=phase,
             cancelled=Throttled(told_to_stop),
             frame=self.frame_sender(job) if job.config.get("pace") == "realtime" else None,
         )
@@ -205,6 +228,7 @@ def worker_main(spec: WorkerSpec, stop: Any, wake: Any, frames: Any) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     worker = Worker(spec, stop=stop, wake=wake, frames=frames)
+    os.environ[BUILDER_ENV] = f"worker {worker.name}"  # how a run waiting for its build names it
     # SIGTERM to the group (systemd, Kubernetes, kill -TERM -PGID) reaches the workers too: each
     # hands its job back and exits, as when the API process stops the pool.
     signal.signal(signal.SIGTERM, worker.on_sigterm)

@@ -10,6 +10,7 @@ from pydantic import BaseModel, Field
 from app.models import AttemptOutcome, JobStatus
 from app.schemas.common import PageLinks
 from app.schemas.run_config import RunConfigIn
+from sim.hooks import Phase
 
 RunCreate = RunConfigIn  # POST /api/runs takes the run config itself
 
@@ -37,6 +38,18 @@ class Progress(BaseModel):
         ge=0,
         le=1,
         description="how far the body is from its start (0) to past the beams (1); 1 once ended",
+    )
+    phase: Phase | None = Field(
+        description=(
+            "while running, what the attempt does: simulating, or stalled on the planner cache "
+            "(waiting for another process's build of it, or building it itself); null otherwise"
+        ),
+    )
+    message: str | None = Field(
+        description=(
+            "why the run is not simulating, e.g. 'waiting for the planner cache (geometry grid, "
+            "built by the start-up warm-up)'; null while it simulates"
+        ),
     )
 
 

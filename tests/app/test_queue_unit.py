@@ -130,6 +130,31 @@ def test_heartbeat_keeps_the_lease(db):
     assert _job(db, c.job_id).progress_s == 2.0
 
 
+def test_heartbeat_records_the_phase_until_the_attempt_ends(db):
+    """A phase and its message stay until another phase replaces them (None keeps them); the
+    attempt's end and a hand-back clear them."""
+    _enqueue(db, n=2)
+    first, second = _claim(db, now=1000.0), _claim(db, now=1000.0)
+    waiting = ("waiting_for_cache", "waiting for the planner cache (geometry grid, built by x)")
+    with db.transaction() as s:
+        assert heartbeat(s, first, lease_s=5.0, phase=waiting[0], message=waiting[1], now=1001)
+        assert heartbeat(s, first, lease_s=5.0, progress_s=1.0, now=1002)
+        assert heartbeat(s, second, lease_s=5.0, phase=waiting[0], message=waiting[1], now=1001)
+    job = _job(db, first.job_id)
+    assert (job.progress_phase, job.progress_message, job.progress_s) == (*waiting, 1.0)
+    with db.transaction() as s:
+        assert heartbeat(s, first, lease_s=5.0, phase="simulating", message=None, now=1003)
+    assert (_job(db, first.job_id).progress_phase, _job(db, first.job_id).progress_message) == (
+        "simulating",
+        None,
+    )
+    with db.transaction() as s:
+        assert complete(s, first, DONE, now=1004)
+        assert release(s, second, now=1004)
+    for job_id in (first.job_id, second.job_id):
+        assert (_job(db, job_id).progress_phase, _job(db, job_id).progress_message) == (None, None)
+
+
 def test_attempt_cap_fails_the_job(db):
     [job_id] = _enqueue(db, max_attempts=2)
     now = 1000.0
