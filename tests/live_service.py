@@ -15,6 +15,8 @@ from typing import Any, TypeVar
 
 import httpx
 
+from planner.cache import CACHE_ENV
+
 REPO = Path(__file__).resolve().parents[1]
 T = TypeVar("T")
 
@@ -89,7 +91,10 @@ class LiveService:
 
     def start(self, timeout_s: float = 90.0) -> None:
         """Start the process and wait until /api/health lists every worker (and the viewer)."""
-        env = {k: v for k, v in os.environ.items() if not k.startswith("BEAMSENSE_")}
+        # the session's planner cache (tests/conftest.py) unless ``cache_dir`` names another
+        env = {
+            k: v for k, v in os.environ.items() if not k.startswith("BEAMSENSE_") or k == CACHE_ENV
+        }
         env.pop("DATABASE_URL", None)
         env.update(self.env)
         with self.log_path.open("ab") as log:
