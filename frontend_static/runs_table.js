@@ -134,7 +134,9 @@ export class RunsTable {
     cells.energy.classList.add("num");
     const bar = el("progress", { max: 1, value: 0 });
     const barText = el("span", { class: "muted" });
-    cells.progress.append(bar, " ", barText);
+    // why a running run stands still: it waits for (or builds) the planner cache
+    const note = el("div", { class: "progress-note", hidden: true });
+    cells.progress.append(bar, " ", barText, note);
     const view = el("a", {
       href: run.links.viewer,
       target: "_blank",
@@ -164,7 +166,7 @@ export class RunsTable {
       exports.append(el("a", { href: run.links[link], textContent: name, class: `export-${name.toLowerCase()}` }));
     });
     cells.links.append(view, json, exports, cancel);
-    return { tr, cells, bar, barText, json, exports, pick, cancel };
+    return { tr, cells, bar, barText, note, json, exports, pick, cancel };
   }
 
   showSelection() {
@@ -187,6 +189,10 @@ export class RunsTable {
     row.barText.textContent = active
       ? `${num(run.progress.sim_time_s, 3)} / ${num(run.progress.time_limit_s, 3)} s`
       : `${num(run.progress.sim_time_s, 3)} s simulated`;
+    const note = active ? run.progress.message : null;
+    row.note.textContent = note || "";
+    row.note.hidden = !note;
+    row.tr.dataset.phase = active ? run.progress.phase || "" : "";
     c.outcome.textContent = summary.outcome || (run.error ? `error: ${run.error}` : "");
     c.outcome.title = summary.reason || run.error || "";
     c.energy.textContent = summary.energy_mj === undefined ? "" : num(summary.energy_mj);

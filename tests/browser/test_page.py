@@ -67,6 +67,26 @@ def test_submit_run_see_it_complete_and_download_json(
     screenshot(page, full_page=True)
 
 
+def test_a_run_that_builds_the_planner_cache_says_so_in_its_row(
+    page: Page, service: LiveService, screenshot: Callable[..., Path]
+) -> None:
+    """A force-feedback run between beams whose geometry grid the cache lacks (a gap of its
+    own) builds it at its control start: meanwhile its row says so under the progress bar;
+    then it completes and the note goes."""
+    open_page(page, service.url)
+    run_id = submit_run(
+        page, strategy="force_feedback", **{"control-tracker": "eq7", "beams-gap": "0.142"}
+    )
+    row = page.locator(f'#runs-table tr[data-run-id="{run_id}"]')
+    note = row.locator("td.progress .progress-note")
+    expect(note).to_have_text("building the planner cache: geometry grid", timeout=RUN_DONE_MS)
+    expect(row).to_have_attribute("data-phase", "building_cache")
+    row.scroll_into_view_if_needed()
+    screenshot(page)
+    expect(row).to_have_attribute("data-status", "succeeded", timeout=RUN_DONE_MS)
+    expect(note).to_be_hidden()
+
+
 def test_bad_value_in_the_form_shows_the_apis_message(
     page: Page, service: LiveService, screenshot: Callable[..., Path]
 ) -> None:
