@@ -8,6 +8,7 @@ Every call is one HTTP request through ``httpx``; an answer other than 2xx raise
 from __future__ import annotations
 
 import dataclasses
+import shutil
 import sys
 import time
 from collections.abc import Callable, Mapping
@@ -51,6 +52,12 @@ class Run:
     def done(self) -> bool:
         return self.status in TERMINAL
 
+    @property
+    def message(self) -> str | None:
+        """Why a running run stands still (it waits for or builds the planner cache), else
+        None: ``progress.message``."""
+        return self.data["progress"].get("message")
+
     @classmethod
     def from_api(cls, data: dict[str, Any]) -> Run:
         return cls(
@@ -64,14 +71,17 @@ class Run:
 
 
 class ProgressBar:
-    """One line on ``stream``, redrawn in place on a terminal, else a line per 10%."""
+    """One line on ``stream``, redrawn in place on a terminal, else a line per 10% and, with
+    ``note_lines``, per change of the note (a run's note is its status, or why it stands still:
+    a wait for the planner cache is written while it lasts, not after)."""
 
     WIDTH = 30
 
-    def __init__(self, label: str, stream: TextIO | None = None):
-        self.label, self.stream = label, stream or sys.stderr
+    def __init__(self, label: str, stream: TextIO | None = None, *, note_lines: bool = False):
+        self.label, self.stream, self.note_lines = label, stream or sys.stderr, note_lines
         self.tty = self.stream.isatty()
         self.last_decile = -1
+        self.last_note: str | None = None
 
     def update(self, fraction: float, note: str = "") -> None:
         fraction = min(max(fraction, 0.0), 1.0)
@@ -79,10 +89,11 @@ class ProgressBar:
         line = f"{self.label} [{'#' * filled}{'.' * (self.WIDTH - filled)}] {fraction:4.0%} {note}"
         decile = int(10 * fraction)
         if self.tty:
-            self.stream.write("\r" + line[:100].ljust(100))
-        elif decile != self.last_decile:
+            width = shutil.get_terminal_size((101, 24)).columns - 1  # \r redraws one row only
+            self.stream.write("\r" + line[:width].ljust(width))
+        elif decile != self.last_decile or (self.note_lines and note != self.last_note):
             self.stream.write(line + "\n")
-        self.last_decile = decile
+        self.last_decile, self.last_note = decile, note
         self.stream.flush()
 
     def close(self) -> None:
@@ -184,10 +195,11 @@ class Client:
         progress: bool | TextIO = True,
     ) -> Run:
         """Poll until the run ends (any terminal status) and return it; ``progress`` draws a
-        bar on stderr (or the stream given). Raises :class:`WaitTimeout` after ``timeout_s``."""
+        bar on stderr (or the stream given), with the run's status or, while it stands still,
+        why (``Run.message``). Raises :class:`WaitTimeout` after ``timeout_s``."""
 
         def state(run: Run) -> tuple[float, str, bool]:
-            return run.fraction, run.status, run.done
+            return run.fraction, run.message or run.status, run.done
 
         return _poll(
             lambda: self.get(run_id),
@@ -196,6 +208,7 @@ class Client:
             timeout_s=timeout_s,
             poll_s=poll_s,
             progress=progress,
+            note_lines=True,
         )
 
     def result(self, run_id: str) -> RunResult:
@@ -317,10 +330,12 @@ def _poll(
     timeout_s: float | None,
     poll_s: float,
     progress: bool | TextIO,
+    note_lines: bool = False,
 ) -> T:
     """``fetch()`` every ``poll_s`` until ``state`` says done (fraction, note, done), drawing a
     :class:`ProgressBar` unless ``progress`` is False; :class:`WaitTimeout` after ``timeout_s``."""
-    bar = None if progress is False else ProgressBar(label, None if progress is True else progress)
+    stream = None if progress is True or progress is False else progress
+    bar = None if progress is False else ProgressBar(label, stream, note_lines=note_lines)
     deadline = None if timeout_s is None else time.monotonic() + timeout_s
     try:
         while True:
