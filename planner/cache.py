@@ -13,12 +13,12 @@ Writes are atomic (temporary file, then rename), so concurrent workers never rea
 file; a file that fails to load is rebuilt. A build holds an exclusive lock on a file of its own
 (in ``locks/``), so processes that need the same missing file at once (a reproduction's workers, the
 service warming up while a worker claims a run) build it once: the others wait for the lock and
-then read what the first wrote. The holder writes its name into the lock file (``$BEAMSENSE_CACHE_BUILDER``,
-e.g. "the start-up warm-up"), and within :func:`reporting` a process is told when it waits for
-another's build or builds a file itself, so a caller can say why a run stalls instead of stalling
-silently. Within a process, a loaded grid is kept (keyed by the
-file's identity), so a worker that plans many runs reads it once: this module is the one holder
-of geometry grids, for the strategies, the API and the viewer alike.
+then read what the first wrote. The holder writes its name into the lock file
+(``$BEAMSENSE_CACHE_BUILDER``, e.g. "the start-up warm-up"), and within :func:`reporting` a
+caller is told when it waits for another's build (and whose) or builds a file itself, so it can
+say why it stands still instead of freezing silently. Within a process, a loaded grid is kept
+(keyed by the file's identity), so a worker that plans many runs reads it once: this module is
+the one holder of geometry grids, for the strategies, the API and the viewer alike.
 """
 
 from __future__ import annotations
@@ -97,7 +97,7 @@ def reporting(report: BuildReport) -> Iterator[None]:
     a missing cache file (``what``: "geometry grid", "critical stiffness") makes this process
     wait for another's build of it (activity "waiting", ``builder`` the name the holder wrote,
     None if it wrote none) or build it itself ("building"), and ``report(None, what, None)``
-    once that is over. A run's progress says so rather than freezing for seconds."""
+    once that is over: a caller can say why it stands still, for seconds, on a cold cache."""
     token = _report.set(report)
     try:
         yield
