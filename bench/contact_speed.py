@@ -1,7 +1,7 @@
 """The eq 7 feed-forward's contact model, one sample per call as force feedback's tracker asks:
 the array model (``contact_model``, one sample), the same vectorised over 1000 samples (per
 sample: what batching would buy, were the samples known ahead), and the scalar one
-(``contact_load``); CPU microseconds per sample, and the scalar path's largest difference from
+(``contact_load``, and the ``SampleContact`` it calls, bound once as the tracker holds it); CPU microseconds per sample, and the scalar path's largest difference from
 the array model's force and torque over random states near and in contact.
 Usage: .venv/bin/python bench/contact_speed.py
 """
@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from planner.contact import contact_load, contact_model
+from planner.contact import contact_load, contact_model, sample_contact
 from planner.params import BodyParams
 
 K = (0.2, 0.05)
@@ -51,6 +51,11 @@ def main() -> None:
     def scalar_one(i: int) -> None:
         contact_load(tuple(lists[0][i]), tuple(lists[1][i]), tuple(lists[2][i]), K)
 
+    bound = sample_contact()
+
+    def bound_one(i: int) -> None:
+        bound(tuple(lists[0][i]), tuple(lists[1][i]), tuple(lists[2][i]), K)
+
     t0 = time.process_time()
     m = contact_model(pose[:1000], theta[:1000], omega[:1000])
     m.force(K), m.torque(K)
@@ -58,6 +63,7 @@ def main() -> None:
     print(f"{'contact model, one sample per call':44}{per_call_us(array_one, 500):9.1f} us")
     print(f"{'the same vectorised over 1000 (per sample)':44}{batched:9.1f} us")
     print(f"{'contact_load, scalar, one sample':44}{per_call_us(scalar_one, 2000):9.1f} us")
+    print(f"{'SampleContact, bound once, one sample':44}{per_call_us(bound_one, 2000):9.1f} us")
     model = contact_model(pose, theta, omega)
     force, torque = model.force(K), model.torque(K)
     loads = [contact_load(tuple(p), tuple(t), tuple(w), K) for p, t, w in zip(*lists, strict=True)]

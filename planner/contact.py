@@ -67,6 +67,7 @@ reported as ``touching`` but not in contact, and contribute nothing to F.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Literal
@@ -351,129 +352,183 @@ def contact_load(
     rule: ContactRule = DEFAULT_RULE,
 ) -> ContactLoad:
     """``contact_model`` of one sample, evaluated at ``k``: ``model.force(k)[0]`` and
-    ``model.torque(k)[0]`` (eqs 3-4, the same features, contact rule and signs).
+    ``model.torque(k)[0]`` (eqs 3-4, the same features, contact rule and signs), by
+    :class:`SampleContact` of these parameters (made once per set of parameters)."""
+    return sample_contact(body, beams, position_error, rule)(pose, theta, omega, k)
 
-    Scalar float arithmetic, the same operations in the same order as the array version: a
-    controller evaluates one sample per call, where numpy's per-call overhead on (1, 2, 3) arrays
-    costs far more than the arithmetic. A beam whose k_i is NaN contributes nothing when it is not
-    in contact, as in :meth:`ContactModel.force_on_body`.
-    """
-    if position_error not in POSITION_ERRORS:
-        raise ValueError(f"position_error must be one of {POSITION_ERRORS}, got {position_error!r}")
-    x, y, z, alpha, beta = pose
-    if position_error == "y_zero":
-        y = 0.0
-    sa, ca, sb, cb = math.sin(alpha), math.cos(alpha), math.sin(beta), math.cos(beta)
-    rot = ((cb, 0.0, sb), (sa * sb, ca, -sa * cb), (-ca * sb, sa, ca * cb))  # R, body to world
-    fx = fy = fz = tx = ty = tz = 0.0
-    for i in (0, 1):
-        th = theta[i]
-        point, normal, lever, gap = _beam_contact(
-            centre=(x, y, z), rot=rot, theta=th, beam=i, body=body, beams=beams
-        )
-        tolerance = rule.deflected_tolerance if th > rule.deflection_evidence else rule.tolerance
-        if not (gap <= tolerance and lever >= rule.min_lever):
-            continue
-        weight = 0.5 * beams.mass * GRAVITY * beams.length * math.sin(th)
-        scale_k = -th / lever
-        scale_b = -(beams.damping * omega[i] - weight) / lever
-        ki = k[i]
-        f0, f1, f2 = (scale_k * n * ki + scale_b * n for n in normal)
-        arm0, arm1, arm2 = point[0] - x, point[1] - y, point[2] - z
-        fx, fy, fz = fx + f0, fy + f1, fz + f2
-        tx += arm1 * f2 - arm2 * f1
-        ty += arm2 * f0 - arm0 * f2
-        tz += arm0 * f1 - arm1 * f0
-    return ContactLoad(force=(fx, fy, fz), torque=(tx, ty, tz))
+
+@functools.lru_cache(maxsize=32)
+def sample_contact(
+    body: BodyParams = DEFAULT_BODY,
+    beams: BeamParams = DEFAULT_BEAMS,
+    position_error: PositionError = "none",
+    rule: ContactRule = DEFAULT_RULE,
+) -> SampleContact:
+    """The :class:`SampleContact` of these parameters, shared by all who ask for it."""
+    return SampleContact(body=body, beams=beams, position_error=position_error, rule=rule)
 
 
 Vec3 = tuple[float, float, float]
 
 
-def _beam_contact(
-    *,
-    centre: Vec3,
-    rot: tuple[Vec3, Vec3, Vec3],
-    theta: float,
-    beam: int,
-    body: BodyParams,
-    beams: BeamParams,
-) -> tuple[Vec3, Vec3, float, float]:
-    """One beam of :func:`contact_geometry` in scalars: (world point, world normal, lever, gap).
+class SampleContact:
+    """The contact model's force and torque on the body of one sample at a known stiffness (the
+    call), for a controller that evaluates one sample at a time: ``contact_model(...).force(k)[0]``
+    and ``.torque(k)[0]`` of the same parameters.
 
-    Points are handled in the body frame: p_body = R^T (p_world - centre), and scaled by the
-    semi-axes (s = p_body / semi) the ellipsoid is the unit sphere."""
-    a, b, c = body.semi_axes
-    wa, wb, wc = b * b * c * c, a * a * c * c, a * a * b * b  # eq 4's normal weights
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rot
-    ct, st = math.cos(theta), math.sin(theta)
-    hx, hy = beams.hinge_x, beams.centre_y(beam + 1)
-    half_h, half_w, length = beams.thickness / 2, beams.width / 2, beams.length
-    # Beam frame -> world: Ry(theta) columns ex = (ct, 0, -st), ey = (0, 1, 0), ez = (st, 0, ct).
-    # Their body-frame images (R^T times each): the columns of to_body = R^T Ry(theta).
-    ex0, ex1, ex2 = r00 * ct - r20 * st, r01 * ct - r21 * st, r02 * ct - r22 * st
-    ey0, ey1, ey2 = r10, r11, r12
-    ez0, ez1, ez2 = r00 * st + r20 * ct, r01 * st + r21 * ct, r02 * st + r22 * ct
-    # The hinge in the body frame.
-    dx, dy, dz = hx - centre[0], hy - centre[1], -centre[2]
-    h0 = r00 * dx + r10 * dy + r20 * dz
-    h1 = r01 * dx + r11 * dy + r21 * dz
-    h2 = r02 * dx + r12 * dy + r22 * dz
+    Scalar float arithmetic, the same operations in the same order as the array version: on
+    (1, 2, 3) arrays numpy's per-call overhead costs far more than the arithmetic. The body's,
+    beams' and rule's constants (semi-axes, eq 4's normal weights, hinge points, the plate's
+    edges) are worked out here once, so a call does only the arithmetic that depends on the
+    sample. A beam whose k_i is NaN contributes nothing when it is not in contact, as in
+    :meth:`ContactModel.force_on_body`."""
 
-    # Rear face: the ellipsoid's support point along the face's inward normal (body ex).
-    norm = math.sqrt(ex0 * ex0 * a * a + ex1 * ex1 * b * b + ex2 * ex2 * c * c)
-    p0, p1, p2 = ex0 * a * a / norm, ex1 * b * b / norm, ex2 * c * c / norm
-    q0, q1, q2 = p0 - h0, p1 - h1, p2 - h2  # support point from the hinge, body frame
-    qx = ex0 * q0 + ex1 * q1 + ex2 * q2  # ... in beam coordinates
-    qy = ey0 * q0 + ey1 * q1 + ey2 * q2
-    qz = ez0 * q0 + ez1 * q1 + ez2 * q2
-    inside = abs(qy) <= half_w and qz >= 0 and qz <= length
-    best_gap = -half_h - qx if inside else math.inf
-    best = (p0, p1, p2)
+    def __init__(
+        self,
+        *,
+        body: BodyParams = DEFAULT_BODY,
+        beams: BeamParams = DEFAULT_BEAMS,
+        position_error: PositionError = "none",
+        rule: ContactRule = DEFAULT_RULE,
+    ) -> None:
+        if position_error not in POSITION_ERRORS:
+            raise ValueError(
+                f"position_error must be one of {POSITION_ERRORS}, got {position_error!r}"
+            )
+        self.y_zero = position_error == "y_zero"
+        self.rule = rule
+        self.weight_scale = 0.5 * beams.mass * GRAVITY * beams.length  # times sin theta
+        self.damping = beams.damping
+        a, b, c = body.semi_axes
+        self.semi = (a, b, c)
+        self.normal_weights = (b * b * c * c, a * a * c * c, a * a * b * b)  # eq 4
+        half_h, half_w, length = beams.thickness / 2, beams.width / 2, beams.length
+        self.plate = (half_h, half_w, length)
+        hinges = []
+        for i in (1, 2):
+            hy = beams.centre_y(i)
+            side = 1.0 if hy > 0 else -1.0 if hy < 0 else 0.0
+            edges = (  # (start in beam coordinates, along ez (True) or ey (False), length)
+                (-side * half_w, 0.0, True, length),  # inner vertical edge
+                (side * half_w, 0.0, True, length),  # outer vertical edge
+                (-half_w, length, False, 2 * half_w),  # top edge
+            )
+            hinges.append((beams.hinge_x, hy, edges))
+        self.hinges = tuple(hinges)
 
-    side = 1.0 if hy > 0 else -1.0 if hy < 0 else 0.0
-    edges = (  # (start in beam coordinates, along ez (True) or ey (False), length)
-        (-side * half_w, 0.0, True, length),  # inner vertical edge
-        (side * half_w, 0.0, True, length),  # outer vertical edge
-        (-half_w, length, False, 2 * half_w),  # top edge
-    )
-    for y0, z0, vertical, t_max in edges:
-        # Scaled body coordinates of the edge's start and direction.
-        u0 = (h0 - half_h * ex0 + y0 * ey0 + z0 * ez0) / a
-        u1 = (h1 - half_h * ex1 + y0 * ey1 + z0 * ez1) / b
-        u2 = (h2 - half_h * ex2 + y0 * ey2 + z0 * ez2) / c
-        if vertical:
-            e0, e1, e2 = ez0 / a, ez1 / b, ez2 / c
-        else:
-            e0, e1, e2 = ey0 / a, ey1 / b, ey2 / c
-        t = -(u0 * e0 + u1 * e1 + u2 * e2) / (e0 * e0 + e1 * e1 + e2 * e2)
-        t = min(max(t, 0.0), t_max)
-        s0, s1, s2 = u0 + t * e0, u1 + t * e1, u2 + t * e2
-        rho = max(math.sqrt(s0 * s0 + s1 * s1 + s2 * s2), 1e-12)
-        pt0, pt1, pt2 = a * s0 / rho, b * s1 / rho, c * s2 / rho  # on the surface
-        n0, n1, n2 = pt0 * wa, pt1 * wb, pt2 * wc
+    def __call__(
+        self,
+        pose: tuple[float, float, float, float, float],
+        theta: tuple[float, float],
+        omega: tuple[float, float],
+        k: tuple[float, float],
+    ) -> ContactLoad:
+        x, y, z, alpha, beta = pose
+        if self.y_zero:
+            y = 0.0
+        sa, ca, sb, cb = math.sin(alpha), math.cos(alpha), math.sin(beta), math.cos(beta)
+        rot = ((cb, 0.0, sb), (sa * sb, ca, -sa * cb), (-ca * sb, sa, ca * cb))  # R, body to world
+        rule = self.rule
+        fx = fy = fz = tx = ty = tz = 0.0
+        for i in (0, 1):
+            th = theta[i]
+            point, normal, lever, gap = self._beam_contact(x, y, z, rot, th, i)
+            tolerance = (
+                rule.deflected_tolerance if th > rule.deflection_evidence else rule.tolerance
+            )
+            if not (gap <= tolerance and lever >= rule.min_lever):
+                continue
+            weight = self.weight_scale * math.sin(th)
+            scale_k = -th / lever
+            scale_b = -(self.damping * omega[i] - weight) / lever
+            ki = k[i]
+            n0, n1, n2 = normal
+            f0 = scale_k * n0 * ki + scale_b * n0
+            f1 = scale_k * n1 * ki + scale_b * n1
+            f2 = scale_k * n2 * ki + scale_b * n2
+            arm0, arm1, arm2 = point[0] - x, point[1] - y, point[2] - z
+            fx, fy, fz = fx + f0, fy + f1, fz + f2
+            tx += arm1 * f2 - arm2 * f1
+            ty += arm2 * f0 - arm0 * f2
+            tz += arm0 * f1 - arm1 * f0
+        return ContactLoad(force=(fx, fy, fz), torque=(tx, ty, tz))
+
+    def _beam_contact(
+        self, x: float, y: float, z: float, rot: tuple[Vec3, Vec3, Vec3], theta: float, beam: int
+    ) -> tuple[Vec3, Vec3, float, float]:
+        """One beam of :func:`contact_geometry` in scalars: (world point, world normal, lever,
+        gap) of the body centred at (x, y, z) with rotation ``rot``.
+
+        Points are handled in the body frame: p_body = R^T (p_world - centre), and scaled by the
+        semi-axes (s = p_body / semi) the ellipsoid is the unit sphere."""
+        a, b, c = self.semi
+        wa, wb, wc = self.normal_weights
+        half_h, half_w, length = self.plate
+        hx, hy, edges = self.hinges[beam]
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rot
+        ct, st = math.cos(theta), math.sin(theta)
+        # Beam frame -> world: Ry(theta) columns ex = (ct, 0, -st), ey = (0, 1, 0),
+        # ez = (st, 0, ct). Their body-frame images (R^T times each): the columns of
+        # to_body = R^T Ry(theta).
+        ex0, ex1, ex2 = r00 * ct - r20 * st, r01 * ct - r21 * st, r02 * ct - r22 * st
+        ey0, ey1, ey2 = r10, r11, r12
+        ez0, ez1, ez2 = r00 * st + r20 * ct, r01 * st + r21 * ct, r02 * st + r22 * ct
+        # The hinge in the body frame.
+        dx, dy, dz = hx - x, hy - y, -z
+        h0 = r00 * dx + r10 * dy + r20 * dz
+        h1 = r01 * dx + r11 * dy + r21 * dz
+        h2 = r02 * dx + r12 * dy + r22 * dz
+
+        # Rear face: the ellipsoid's support point along the face's inward normal (body ex).
+        norm = math.sqrt(ex0 * ex0 * a * a + ex1 * ex1 * b * b + ex2 * ex2 * c * c)
+        p0, p1, p2 = ex0 * a * a / norm, ex1 * b * b / norm, ex2 * c * c / norm
+        q0, q1, q2 = p0 - h0, p1 - h1, p2 - h2  # support point from the hinge, body frame
+        qx = ex0 * q0 + ex1 * q1 + ex2 * q2  # ... in beam coordinates
+        qy = ey0 * q0 + ey1 * q1 + ey2 * q2
+        qz = ez0 * q0 + ez1 * q1 + ez2 * q2
+        inside = abs(qy) <= half_w and qz >= 0 and qz <= length
+        best_gap = -half_h - qx if inside else math.inf
+        best = (p0, p1, p2)
+
+        for y0, z0, vertical, t_max in edges:
+            # Scaled body coordinates of the edge's start and direction.
+            u0 = (h0 - half_h * ex0 + y0 * ey0 + z0 * ez0) / a
+            u1 = (h1 - half_h * ex1 + y0 * ey1 + z0 * ez1) / b
+            u2 = (h2 - half_h * ex2 + y0 * ey2 + z0 * ez2) / c
+            if vertical:
+                e0, e1, e2 = ez0 / a, ez1 / b, ez2 / c
+            else:
+                e0, e1, e2 = ey0 / a, ey1 / b, ey2 / c
+            t = -(u0 * e0 + u1 * e1 + u2 * e2) / (e0 * e0 + e1 * e1 + e2 * e2)
+            t = 0.0 if t < 0.0 else t_max if t > t_max else t
+            s0, s1, s2 = u0 + t * e0, u1 + t * e1, u2 + t * e2
+            rho = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+            if rho < 1e-12:
+                rho = 1e-12
+            pt0, pt1, pt2 = a * s0 / rho, b * s1 / rho, c * s2 / rho  # on the surface
+            n0, n1, n2 = pt0 * wa, pt1 * wb, pt2 * wc
+            n_norm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+            # gap: from the surface point to the edge point (semi * s) along the normal
+            gap = ((a * s0 - pt0) * n0 + (b * s1 - pt1) * n1 + (c * s2 - pt2) * n2) / n_norm
+            if gap < best_gap:  # the first of equal gaps, as argmin
+                best_gap, best = gap, (pt0, pt1, pt2)
+
+        p0, p1, p2 = best
+        n0, n1, n2 = p0 * wa, p1 * wb, p2 * wc
         n_norm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-        # gap: from the surface point to the edge point (semi * s) along the normal
-        gap = ((a * s0 - pt0) * n0 + (b * s1 - pt1) * n1 + (c * s2 - pt2) * n2) / n_norm
-        if gap < best_gap:  # the first of equal gaps, as argmin
-            best_gap, best = gap, (pt0, pt1, pt2)
-
-    p0, p1, p2 = best
-    n0, n1, n2 = p0 * wa, p1 * wb, p2 * wc
-    n_norm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-    n0, n1, n2 = n0 / n_norm, n1 / n_norm, n2 / n_norm
-    normal = (
-        r00 * n0 + r01 * n1 + r02 * n2,
-        r10 * n0 + r11 * n1 + r12 * n2,
-        r20 * n0 + r21 * n1 + r22 * n2,
-    )
-    point = (
-        centre[0] + r00 * p0 + r01 * p1 + r02 * p2,
-        centre[1] + r10 * p0 + r11 * p1 + r12 * p2,
-        centre[2] + r20 * p0 + r21 * p1 + r22 * p2,
-    )
-    lever = point[2] * normal[0] - (point[0] - hx) * normal[2]  # hinge at Z = 0
-    return point, normal, lever, best_gap
+        n0, n1, n2 = n0 / n_norm, n1 / n_norm, n2 / n_norm
+        normal = (
+            r00 * n0 + r01 * n1 + r02 * n2,
+            r10 * n0 + r11 * n1 + r12 * n2,
+            r20 * n0 + r21 * n1 + r22 * n2,
+        )
+        point = (
+            x + r00 * p0 + r01 * p1 + r02 * p2,
+            y + r10 * p0 + r11 * p1 + r12 * p2,
+            z + r20 * p0 + r21 * p1 + r22 * p2,
+        )
+        lever = point[2] * normal[0] - (point[0] - hx) * normal[2]  # hinge at Z = 0
+        return point, normal, lever, best_gap
 
 
 def touching_deflection(

@@ -146,7 +146,7 @@ class ForceFeedback(Strategy):
         def make_tracker() -> PlanTracker:
             return PlanTracker(
                 reference=reference,
-                model=self.sensing.load,
+                model=self.sensing.sample_contact,
                 k_hat=k_hat,
                 body=self.body,
                 kp=self.config.control.kp,

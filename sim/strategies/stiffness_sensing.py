@@ -11,6 +11,7 @@ k hinge on noise.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 
@@ -22,8 +23,9 @@ from planner.contact import (
     ContactModel,
     ContactRule,
     PositionError,
-    contact_load,
+    SampleContact,
     contact_model,
+    sample_contact,
 )
 from planner.estimation import Estimate, Method, estimate
 from planner.params import BeamParams, BodyParams
@@ -80,16 +82,13 @@ class StiffnessSensing:
         k: tuple[float, float],
     ) -> ContactLoad:
         """The same model's force and torque on the body of one sample at stiffness ``k``."""
-        return contact_load(
-            pose,
-            theta,
-            omega,
-            k,
-            body=self.body,
-            beams=self.beams,
-            position_error=self.position_error,
-            rule=self.rule,
-        )
+        return self.sample_contact(pose, theta, omega, k)
+
+    @functools.cached_property
+    def sample_contact(self) -> SampleContact:
+        """:meth:`load` as a callable with the model's parameters bound once, for a controller
+        that asks it for one sample at a time."""
+        return sample_contact(self.body, self.beams, self.position_error, self.rule)
 
     def update(self, log: ForceLog, t: float, *, final: bool) -> None:
         """Estimate from ``log`` once its window is complete (module docstring); ``final`` at

@@ -15,9 +15,11 @@ from planner.contact import (
     FACE,
     INNER_EDGE,
     ContactRule,
+    SampleContact,
     contact_geometry,
     contact_load,
     contact_model,
+    sample_contact,
     touching_deflection,
 )
 from planner.params import GRAVITY, BeamParams, BodyParams
@@ -322,3 +324,24 @@ def test_scalar_contact_load_equals_the_array_model_over_a_grid_of_states(positi
     assert model.contact.any(axis=1).sum() > 100  # the grid exercises contact, not just free
     np.testing.assert_allclose([ld.force for ld in loads], force, rtol=0, atol=1e-9)
     np.testing.assert_allclose([ld.torque for ld in loads], torque, rtol=0, atol=1e-9)
+
+
+def test_sample_contact_is_bound_once_per_parameters_and_equals_contact_load() -> None:
+    """sample_contact hands out one SampleContact per set of parameters; calling it is
+    contact_load of the same parameters, bit for bit, and a y_zero model ignores the sensed Y."""
+    rule = ContactRule(tolerance=5e-3)
+    model = sample_contact(BODY, BEAMS, "y_zero", rule)
+    assert sample_contact(BODY, BEAMS, "y_zero", ContactRule(tolerance=5e-3)) is model
+    assert sample_contact(BODY, BEAMS, "none", rule) is not model
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        pose = (rng.uniform(-0.14, 0.06), rng.uniform(-0.01, 0.01), BODY.centre_height)
+        pose += (rng.uniform(-0.8, 0.8), rng.uniform(-0.4, 0.4))
+        theta, omega = tuple(rng.uniform(0, 1.0, 2)), tuple(rng.uniform(-2, 2, 2))
+        got = model(pose, theta, omega, (0.2, 0.05))
+        assert got == contact_load(
+            pose, theta, omega, (0.2, 0.05), position_error="y_zero", rule=rule
+        )
+        assert got == model((pose[0], 0.0, *pose[2:]), theta, omega, (0.2, 0.05))
+    with pytest.raises(ValueError, match="position_error must be one of"):
+        SampleContact(position_error="y")  # type: ignore[arg-type]
