@@ -28,6 +28,8 @@ from planner.plan import Plan
 # m of arc per rad: one grid step of either kind is one X step of arc
 DEFAULT_LENGTH_PER_RADIAN = DEFAULT_GRID.x_step / DEFAULT_GRID.alpha_step
 
+Vec3 = tuple[float, float, float]
+
 
 @dataclass(frozen=True, eq=False)
 class Reference:
@@ -54,24 +56,42 @@ class Reference:
 
     def at(self, t: float) -> tuple[float, float, float]:
         """q_d at one time t, as ``self(t)`` (the same interpolation, in scalars): for a
-        controller that samples it every tick, where numpy's per-call overhead dominates."""
-        ts, xs, alphas, betas = self._lists
+        controller that samples it every tick, where numpy's per-call overhead dominates. Each
+        segment's slopes are worked out once (:attr:`_segments`), as ``np.interp`` computes them,
+        so a call is a bisection and three multiply-adds."""
+        ts, xs, alphas, betas, slopes = self._segments
         j = bisect.bisect_right(ts, t) - 1
         if j < 0:
             return (xs[0], alphas[0], betas[0])
         if j >= len(ts) - 1:
             return (xs[-1] + self.speed * (t - ts[-1]), alphas[-1], betas[-1])
-        dt = ts[j + 1] - ts[j]
+        sx, sa, sb = slopes[j]
         u = t - ts[j]
-        return (
-            (xs[j + 1] - xs[j]) / dt * u + xs[j],
-            (alphas[j + 1] - alphas[j]) / dt * u + alphas[j],
-            (betas[j + 1] - betas[j]) / dt * u + betas[j],
-        )
+        return (sx * u + xs[j], sa * u + alphas[j], sb * u + betas[j])
 
     @functools.cached_property
-    def _lists(self) -> tuple[list[float], list[float], list[float], list[float]]:
-        return (self.t.tolist(), self.x.tolist(), self.alpha.tolist(), self.beta.tolist())
+    def _segments(
+        self,
+    ) -> tuple[list[float], list[float], list[float], list[float], list[Vec3]]:
+        """The samples as float lists, and per segment j the slopes (dX, d alpha, d beta) / dt
+        from sample j to j + 1."""
+        ts, xs, alphas, betas = (
+            self.t.tolist(),
+            self.x.tolist(),
+            self.alpha.tolist(),
+            self.beta.tolist(),
+        )
+        slopes = []
+        for j in range(len(ts) - 1):
+            dt = ts[j + 1] - ts[j]
+            slopes.append(
+                (
+                    (xs[j + 1] - xs[j]) / dt,
+                    (alphas[j + 1] - alphas[j]) / dt,
+                    (betas[j + 1] - betas[j]) / dt,
+                )
+            )
+        return ts, xs, alphas, betas, slopes
 
 
 def plan_reference(

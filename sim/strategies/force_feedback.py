@@ -114,7 +114,10 @@ class ForceFeedback(Strategy):
         self.sensing = StiffnessSensing(config=self.config, body=self.body, beams=self.beams)
 
     def control(self, obs: Observation) -> Command:
-        if self.executor is None:
+        executor = self.executor
+        if executor is not None and self.sensing.estimate is not None:
+            return executor.control(obs)  # control has started and nothing is left to sense
+        if executor is None:
             self._remember(obs)
         t_c = obs.first_contact_t
         if t_c is None:

@@ -8,6 +8,9 @@ the reference's angular acceleration fed forward through the joint inertia
 (:func:`sim.strategies.base.attitude_torques`); on X, the velocity servo at v_X while the
 reference moves forward, holding X while it turns in place, with -F_ext fed forward. The contact
 model is evaluated every ``MODEL_EVERY`` ticks: the load changes slowly against the control rate.
+A tick is float arithmetic on the observation read once: the gains and the body's constants are
+fixed when the tracker is built (:class:`sim.strategies.attitude.AttitudeControl`), and the
+reference's segments when it is first sampled (:meth:`planner.reference.Reference.at`).
 """
 
 from __future__ import annotations
@@ -23,11 +26,14 @@ from planner.contact import ContactLoad
 from planner.params import FORWARD_SPEED, BodyParams
 from planner.reference import Reference
 from sim.sensing import Observation
-from sim.strategies.base import Command, attitude_torques, gravity_torques
+from sim.strategies.attitude import AttitudeControl
+from sim.strategies.base import Command
+from sim.world import PITCH, ROLL, X
 
 MODEL_EVERY = 5  # control ticks between evaluations of the contact model for F_ext
 ERROR_EVERY = 5  # control ticks between samples of the tracking error
 REFERENCE_H = 0.01  # s: the reference is piecewise linear on 5 ms samples; difference over two
+_TWO_H, _H_SQUARED = 2 * REFERENCE_H, REFERENCE_H**2
 
 # (pose, theta, omega, k) of one sample -> the contact model's force and torque on the body
 ContactLoadFn = Callable[
@@ -55,16 +61,23 @@ class PlanTracker:
     _ticks: int = 0
     _load: tuple[float, float, float] = (0.0, 0.0, 0.0)
     _errors: list[tuple[float, float, float, float]] = field(default_factory=list)
+    _attitude: AttitudeControl = field(init=False)
+
+    def __post_init__(self) -> None:
+        self._attitude = AttitudeControl.of(self.body, self.kp)
 
     def external_load(self, obs: Observation) -> tuple[float, float, float]:
         """Modelled generalized external force on (X, roll, pitch): contact (eqs 3-4, k-hat)
         plus gravity on the CoM h_c below the centre."""
-        x, y, z, alpha, beta = obs.q.tolist()
+        return self._external_load(obs.q.tolist(), obs)
+
+    def _external_load(self, q: list[float], obs: Observation) -> tuple[float, float, float]:
+        x, y, z, alpha, beta = q
         theta1, theta2 = obs.theta.tolist()
         omega1, omega2 = obs.omega.tolist()
         load = self.model((x, y, z, alpha, beta), (theta1, theta2), (omega1, omega2), self.k_hat)
         torque = load.torque
-        g_roll, g_pitch = gravity_torques(self.body, alpha, beta)
+        g_roll, g_pitch = self._attitude.gravity(alpha, beta)
         return (
             load.force[0],
             torque[0] + g_roll,
@@ -72,28 +85,34 @@ class PlanTracker:
         )
 
     def command(self, obs: Observation) -> Command:
+        q = obs.q.tolist()
         if self._ticks % MODEL_EVERY == 0:
-            self._load = self.external_load(obs)
+            self._load = self._external_load(q, obs)
         self._ticks += 1
         h = REFERENCE_H
-        t, ref = obs.t, self.reference
-        (x_d, a_d, b_d), (x_h, a_h, b_h), (_, a_l, b_l) = ref.at(t), ref.at(t + h), ref.at(t - h)
-        ad_d, bd_d = (a_h - a_l) / (2 * h), (b_h - b_l) / (2 * h)
-        add_d, bdd_d = (a_h - 2 * a_d + a_l) / h**2, (b_h - 2 * b_d + b_l) / h**2
+        t, at = obs.t, self.reference.at
+        (x_d, a_d, b_d), (x_h, a_h, b_h), (_, a_l, b_l) = at(t), at(t + h), at(t - h)
+        ad_d, bd_d = (a_h - a_l) / _TWO_H, (b_h - b_l) / _TWO_H
+        add_d, bdd_d = (a_h - 2 * a_d + a_l) / _H_SQUARED, (b_h - 2 * b_d + b_l) / _H_SQUARED
         moving = FORWARD_SPEED if x_h > x_d + 1e-12 else 0.0
         fx, froll, fpitch = self._load
-        roll, pitch = attitude_torques(
-            obs,
-            body=self.body,
-            kp=self.kp,
+        qd = obs.qd.tolist()
+        roll, pitch = q[ROLL], q[PITCH]
+        roll_torque, pitch_torque = self._attitude.torques(
+            roll,
+            pitch,
+            qd[ROLL],
+            qd[PITCH],
             target=(a_d, b_d),
             rate=(ad_d, bd_d),
             accel=(add_d, bdd_d),
             load=(froll, fpitch),
         )
         if self._ticks % ERROR_EVERY == 1:
-            self._errors.append((t, obs.x - x_d, obs.roll - a_d, obs.pitch - b_d))
-        return Command(x_velocity=moving, x_force=-fx, roll_torque=roll, pitch_torque=pitch)
+            self._errors.append((t, q[X] - x_d, roll - a_d, pitch - b_d))
+        return Command(
+            x_velocity=moving, x_force=-fx, roll_torque=roll_torque, pitch_torque=pitch_torque
+        )
 
     def turning_in_place(self, t: float) -> bool:
         """True while the reference's X holds (an in-place turn) at time ``t``."""
