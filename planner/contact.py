@@ -369,6 +369,7 @@ def sample_contact(
 
 
 Vec3 = tuple[float, float, float]
+EDGE_REACH_MARGIN = 1e-6  # m added to SampleContact's bound on an edge's reach
 
 
 class SampleContact:
@@ -402,6 +403,9 @@ class SampleContact:
         a, b, c = body.semi_axes
         self.semi = (a, b, c)
         self.normal_weights = (b * b * c * c, a * a * c * c, a * a * b * b)  # eq 4
+        # (r0, r1): beyond r0 + r1 tolerance from the centre an edge's gap exceeds the tolerance
+        # (see _beam_contact); r0 with a margin far above rounding.
+        self.edge_reach = (max(a, b, c) + EDGE_REACH_MARGIN, max(a, b, c) / min(a, b, c))
         half_h, half_w, length = beams.thickness / 2, beams.width / 2, beams.length
         self.plate = (half_h, half_w, length)
         hinges = []
@@ -432,10 +436,13 @@ class SampleContact:
         fx = fy = fz = tx = ty = tz = 0.0
         for i in (0, 1):
             th = theta[i]
-            point, normal, lever, gap = self._beam_contact(x, y, z, rot, th, i)
             tolerance = (
                 rule.deflected_tolerance if th > rule.deflection_evidence else rule.tolerance
             )
+            contact = self._beam_contact(x, y, z, rot, th, i, tolerance)
+            if contact is None:
+                continue
+            point, normal, lever, gap = contact
             if not (gap <= tolerance and lever >= rule.min_lever):
                 continue
             weight = self.weight_scale * math.sin(th)
@@ -454,13 +461,28 @@ class SampleContact:
         return ContactLoad(force=(fx, fy, fz), torque=(tx, ty, tz))
 
     def _beam_contact(
-        self, x: float, y: float, z: float, rot: tuple[Vec3, Vec3, Vec3], theta: float, beam: int
-    ) -> tuple[Vec3, Vec3, float, float]:
+        self,
+        x: float,
+        y: float,
+        z: float,
+        rot: tuple[Vec3, Vec3, Vec3],
+        theta: float,
+        beam: int,
+        tolerance: float,
+    ) -> tuple[Vec3, Vec3, float, float] | None:
         """One beam of :func:`contact_geometry` in scalars: (world point, world normal, lever,
-        gap) of the body centred at (x, y, z) with rotation ``rot``.
+        gap) of the body centred at (x, y, z) with rotation ``rot``; None where the gap is
+        certainly above ``tolerance`` (the beam is not in contact).
 
         Points are handled in the body frame: p_body = R^T (p_world - centre), and scaled by the
-        semi-axes (s = p_body / semi) the ellipsoid is the unit sphere."""
+        semi-axes (s = p_body / semi) the ellipsoid is the unit sphere.
+
+        The edges are skipped when the rear face's gap exceeds ``tolerance`` and the face's
+        rectangle is far from the centre: an edge candidate's gap is (rho - 1) (p . n) with p
+        its surface point, n the unit normal there and rho the edge point's scaled distance, so
+        with the rectangle at least D from the centre it is at least (D / a_max - 1) c_min
+        (rho >= D / a_max, p . n >= c_min); beyond D = a_max (1 + tolerance / c_min) every edge
+        is above the tolerance, and so is the beam's least gap."""
         a, b, c = self.semi
         wa, wb, wc = self.normal_weights
         half_h, half_w, length = self.plate
@@ -489,6 +511,16 @@ class SampleContact:
         inside = abs(qy) <= half_w and qz >= 0 and qz <= length
         best_gap = -half_h - qx if inside else math.inf
         best = (p0, p1, p2)
+        if best_gap > tolerance:
+            # The centre's squared distance from the rear face's rectangle, in beam coordinates.
+            along, across = ct * (x - hx) - st * z + half_h, abs(y - hy) - half_w
+            up = st * (x - hx) + ct * z
+            up = -up if up < 0.0 else up - length if up > length else 0.0
+            across = across if across > 0.0 else 0.0
+            base, per_tolerance = self.edge_reach
+            reach = base + per_tolerance * tolerance
+            if along * along + across * across + up * up > reach * reach:
+                return None
 
         for y0, z0, vertical, t_max in edges:
             # Scaled body coordinates of the edge's start and direction.

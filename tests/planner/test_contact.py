@@ -345,3 +345,39 @@ def test_sample_contact_is_bound_once_per_parameters_and_equals_contact_load() -
         assert got == model((pose[0], 0.0, *pose[2:]), theta, omega, (0.2, 0.05))
     with pytest.raises(ValueError, match="position_error must be one of"):
         SampleContact(position_error="y")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("body", "rule"),
+    [
+        (BODY, DEFAULT_RULE),
+        (BodyParams(a=0.09, b=0.1, c=0.02), ContactRule(tolerance=5e-3, deflected_tolerance=2e-2)),
+    ],
+)
+def test_sample_contact_skipping_far_edges_keeps_the_array_models_load(body, rule) -> None:
+    """SampleContact skips a beam's edges when its face's rectangle is beyond their reach
+    (planner.contact.SampleContact._beam_contact); over states from far behind the beams to far
+    past them, beams tipped either way, it still gives contact_model's force and torque, with
+    contacts both sides of the reach."""
+    rng = np.random.default_rng(13)
+    n = 4000
+    pose = np.stack(
+        [
+            rng.uniform(-0.3, 0.4, n),
+            rng.uniform(-0.1, 0.1, n),
+            rng.uniform(0.0, 0.25, n),
+            rng.uniform(-1.6, 1.6, n),
+            rng.uniform(-1.6, 1.6, n),
+        ],
+        axis=-1,
+    )
+    theta, omega = rng.uniform(-0.5, 1.6, (n, 2)), rng.uniform(-2.0, 2.0, (n, 2))
+    k = (0.2, 0.013)
+    model = contact_model(pose, theta, omega, body=body, rule=rule)
+    loads = [
+        contact_load(tuple(p), tuple(th), tuple(om), k, body=body, rule=rule)
+        for p, th, om in zip(pose.tolist(), theta.tolist(), omega.tolist(), strict=True)
+    ]
+    assert model.contact.any(axis=1).sum() > 200
+    np.testing.assert_allclose([ld.force for ld in loads], model.force(k), rtol=0, atol=1e-9)
+    np.testing.assert_allclose([ld.torque for ld in loads], model.torque(k), rtol=0, atol=1e-9)
