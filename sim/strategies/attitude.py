@@ -56,22 +56,26 @@ class AttitudeControl:
         pitch: float,
         roll_rate: float,
         pitch_rate: float,
-        target: tuple[float, float],
-        rate: tuple[float, float],
-        accel: tuple[float, float],
-        load: tuple[float, float],
+        target_roll: float,
+        target_pitch: float,
+        rate_roll: float = 0.0,
+        rate_pitch: float = 0.0,
+        accel_roll: float = 0.0,
+        accel_pitch: float = 0.0,
+        load_roll: float = 0.0,
+        load_pitch: float = 0.0,
     ) -> tuple[float, float]:
         """(roll, pitch) torques of eq 7 for the measured attitude and rates and the reference's
-        ``target``, ``rate`` and ``accel``, balancing the modelled external ``load``
-        (``attitude_torques``)."""
+        target, rate and acceleration, balancing the modelled external load
+        (``attitude_torques``'s ``target``, ``rate``, ``accel``, ``load``, here as scalars)."""
         kp = self.kp
         return (
-            -load[0]
-            + self.i_roll * accel[0]
-            + kp * (target[0] - roll)
-            + self.kd_roll * (rate[0] - roll_rate),
-            -load[1]
-            + self.i_pitch * accel[1]
-            + kp * (target[1] - pitch)
-            + self.kd_pitch * (rate[1] - pitch_rate),
+            -load_roll
+            + self.i_roll * accel_roll
+            + kp * (target_roll - roll)
+            + self.kd_roll * (rate_roll - roll_rate),
+            -load_pitch
+            + self.i_pitch * accel_pitch
+            + kp * (target_pitch - pitch)
+            + self.kd_pitch * (rate_pitch - pitch_rate),
         )

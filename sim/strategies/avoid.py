@@ -60,15 +60,20 @@ class Avoid(Strategy):
         roll, pitch = q[ROLL], q[PITCH]
         alpha_d, slope, curvature = self.roll_reference(q[X])
         attitude = self.attitude
+        g_roll, g_pitch = attitude.gravity(roll, pitch)
         roll_torque, pitch_torque = attitude.torques(
             roll,
             pitch,
             qd[ROLL],
             qd[PITCH],
-            target=(alpha_d, 0.0),
-            rate=(slope * FORWARD_SPEED, 0.0),
-            accel=(curvature * FORWARD_SPEED**2, 0.0),
-            load=attitude.gravity(roll, pitch),
+            alpha_d,
+            0.0,
+            slope * FORWARD_SPEED,
+            0.0,
+            curvature * FORWARD_SPEED**2,
+            0.0,
+            g_roll,
+            g_pitch,
         )
         return Command(roll_torque=roll_torque, pitch_torque=pitch_torque)
 

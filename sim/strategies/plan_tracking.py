@@ -99,14 +99,7 @@ class PlanTracker:
         qd = obs.qd.tolist()
         roll, pitch = q[ROLL], q[PITCH]
         roll_torque, pitch_torque = self._attitude.torques(
-            roll,
-            pitch,
-            qd[ROLL],
-            qd[PITCH],
-            target=(a_d, b_d),
-            rate=(ad_d, bd_d),
-            accel=(add_d, bdd_d),
-            load=(froll, fpitch),
+            roll, pitch, qd[ROLL], qd[PITCH], a_d, b_d, ad_d, bd_d, add_d, bdd_d, froll, fpitch
         )
         if self._ticks % ERROR_EVERY == 1:
             self._errors.append((t, q[X] - x_d, roll - a_d, pitch - b_d))

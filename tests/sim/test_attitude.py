@@ -34,6 +34,6 @@ def test_attitude_control_equals_eq7_of_base_bit_for_bit():
                 obs, body=body, kp=kp, target=target, rate=rate, accel=accel, load=load
             )
             got = control.torques(
-                obs.roll, obs.pitch, obs.roll_rate, obs.pitch_rate, target, rate, accel, load
+                obs.roll, obs.pitch, obs.roll_rate, obs.pitch_rate, *target, *rate, *accel, *load
             )
             assert got == expected
