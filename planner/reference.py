@@ -218,11 +218,15 @@ def _shape(
 def _envelope(m: np.ndarray, step: float) -> np.ndarray:
     """Upper envelope of m >= 0 with slope ``step`` per sample: two passes of a 1-D distance
     transform, O(n)."""
-    fwd, bwd = m.copy(), m.copy()
-    for i in range(1, len(m)):
-        fwd[i] = max(fwd[i], fwd[i - 1] - step)
-    for i in range(len(m) - 2, -1, -1):
-        bwd[i] = max(bwd[i], bwd[i + 1] - step)
+    fwd, bwd = m.tolist(), m.tolist()  # float lists: element access on an array is slow
+    for i in range(1, len(fwd)):
+        reach = fwd[i - 1] - step
+        if reach > fwd[i]:  # max(fwd[i], reach)
+            fwd[i] = reach
+    for i in range(len(bwd) - 2, -1, -1):
+        reach = bwd[i + 1] - step
+        if reach > bwd[i]:
+            bwd[i] = reach
     return np.maximum(fwd, bwd)
 
 

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from planner.reference import Reference, rate_limited
+from planner.reference import Reference, _envelope, rate_limited
 
 RATE = math.radians(30.0)
 BLEND = 0.2
@@ -147,3 +147,19 @@ def test_scalar_evaluation_equals_the_array_one():
         times = np.concatenate([r.t, rng.uniform(r.t[0] - 1.0, r.t[-1] + 1.0, 500)])
         got = np.array([r.at(float(tt)) for tt in times])
         np.testing.assert_array_equal(got, r(times))
+
+
+def test_envelope_is_the_upper_envelope_of_the_given_slope():
+    """_envelope's two passes give max over j of (m[j] - step |i - j|) (to the rounding of
+    subtracting the step once per sample), never less than m, on a signal with plateaus and
+    isolated peaks."""
+    rng = np.random.default_rng(4)
+    m = np.abs(rng.normal(size=300))
+    m[::9] = 0.0
+    m[100:130] = 2.5
+    step = 0.01
+    got = _envelope(m, step)
+    i = np.arange(len(m))
+    direct = np.max(m[None, :] - step * np.abs(i[:, None] - i[None, :]), axis=1)
+    np.testing.assert_allclose(got, direct, rtol=0, atol=1e-12)
+    assert np.all(got >= m)
