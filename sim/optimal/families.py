@@ -38,9 +38,9 @@ from planner.params import FORWARD_SPEED, BodyParams
 from planner.plan import path_mode
 from sim.protocol import CONTROL_DT, START_X, TRAVERSED_X
 from sim.sensing import Observation
+from sim.strategies.attitude import AttitudeControl
 from sim.strategies.base import (
     PUSH,
-    AttitudeGains,
     Command,
     Strategy,
     StrategyReport,
@@ -227,7 +227,7 @@ class ProfileController(Strategy):
     _lean_ticks: int = 0
     _x: dict[str, np.ndarray] = field(default_factory=dict)
     _ref: dict[str, list[float]] = field(default_factory=dict)
-    _gains: AttitudeGains | None = None
+    _gains: AttitudeControl | None = None
 
     def _prepare(self, obs: Observation) -> None:
         """Precompute the X references on the control ticks from this start on."""
@@ -290,7 +290,7 @@ class ProfileController(Strategy):
                 return PUSH
         if not self._ref:
             self._prepare(obs)
-            self._gains = AttitudeGains.of(self.body, ROLL_KP)
+            self._gains = AttitudeControl.of(self.body, ROLL_KP)
             if self.after_sensing:
                 self.control_start_t = obs.t
         roll = obs.roll
@@ -309,15 +309,20 @@ class ProfileController(Strategy):
         gains = self._gains
         assert gains is not None
         pitch = obs.pitch
+        load_roll, load_pitch = gains.gravity(roll, pitch)
         roll_torque, pitch_torque = gains.torques(
             roll,
             pitch,
             obs.roll_rate,
             obs.pitch_rate,
-            target=(r["roll"][j], r["pitch"][j]),
-            rate=(r["roll_rate"][j], r["pitch_rate"][j]),
-            accel=(r["roll_accel"][j], r["pitch_accel"][j]),
-            load=gains.gravity(roll, pitch),
+            r["roll"][j],
+            r["pitch"][j],
+            r["roll_rate"][j],
+            r["pitch_rate"][j],
+            r["roll_accel"][j],
+            r["pitch_accel"][j],
+            load_roll,
+            load_pitch,
         )
         return Command(
             x_velocity=v, x_force=force, roll_torque=roll_torque, pitch_torque=pitch_torque

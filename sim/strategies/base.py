@@ -14,19 +14,19 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 from planner.params import FORWARD_SPEED, GRAVITY, BodyParams
 from sim.sensing import Observation
 
 
-@dataclass(frozen=True)
-class Command:
+class Command(NamedTuple):
     """Actuator command for one control tick.
 
     ``x_velocity`` is the X velocity servo's reference; ``None`` switches the servo off so that
     ``x_force`` alone drives X (eq 7). Torques are about the roll and pitch joints. The loop
-    clamps them to the limits when the world is limited."""
+    clamps them to the limits when the world is limited. A NamedTuple: immutable, and made every
+    tick, it must be cheap."""
 
     x_velocity: float | None = FORWARD_SPEED
     x_force: float = 0.0
@@ -77,64 +77,6 @@ class Strategy(ABC):
         return StrategyReport()
 
 
-@dataclass(frozen=True)
-class AttitudeGains:
-    """Eq 7's constants on roll and pitch for a body and gain K_p, worked out once: the moments
-    about the joints (:func:`joint_inertia`), the critical damping 2 sqrt(K_p I) of each axis, and
-    gravity's m g h_c. A controller that runs every tick keeps one; the functions below make one
-    per call."""
-
-    kp: float
-    i_roll: float
-    i_pitch: float
-    kd_roll: float
-    kd_pitch: float
-    mgh: float
-
-    @classmethod
-    def of(cls, body: BodyParams, kp: float) -> AttitudeGains:
-        i_roll, i_pitch = joint_inertia(body)
-        return cls(
-            kp=kp,
-            i_roll=i_roll,
-            i_pitch=i_pitch,
-            kd_roll=2 * math.sqrt(kp * i_roll),
-            kd_pitch=2 * math.sqrt(kp * i_pitch),
-            mgh=body.mass * GRAVITY * body.com_offset,
-        )
-
-    def gravity(self, alpha: float, beta: float) -> tuple[float, float]:
-        """:func:`gravity_torques`."""
-        mgh = self.mgh
-        return -mgh * math.sin(alpha) * math.cos(beta), -mgh * math.sin(beta) * math.cos(alpha)
-
-    def torques(
-        self,
-        roll: float,
-        pitch: float,
-        roll_rate: float,
-        pitch_rate: float,
-        target: tuple[float, float],
-        rate: tuple[float, float] = (0.0, 0.0),
-        accel: tuple[float, float] = (0.0, 0.0),
-        load: tuple[float, float] = (0.0, 0.0),
-    ) -> tuple[float, float]:
-        """:func:`attitude_torques` at the attitude (roll, pitch) and its rates."""
-        u_roll = (
-            -load[0]
-            + self.i_roll * accel[0]
-            + self.kp * (target[0] - roll)
-            + self.kd_roll * (rate[0] - roll_rate)
-        )
-        u_pitch = (
-            -load[1]
-            + self.i_pitch * accel[1]
-            + self.kp * (target[1] - pitch)
-            + self.kd_pitch * (rate[1] - pitch_rate)
-        )
-        return float(u_roll), float(u_pitch)
-
-
 def gravity_torques(body: BodyParams, alpha: float, beta: float) -> tuple[float, float]:
     """Gravity's torque on the roll and pitch joints, N m: the CoM h_c below the centre restores
     the body to level (bottom-heavy). Roll axis world X, pitch axis Rx(alpha) e_y."""
@@ -169,6 +111,17 @@ def attitude_torques(
     that u balances; ``accel`` the reference's angular acceleration, fed forward through I (an
     addition to eq 7: without it a critically damped K_p lags a reference that starts or stops
     turning, then overshoots it, and the overshoot is paid against gravity)."""
-    return AttitudeGains.of(body, kp).torques(
-        obs.roll, obs.pitch, obs.roll_rate, obs.pitch_rate, target, rate, accel, load
+    i_roll, i_pitch = joint_inertia(body)
+    roll = (
+        -load[0]
+        + i_roll * accel[0]
+        + kp * (target[0] - obs.roll)
+        + 2 * math.sqrt(kp * i_roll) * (rate[0] - obs.roll_rate)
     )
+    pitch = (
+        -load[1]
+        + i_pitch * accel[1]
+        + kp * (target[1] - obs.pitch)
+        + 2 * math.sqrt(kp * i_pitch) * (rate[1] - obs.pitch_rate)
+    )
+    return float(roll), float(pitch)
