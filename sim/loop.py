@@ -210,8 +210,8 @@ class Loop:
 
     # -- one tick -------------------------------------------------------------------------------
     def observe(self, t: float) -> Observation:
-        """The strategy's view of the state at time ``t`` (copies: a strategy may keep it)."""
-        qpos, qvel = self.qpos.copy(), self.qvel.copy()  # one copy each; fields are views of it
+        """The strategy's view of the state at time ``t``, as floats of its own."""
+        qpos, qvel = self.qpos.tolist(), self.qvel.tolist()
         row, beams = self.row, self.beams
         if row:
             qpos[X] -= self.hinges[row]  # the row's frame

@@ -15,17 +15,18 @@ from sim.world import PITCH, ROLL, X
 
 class Observation(NamedTuple):
     """The state a strategy sees at one control tick (true values; sensing errors are applied by
-    the model that consumes them, e.g. ``position_error="y_zero"``). A NamedTuple: built 500
-    times per simulated second, it must be cheap.
+    the model that consumes them, e.g. ``position_error="y_zero"``). A NamedTuple of floats:
+    built 500 times per simulated second, it must be cheap; the lists are the strategy's own
+    copies.
 
     In a field (``sim.field``) it is the current row's: X from that row's hinges, its two beams,
     its first contact and its force log; ``row`` is the row's index."""
 
     t: float  # s
-    q: np.ndarray  # (5,) X, Y, Z (m), roll, pitch (rad)
-    qd: np.ndarray  # (5,) their rates
-    theta: np.ndarray  # (2,) beam deflections, rad
-    omega: np.ndarray  # (2,) beam rates, rad/s
+    q: list[float]  # (5) X, Y, Z (m), roll, pitch (rad)
+    qd: list[float]  # (5) their rates
+    theta: list[float]  # (2) beam deflections, rad
+    omega: list[float]  # (2) beam rates, rad/s
     first_contact_t: float | None
     sensor: ForceLog
     row: int = 0
@@ -33,25 +34,25 @@ class Observation(NamedTuple):
     @property
     def x(self) -> float:
         """X of the body's geometric centre, m."""
-        return self.q.item(X)
+        return self.q[X]
 
     @property
     def roll(self) -> float:
         """alpha, rad."""
-        return self.q.item(ROLL)
+        return self.q[ROLL]
 
     @property
     def pitch(self) -> float:
         """beta, rad (> 0 tips the nose down)."""
-        return self.q.item(PITCH)
+        return self.q[PITCH]
 
     @property
     def roll_rate(self) -> float:
-        return self.qd.item(ROLL)
+        return self.qd[ROLL]
 
     @property
     def pitch_rate(self) -> float:
-        return self.qd.item(PITCH)
+        return self.qd[PITCH]
 
 
 @dataclass

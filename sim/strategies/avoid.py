@@ -56,7 +56,7 @@ class Avoid(Strategy):
         return roll * (1 - s), -roll * ds / span, -roll * dds / span**2
 
     def control(self, obs: Observation) -> Command:
-        q, qd = obs.q.tolist(), obs.qd.tolist()
+        q, qd = obs.q, obs.qd
         roll, pitch = q[ROLL], q[PITCH]
         alpha_d, slope, curvature = self.roll_reference(q[X])
         attitude = self.attitude

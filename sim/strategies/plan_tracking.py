@@ -69,12 +69,12 @@ class PlanTracker:
     def external_load(self, obs: Observation) -> tuple[float, float, float]:
         """Modelled generalized external force on (X, roll, pitch): contact (eqs 3-4, k-hat)
         plus gravity on the CoM h_c below the centre."""
-        return self._external_load(obs.q.tolist(), obs)
+        return self._external_load(obs.q, obs)
 
     def _external_load(self, q: list[float], obs: Observation) -> tuple[float, float, float]:
         x, y, z, alpha, beta = q
-        theta1, theta2 = obs.theta.tolist()
-        omega1, omega2 = obs.omega.tolist()
+        theta1, theta2 = obs.theta
+        omega1, omega2 = obs.omega
         load = self.model((x, y, z, alpha, beta), (theta1, theta2), (omega1, omega2), self.k_hat)
         torque = load.torque
         g_roll, g_pitch = self._attitude.gravity(alpha, beta)
@@ -85,7 +85,7 @@ class PlanTracker:
         )
 
     def command(self, obs: Observation) -> Command:
-        q = obs.q.tolist()
+        q = obs.q
         if self._ticks % MODEL_EVERY == 0:
             self._load = self._external_load(q, obs)
         self._ticks += 1
@@ -96,7 +96,7 @@ class PlanTracker:
         add_d, bdd_d = (a_h - 2 * a_d + a_l) / _H_SQUARED, (b_h - 2 * b_d + b_l) / _H_SQUARED
         moving = FORWARD_SPEED if x_h > x_d + 1e-12 else 0.0
         fx, froll, fpitch = self._load
-        qd = obs.qd.tolist()
+        qd = obs.qd
         roll, pitch = q[ROLL], q[PITCH]
         roll_torque, pitch_torque = self._attitude.torques(
             roll, pitch, qd[ROLL], qd[PITCH], a_d, b_d, ad_d, bd_d, add_d, bdd_d, froll, fpitch
