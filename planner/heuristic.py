@@ -61,33 +61,21 @@ def block_min(values: np.ndarray) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=8)
-def _block_edges(cs: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """The coarse grid's undirected edges (rows, cols), one per neighbouring pair; k-independent."""
-    idx = np.arange(cs[0] * cs[1] * cs[2]).reshape(cs)
-    rows, cols = [], []
-    for axis in range(3):
-        rows.append(np.take(idx, np.arange(cs[axis] - 1), axis=axis).ravel())
-        cols.append(np.take(idx, np.arange(1, cs[axis]), axis=axis).ravel())
-    out = np.concatenate(rows), np.concatenate(cols)
-    for a in out:
-        a.flags.writeable = False  # shared between calls
-    return out
-
-
-@functools.lru_cache(maxsize=8)
-def _sink_graph(cs: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Every edge :func:`minimax_to_sinks` may use on a coarse grid of shape ``cs``, as (rows,
-    cols, CSR order): the grid's edges, then one from each block to the "done" node n; the
-    order sorts them by row, then column, so a call picks its edges and has a CSR matrix
-    without sorting. k-independent."""
-    r, c = _block_edges(cs)
+def _block_neighbours(cs: tuple[int, int, int]) -> np.ndarray:
+    """(n_blocks + 1, 6) int32: each block's neighbours on the coarse grid of shape ``cs`` (one
+    step along each axis, either way), n_blocks where there is none; the last row, all
+    n_blocks, stands for that missing neighbour. k-independent."""
     n = cs[0] * cs[1] * cs[2]
-    rows = np.concatenate([r, np.arange(n)])
-    cols = np.concatenate([c, np.full(n, n)])
-    out = rows, cols, np.lexsort((cols, rows))
-    for a in out:
-        a.flags.writeable = False  # shared between calls
-    return out
+    idx = np.arange(n, dtype=np.int32).reshape(cs)
+    out = np.full((6, *cs), n, np.int32)
+    for axis in range(3):
+        lo, hi = [slice(None)] * 3, [slice(None)] * 3
+        lo[axis], hi[axis] = slice(None, -1), slice(1, None)
+        out[2 * axis][tuple(lo)] = idx[tuple(hi)]
+        out[2 * axis + 1][tuple(hi)] = idx[tuple(lo)]
+    table = np.concatenate([out.reshape(6, n).T, np.full((1, 6), n, np.int32)])
+    table.flags.writeable = False  # shared between calls
+    return table
 
 
 def minimax_to_sinks(
@@ -98,43 +86,62 @@ def minimax_to_sinks(
     values: (n_blocks,) block energies (+inf = removed). A path ends through a sink block s with
     terminal level weights[s] (several entries per block allowed: the lowest counts). The level of
     a path is the max of its block values and its terminal weight.
+
+    An edge between neighbouring blocks weighs the higher of their values, so with the blocks
+    numbered by rank of value each edge weighs its higher-ranked end's value: stored in that
+    end's row, the matrix's weights come out in increasing order (only the few terminal edges
+    break it) and the spanning tree's sort of them is cheap.
     """
     n = values.size
     term = np.full(n, np.inf)
     np.minimum.at(term, sinks, weights)
     term = np.maximum(term, values)
-    r, c = _block_edges(cs)
     bound = np.full(n, np.inf)
     sink = np.isfinite(term)
     if not sink.any():
         return bound
-    # the edges between remaining blocks and from each sink block to "done", in CSR order
-    rows, cols, order = _sink_graph(cs)
-    used = np.concatenate([np.isfinite(values[r]) & np.isfinite(values[c]), sink])
-    pick = order[used[order]]
-    w = np.concatenate([np.maximum(values[r], values[c]), term])[pick]
-    indptr = np.zeros(n + 2, np.int64)
-    np.cumsum(np.bincount(rows[pick], minlength=n + 1), out=indptr[1:])
-    # all weights are energies > 0 J, so none is dropped as an explicit zero by the MST; the
+    order = np.argsort(values)  # removed blocks (+inf) last
+    m = int(np.count_nonzero(np.isfinite(values)))  # ranks of the remaining blocks: 0 .. m-1
+    rank = np.empty(n + 1, np.int32)
+    rank[order] = np.arange(n, dtype=np.int32)
+    rank[n] = n  # a missing neighbour ranks above every row
+    kept = order[:m]
+    sorted_values = values[kept]
+    # row j (the block ranked j): up to six edges to lower-ranked neighbours, then one to
+    # "done" (rank m) if a sink; the slots left unused weigh 0, which the tree drops
+    cols = np.empty((m + 1, 7), np.int32)
+    np.take(rank, np.take(_block_neighbours(cs), kept, axis=0), out=cols[:m, :6])
+    np.minimum(cols[:m, :6], m, out=cols[:m, :6])
+    cols[:, 6] = m
+    cols[m] = m
+    weight = np.empty((m + 1, 7))
+    lower = cols[:m, :6] < np.arange(m, dtype=np.int32)[:, None]
+    np.multiply(lower, sorted_values[:, None], out=weight[:m, :6])  # the values are finite
+    weight[m] = 0.0
+    weight[:m, 6] = np.where(sink[kept], term[kept], 0.0)
+    # all weights are energies > 0 J, so only the unused slots are dropped as zeros; the
     # minimax levels do not depend on which spanning tree it picks among equal weights
-    graph = sp.csr_matrix((w, cols[pick], indptr), shape=(n + 1, n + 1))
-    tree = minimum_spanning_tree(graph).tocsr()
-    order, pred = breadth_first_order(tree, n, directed=False, return_predecessors=True)
-    # level of the edge to the parent: vertex values, and the terminal weight on edges to "done"
-    level = np.full(n + 1, np.inf)
-    level[order] = np.append(values, -np.inf)[order]
-    to_done = pred[:n] == n
-    level[:n][to_done] = term[to_done]
-    anc = np.where(pred >= 0, pred, n)
-    anc[n] = n
-    level[n] = -np.inf
+    graph = sp.csr_matrix(
+        (weight.ravel(), cols.ravel(), np.arange(0, 7 * (m + 2), 7)), shape=(m + 1, m + 1)
+    )
+    graph.eliminate_zeros()
+    tree = minimum_spanning_tree(graph, overwrite=True).tocsr()
+    reached, pred = breadth_first_order(tree, m, directed=False, return_predecessors=True)
+    # a block's level is its value, a sink's joined to "done" its terminal weight; the path's
+    # level is the max of the levels along the tree path to "done"
+    level = np.full(m + 1, np.inf)
+    level[reached] = np.append(sorted_values, -np.inf)[reached]
+    to_done = pred[:m] == m
+    level[:m][to_done] = term[kept][to_done]
+    anc = np.where(pred >= 0, pred, m).astype(np.int32)
+    anc[m] = m
     while True:  # max along the tree path to "done", by pointer doubling
         np.maximum(level, level[anc], out=level)
         nxt = anc[anc]
         if np.array_equal(nxt, anc):
             break
         anc = nxt
-    bound[:] = level[:n]
+    bound[kept] = level[:m]
     return bound
 
 
@@ -160,7 +167,7 @@ def relaxed_energy(
         feasible = feasible_engagements(landscape.geometry_grid, allowed=allowed)
     best = np.full(landscape.grid.shape, np.inf)
     for f in range(N_FLAGS):
-        np.minimum(best, np.where(feasible[f], landscape.energy[f], np.inf), out=best)
+        np.minimum(best, landscape.energy[f], out=best, where=feasible[f])
     return best
 
 

@@ -325,13 +325,17 @@ def test_the_mode_pair_heuristic_is_admissible_and_consistent(coarse, pace):
     assert np.all(hu[ok] <= costs[ok] + hv[ok] + 1e-12)
 
 
-def test_minimax_to_sinks_is_the_least_highest_level_on_any_path():
+@pytest.mark.parametrize("tied", [False, True])
+def test_minimax_to_sinks_is_the_least_highest_level_on_any_path(tied):
     """Against a brute-force fixed point: B(v) = max(value(v), min(terminal(v), min over
-    neighbours B(u))), iterated from +inf."""
+    neighbours B(u))), iterated from +inf; also with many equal block values (their order by
+    rank is arbitrary)."""
     rng = np.random.default_rng(5)
     cs = (4, 3, 5)
     n = int(np.prod(cs))
     values = rng.uniform(0.1, 1.0, n)
+    if tied:
+        values = np.round(values, 1)
     values[rng.choice(n, 8, replace=False)] = np.inf  # removed blocks
     sinks = np.array([3, 17, 17])
     weights = np.array([0.5, 0.9, 0.2])
