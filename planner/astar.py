@@ -19,6 +19,7 @@ import time
 import numpy as np
 
 from planner.graph import (
+    _SLACK,
     ROLL_MODE_THRESHOLD,
     TARGET_X,
     Mode,
@@ -34,6 +35,7 @@ DEFAULT_MIN_BATCH = 256  # nodes expanded together at least (when the open set h
 DEFAULT_TOLERANCE = 1e-10  # J, A* stops when no open f is below best - tolerance
 _G_LEVELS = 1 << 29  # g buckets in the tie-break (deeper first)
 _STEP_SPAN = 1 << 10  # grid-step part of the tie-break
+_SPAN = 32  # buckets per span of the open set's entries not yet in buckets
 
 
 class _OpenSet:
@@ -45,26 +47,54 @@ class _OpenSet:
     Each bucket holds its entries as parts, (4, m) float64 arrays of rows node, g, f, tie (node
     and tie are integers below 2^53, exact in float64: one array per part keeps the bookkeeping
     to one slice and one concatenation), in push order; each bucket keeps its least f.
+
+    Most entries pushed lie far above the lowest f and many are never popped, so buckets are
+    only made when needed: entries beyond the spans of ``span`` buckets reached so far wait in
+    their span (a second heap), in push order, and a span is split into its buckets when the
+    buckets below it are used up. A bucket's entries, and so what is popped, are the same as if
+    every entry had gone to its bucket at once.
     """
 
-    def __init__(self, delta: float) -> None:
+    def __init__(self, delta: float, *, span: int = _SPAN) -> None:
         self.delta = delta
+        self.span = span
         self.parts: dict[int, list[np.ndarray]] = {}
         self.min_f: dict[int, float] = {}
         self.heap: list[int] = []
+        self.far: dict[int, list[np.ndarray]] = {}  # span -> its entries' parts, not yet split
+        self.far_heap: list[int] = []
+        self.reached = -(1 << 62)  # spans up to this one are split into buckets
 
     def __bool__(self) -> bool:
-        return bool(self.heap)
+        return bool(self.heap or self.far_heap)
 
     def push(self, nodes: np.ndarray, g: np.ndarray, f: np.ndarray, tie: np.ndarray) -> None:
         b = np.floor(f / self.delta).astype(np.int64)
-        lo, hi = int(b.min()), int(b.max())
         entries = np.stack([nodes.astype(np.float64), g, f, tie.astype(np.float64)])
-        if lo == hi:
-            buckets, fmins, bounds = [lo], [float(f.min())], [0, len(b)]
-        else:
+        if int(b.min()) != int(b.max()):
             order = np.argsort(b, kind="stable")
             b, entries = b[order], entries[:, order]
+        near = int(np.searchsorted(b, (self.reached + 1) * self.span))  # b is sorted
+        if near:
+            self._bucket(entries[:, :near], b[:near])
+        if near == len(b):
+            return
+        spans = b[near:] // self.span
+        starts = [0, *(np.flatnonzero(np.diff(spans)) + 1).tolist(), len(spans)]
+        for i, j in itertools.pairwise(starts):
+            span, part = int(spans[i]), entries[:, near + i : near + j]
+            held = self.far.get(span)
+            if held is None:
+                self.far[span] = [part]
+                heapq.heappush(self.far_heap, span)
+            else:
+                held.append(part)
+
+    def _bucket(self, entries: np.ndarray, b: np.ndarray) -> None:
+        """Append ``entries`` (4, m), sorted by their buckets ``b`` (m,), to those buckets."""
+        if b[0] == b[-1]:
+            buckets, fmins, bounds = [int(b[0])], [float(entries[2].min())], [0, len(b)]
+        else:
             starts = np.concatenate([[0], np.flatnonzero(np.diff(b)) + 1])
             fmins = np.minimum.reduceat(entries[2], starts).tolist()  # each bucket's least f
             bounds = [*starts.tolist(), len(b)]
@@ -82,44 +112,86 @@ class _OpenSet:
                 if fmins[k] < min_f[bucket]:
                     min_f[bucket] = fmins[k]
 
+    def _ready(self) -> bool:
+        """Whether a bucket is open, splitting the next span into its buckets if none is."""
+        if not self.heap and self.far_heap:
+            span = heapq.heappop(self.far_heap)
+            held = self.far.pop(span)
+            entries = held[0] if len(held) == 1 else np.concatenate(held, axis=1)
+            b = np.floor(entries[2] / self.delta).astype(np.int64)
+            order = np.argsort(b, kind="stable")
+            self.reached = span
+            self._bucket(entries[:, order], b[order])
+        return bool(self.heap)
+
     def lowest_f(self) -> float:
         """A lower bound of every open f (exact up to stale entries, which only raise it)."""
+        self._ready()
         return self.min_f[self.heap[0]]
 
     def pop(self, min_batch: int, g_now: np.ndarray) -> np.ndarray:
         """The nodes of up to ``min_batch`` live entries of the lowest bucket, smallest
-        tie-break first (the whole bucket, and the next ones, while it holds fewer)."""
+        tie-break first (the whole bucket, and the next ones, while it holds fewer).
+
+        The lowest buckets are taken from the heap together, as many as hold ``min_batch``
+        entries, stale ones included, and their entries checked at once; those the batch does
+        not need go back unchanged."""
+        heap, parts, min_f = self.heap, self.parts, self.min_f
         out: list[np.ndarray] = []
         size = 0
-        while self.heap and size < min_batch:
-            b = self.heap[0]
-            parts = self.parts[b]
-            cat = parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
+        while size < min_batch and self._ready():
+            buckets: list[int] = []
+            held: list[np.ndarray] = []
+            counts: list[int] = []
+            n_held = 0
+            while n_held < min_batch - size and self._ready():
+                b = heapq.heappop(heap)
+                buckets.append(b)
+                held.extend(parts[b])
+                counts.append(sum(p.shape[1] for p in parts[b]))
+                n_held += counts[-1]
+            cat = held[0] if len(held) == 1 else np.concatenate(held, axis=1)
             nodes = cat[0].astype(np.int64)
             live = g_now[nodes] == cat[1]  # drop entries superseded by a better g
-            nodes, cat = nodes[live], cat[:, live]
-            want = min_batch - size
-            if len(nodes) > want:
-                sel = np.argpartition(cat[3], want - 1)[:want]
-                rest = np.ones(len(nodes), bool)
-                rest[sel] = False
-                kept = cat[:, rest]
-                self.parts[b] = [kept]
-                self.min_f[b] = float(kept[2].min())
-                nodes = nodes[sel]
-            else:
-                heapq.heappop(self.heap)
-                del self.parts[b], self.min_f[b]
-            out.append(nodes)
-            size += len(nodes)
+            bounds = [0, *itertools.accumulate(counts)]
+            n_live = np.add.reduceat(live, bounds[:-1], dtype=np.int64).tolist()
+            whole = len(buckets)  # buckets taken whole, then at most one in part
+            for k, b in enumerate(buckets):
+                want = min_batch - size
+                if n_live[k] > want:
+                    i, j = bounds[k], bounds[k + 1]
+                    mine = live[i:j]
+                    bucket_nodes, bucket = nodes[i:j][mine], cat[:, i:j][:, mine]
+                    sel = np.argpartition(bucket[3], want - 1)[:want]
+                    rest = np.ones(len(bucket_nodes), bool)
+                    rest[sel] = False
+                    kept = bucket[:, rest]
+                    parts[b] = [kept]
+                    min_f[b] = float(kept[2].min())
+                    out.append(bucket_nodes[sel])
+                    size += want
+                    whole = k
+                    break
+                del parts[b], min_f[b]
+                size += n_live[k]
+                if size >= min_batch:
+                    whole = k + 1
+                    break
+            out.append(nodes[: bounds[whole]][live[: bounds[whole]]])
+            for b in buckets[whole:]:  # the part-taken one and those not needed
+                heapq.heappush(heap, b)
         return np.concatenate(out)
 
 
 def _tie(problem: SearchProblem, nodes: np.ndarray, g: np.ndarray, delta: float) -> np.ndarray:
     """Tie-break key among equal f: larger g first, then fewer grid steps to the target."""
+    return _tie_key(problem.target_steps(nodes), g, delta)
+
+
+def _tie_key(steps: np.ndarray, g: np.ndarray, delta: float) -> np.ndarray:
+    """:func:`_tie` from the nodes' grid steps to the target."""
     gb = np.clip(np.floor(g / delta), 0, _G_LEVELS - 1).astype(np.int64)
-    steps = np.minimum(problem.target_steps(nodes), _STEP_SPAN - 1)
-    return (_G_LEVELS - 1 - gb) * _STEP_SPAN + steps
+    return (_G_LEVELS - 1 - gb) * _STEP_SPAN + np.minimum(steps, _STEP_SPAN - 1)
 
 
 def search(
@@ -220,6 +292,10 @@ def _search(
         best[kind], best_node[kind] = 0.0, start
     open_set = _OpenSet(delta)
     open_set.push(first, np.zeros(1), h0, _tie(problem, first, np.zeros(1), delta))
+    n_cells, energy, coarse, steps = problem.n_cells, problem.energy, problem.coarse, problem.steps
+    levels, n_blocks = problem.heuristic_levels(), problem.bounds.shape[1]
+    is_target = np.zeros(n, bool)
+    is_target[problem.target_nodes()] = True
     expanded = 0
     while open_set:
         top = max(best)  # the dearest kind's best: every kind is settled below it
@@ -230,22 +306,24 @@ def _search(
         if nodes.size == 0:
             continue
         expanded += nodes.size
-        pos, heads, costs = problem.successors(nodes)
-        ng = g[nodes][pos] + costs
-        better = ng < g[heads]
-        heads, ng, tails = heads[better], ng[better], nodes[pos[better]]
+        flags, cells = np.divmod(nodes, n_cells)
+        head, cost = problem.expand(nodes, flags, cells)  # (6, n), direction-major
+        ng = g[nodes] + cost
+        better = ng < g[head]  # never a missing edge's loop back to the tail
+        heads, ng = head[better], ng[better]
         if heads.size == 0:
             continue
+        tails = np.broadcast_to(nodes, head.shape)[better]
         np.minimum.at(g, heads, ng)
         win = ng == g[heads]
         heads, ng, tails = heads[win], ng[win], tails[win]
         heads, first_idx = np.unique(heads, return_index=True)
         ng, tails = ng[first_idx], tails[first_idx]
         parent[heads] = tails
-        is_t = problem.is_target(heads)
+        is_t = is_target[heads]
         if is_t.any():
             if split_flag:
-                flagged = ((heads // problem.n_cells) & split_flag) != 0
+                flagged = ((heads // n_cells) & split_flag) != 0
                 kinds = [is_t & ~flagged, is_t & flagged]
             else:
                 kinds = [is_t]
@@ -254,11 +332,14 @@ def _search(
                 if mask[i] and ng[i] < best[kind]:
                     best[kind], best_node[kind] = float(ng[i]), int(heads[i])
             top = max(best)
-        f = ng + problem.heuristic(heads)
+        head_flags, head_cells = np.divmod(heads, n_cells)
+        h = levels[head_flags * n_blocks + coarse[head_cells]] - energy[heads] - _SLACK
+        f = ng + np.maximum(h, 0.0)
         keep = f < top - tolerance  # f bounds any path through the node from below
         if keep.any():
-            heads = heads[keep]
-            open_set.push(heads, ng[keep], f[keep], _tie(problem, heads, ng[keep], delta))
+            heads, ng = heads[keep], ng[keep]
+            tie = _tie_key(steps[head_cells[keep]], ng, delta)
+            open_set.push(heads, ng, f[keep], tie)
     if min(best_node) < 0:
         raise ValueError(f"no path from node {start} to the target")
     paths = []

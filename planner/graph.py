@@ -64,7 +64,8 @@ class SearchProblem:
     (n_cells,) bool; ``bounds`` (n_flags, n_blocks) J the minimax level per flag set and coarse
     block (``planner.heuristic``), ``coarse`` (n_cells,) the block of each cell;
     ``neighbours`` (6, n_cells) int32 the head cell of each cell's edge in the six directions of
-    :meth:`successors` (-1: off the grid or not allowed); ``steps`` (n_cells,) grid steps (L1)
+    :meth:`successors` (-1: off the grid or not allowed), ``heads_or_self`` the same with the
+    cell itself for -1 (:meth:`expand`); ``steps`` (n_cells,) grid steps (L1)
     to the target state.
     """
 
@@ -84,6 +85,7 @@ class SearchProblem:
     bounds: np.ndarray
     heuristic_s: float
     neighbours: np.ndarray
+    heads_or_self: np.ndarray
     steps: np.ndarray
     # Beam damping at the reference's pace (None: the paper's cost, the rise in E alone):
     # theta (2, n_cells) rad of an engaged beam per cell; damping_weight (3,) J/rad^2 per grid
@@ -118,6 +120,13 @@ class SearchProblem:
         b = self.bounds[flags, self.coarse[cells]]
         return np.maximum(np.maximum(b - e - _SLACK, self.target_energy - e - _SLACK), 0.0)
 
+    def heuristic_levels(self) -> np.ndarray:
+        """(n_flags * n_blocks,) J: max(B, E_target) per flag set and coarse block, so that
+        h(node) = max(0, levels[flags * n_blocks + block] - E(node) - slack), which is
+        :meth:`heuristic` exactly (subtracting E and the slack preserves the order, rounding
+        included); one gather per node instead of two."""
+        return np.maximum(self.bounds, self.target_energy).ravel()
+
     def target_steps(self, nodes: np.ndarray) -> np.ndarray:
         """(n,) grid steps (L1) from each node's state to the target state (a tie-breaker)."""
         return self.steps[nodes % self.n_cells]
@@ -132,20 +141,32 @@ class SearchProblem:
         the order +X, -X, +alpha, -alpha, +beta, -beta, and by tail position within each."""
         n = len(nodes)
         flags, cells = np.divmod(nodes, self.n_cells)
-        table = self.neighbours[:, cells].ravel()  # direction-major, then tail position
-        edge = np.flatnonzero(table >= 0)
-        head_cell = table[edge].astype(np.int64)
-        direction, tail = np.divmod(edge, n)
-        tail_flags = flags[tail]
-        head_flags = self.set_bits[head_cell] | (tail_flags & self.keep_bits[head_cell])
+        head, cost = self.expand(nodes, flags, cells)
+        edge = np.flatnonzero(self.neighbours[:, cells].ravel() >= 0)
+        return edge % n, head.ravel()[edge], cost.ravel()[edge]
+
+    def expand(
+        self, nodes: np.ndarray, flags: np.ndarray, cells: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The six out-edges of each of ``nodes`` (n,) (with their ``flags`` and ``cells``), as
+        (head node, cost J), both (6, n) in the directions of :meth:`successors`; a direction
+        without an edge (off the grid or not allowed) is a loop back to the tail (costs are
+        >= 0), so a search can relax it with the rest: it never improves the tail's cost."""
+        head_cell = self.heads_or_self[:, cells]
+        head_flags = self.set_bits[head_cell] | (flags & self.keep_bits[head_cell])
         head = head_flags * self.n_cells + head_cell
-        rise = np.maximum(self.energy[head] - self.energy[nodes][tail], 0.0)
+        rise = np.maximum(self.energy[head] - self.energy[nodes], 0.0)
         if self.damping_weight is None:
-            return tail, head, rise
-        pushed = self._pushed_sq_parts(tail_flags, cells[tail], head_flags, head_cell)
-        damping = self.damping_weight[_DIRECTION_AXIS[direction]] * pushed
-        cost = rise + damping + np.where(_DIRECTION_BACKWARD[direction], self.backoff_cost, 0.0)
-        return tail, head, cost
+            return head, rise
+        assert self.theta is not None
+        pushed = []
+        for i in range(2):
+            th_tail = np.where(flags & (1 << i), self.theta[i, cells], 0.0)
+            th_head = np.where(head_flags & (1 << i), self.theta[i, head_cell], 0.0)
+            pushed.append(np.square(np.maximum(th_head - th_tail, 0.0)))
+        damping = self.damping_weight[_DIRECTION_AXIS][:, None] * (pushed[0] + pushed[1])
+        backoff = np.where(_DIRECTION_BACKWARD, self.backoff_cost, 0.0)[:, None]
+        return head, rise + damping + backoff
 
     def _pushed_sq(self, tails: np.ndarray, heads: np.ndarray) -> np.ndarray:
         """sum over beams of max(0, theta(head) - theta(tail))^2: how far the body pushes the
@@ -211,6 +232,7 @@ class SearchStructure:
     target_flags: int
     coarse: np.ndarray
     neighbours: np.ndarray
+    heads_or_self: np.ndarray
     steps: np.ndarray
     theta: np.ndarray | None
     damping_weight: np.ndarray | None
@@ -267,6 +289,7 @@ def search_structure(
         damping_weight = c / durations
         theta = geo.theta_push.reshape(2, n_cells)
         backoff_cost = geometry_grid.geometry.body.mass * speed**2
+    neighbours = neighbour_table(allowed)
     return SearchStructure(
         geometry_grid=geometry_grid,
         mode=mode,
@@ -281,7 +304,8 @@ def search_structure(
         target_cell=int(np.ravel_multi_index(target, shape)),
         target_flags=target_flags,
         coarse=coarse_index(shape),
-        neighbours=neighbour_table(allowed),
+        neighbours=neighbours,
+        heads_or_self=np.where(neighbours >= 0, neighbours, np.arange(n_cells, dtype=np.int32)),
         steps=steps_to(target, shape),
         theta=theta,
         damping_weight=damping_weight,
@@ -388,6 +412,7 @@ def build_problem(
         bounds=bounds,
         heuristic_s=heuristic_s,
         neighbours=st.neighbours,
+        heads_or_self=st.heads_or_self,
         steps=st.steps,
         theta=st.theta,
         damping_weight=st.damping_weight,

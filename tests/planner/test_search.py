@@ -255,6 +255,31 @@ def test_neighbour_table_is_one_grid_step_into_an_allowed_state(coarse):
     assert np.array_equal(steps, np.abs(idx - target).sum(axis=1))
 
 
+@pytest.mark.parametrize(("mode", "pace"), [(None, PACE), ("pitch", None), ("roll", PACE)])
+def test_expand_is_the_successors_with_loops_where_an_edge_is_missing(coarse, mode, pace):
+    """The search's (6, n) expansion: each present edge as :meth:`successors` (and
+    :meth:`edge_cost`) has it, bit for bit; each missing one a loop back to the tail that costs
+    >= 0; and the flat heuristic levels give :meth:`heuristic` exactly."""
+    problem = build_problem(build_landscape(coarse, k1=0.03, k2=0.2), mode=mode, pace=pace)
+    nodes = np.arange(problem.n_nodes)
+    cells, flags = nodes % problem.n_cells, nodes // problem.n_cells
+    nodes = nodes[flags == (problem.set_bits[cells] | (flags & problem.keep_bits[cells]))]
+    nodes = nodes[problem.allowed[nodes % problem.n_cells]]
+    flags, cells = np.divmod(nodes, problem.n_cells)
+    head, cost = problem.expand(nodes, flags, cells)
+    present = problem.neighbours[:, cells] >= 0
+    pos, heads, costs = problem.successors(nodes)
+    assert np.array_equal(head[present], heads) and np.array_equal(cost[present], costs)
+    tails = np.broadcast_to(nodes, head.shape)
+    assert np.array_equal(head[~present], tails[~present]) and np.all(cost[~present] >= 0)
+    assert np.array_equal(problem.edge_cost(tails[present], heads)[0], costs)
+    levels, n_blocks = problem.heuristic_levels(), problem.bounds.shape[1]
+    flat = np.maximum(
+        levels[flags * n_blocks + problem.coarse[cells]] - problem.energy[nodes] - 1e-12, 0.0
+    )
+    assert np.array_equal(flat, problem.heuristic(nodes))
+
+
 def test_an_upper_bound_prunes_without_changing_the_plan(coarse):
     problem = build_problem(build_landscape(coarse, k1=0.05, k2=0.05), mode="roll", pace=PACE)
     start = start_node(problem, x=-0.12, alpha=0.0, beta=0.0)
