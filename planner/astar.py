@@ -72,10 +72,13 @@ class _OpenSet:
 
     def push(self, nodes: np.ndarray, g: np.ndarray, f: np.ndarray, tie: np.ndarray) -> None:
         b = np.floor(f / self.delta).astype(np.int64)
-        entries = np.stack([nodes.astype(np.float64), g, f, tie.astype(np.float64)])
-        if int(b.min()) != int(b.max()):
-            order = np.argsort(b, kind="stable")
-            b, entries = b[order], entries[:, order]
+        order = np.argsort(b, kind="stable")
+        b = b[order]
+        entries = np.empty((4, len(b)))
+        entries[0] = nodes[order]  # nodes and ties are exact in float64
+        entries[1] = g[order]
+        entries[2] = f[order]
+        entries[3] = tie[order]
         near = int(np.searchsorted(b, (self.reached + 1) * self.span))  # b is sorted
         if near:
             self._bucket(entries[:, :near], b[:near])
@@ -301,7 +304,9 @@ def _search(
         raise ValueError(f"tolerance must be >= 0 J, got {tolerance!r}")
     n = problem.n_nodes
     g = np.full(n, np.inf)
-    parent = np.empty(n, np.int64)
+    # written in full at once: filling a fresh array's pages in order costs far less than the
+    # page faults of first writes scattered over it
+    parent = np.full(n, -1, np.int64)
     g[start] = 0.0
     parent[start] = -1
     first = np.array([start])
@@ -329,10 +334,10 @@ def _search(
         batch = min_batch
         if narrow_batch < min_batch and lowest < narrow_below:
             batch = min(max(narrow_batch, open_set.lowest_size()), min_batch)
-        nodes = open_set.pop(batch, g)
-        nodes = np.unique(nodes)
+        nodes = np.sort(open_set.pop(batch, g))
         if nodes.size == 0:
             continue
+        nodes = nodes[np.concatenate(([True], nodes[1:] != nodes[:-1]))]  # as np.unique
         expanded += nodes.size
         flags, cells = np.divmod(nodes, n_cells)
         head, cost = problem.expand(nodes, flags, cells)  # (6, n), direction-major
@@ -341,12 +346,14 @@ def _search(
         heads, ng = head[better], ng[better]
         if heads.size == 0:
             continue
-        tails = np.broadcast_to(nodes, head.shape)[better]
+        tails = nodes[np.nonzero(better)[1]]
         np.minimum.at(g, heads, ng)
         win = ng == g[heads]
         heads, ng, tails = heads[win], ng[win], tails[win]
-        heads, first_idx = np.unique(heads, return_index=True)
-        ng, tails = ng[first_idx], tails[first_idx]
+        order = np.argsort(heads, kind="stable")  # as np.unique, with each first occurrence
+        heads = heads[order]
+        lead = np.concatenate(([True], heads[1:] != heads[:-1]))
+        heads, ng, tails = heads[lead], ng[order[lead]], tails[order[lead]]
         parent[heads] = tails
         is_t = is_target[heads]
         if is_t.any():

@@ -152,17 +152,19 @@ class SearchProblem:
         (head node, cost J), both (6, n) in the directions of :meth:`successors`; a direction
         without an edge (off the grid or not allowed) is a loop back to the tail (costs are
         >= 0), so a search can relax it with the rest: it never improves the tail's cost."""
-        head_cell = self.heads_or_self[:, cells]
-        head_flags = self.set_bits[head_cell] | (flags & self.keep_bits[head_cell])
-        head = head_flags * self.n_cells + head_cell
+        head_cell = self.heads_or_self[:, cells].astype(np.intp)  # as indices are used
+        tail_flags = flags.astype(np.uint8)
+        head_flags = self.set_bits[head_cell] | (tail_flags & self.keep_bits[head_cell])
+        head = head_flags.astype(np.int64) * self.n_cells + head_cell
         rise = np.maximum(self.energy[head] - self.energy[nodes], 0.0)
         if self.damping_weight is None:
             return head, rise
         assert self.theta is not None
         pushed = []
         for i in range(2):
-            th_tail = np.where(flags & (1 << i), self.theta[i, cells], 0.0)
-            th_head = np.where(head_flags & (1 << i), self.theta[i, head_cell], 0.0)
+            theta = self.theta[i]
+            th_tail = np.where(tail_flags & (1 << i) != 0, theta[cells], 0.0)
+            th_head = np.where(head_flags & (1 << i) != 0, theta[head_cell], 0.0)
             pushed.append(np.square(np.maximum(th_head - th_tail, 0.0)))
         damping = self.damping_weight[_DIRECTION_AXIS][:, None] * (pushed[0] + pushed[1])
         backoff = np.where(_DIRECTION_BACKWARD, self.backoff_cost, 0.0)[:, None]
