@@ -89,8 +89,8 @@ def minimax_to_sinks(
 
     An edge between neighbouring blocks weighs the higher of their values, so with the blocks
     numbered by rank of value each edge weighs its higher-ranked end's value: stored in that
-    end's row, the matrix's weights come out in increasing order (only the few terminal edges
-    break it) and the spanning tree's sort of them is cheap.
+    end's row, the matrix's weights come out in increasing order (but for the terminal edges,
+    in the last row) and the spanning tree's sort of them is cheap.
     """
     n = values.size
     term = np.full(n, np.inf)
@@ -107,24 +107,27 @@ def minimax_to_sinks(
     rank[n] = n  # a missing neighbour ranks above every row
     kept = order[:m]
     sorted_values = values[kept]
-    # row j (the block ranked j): up to six edges to lower-ranked neighbours, then one to
-    # "done" (rank m) if a sink; the slots left unused weigh 0, which the tree drops
-    cols = np.empty((m + 1, 7), np.int32)
-    np.take(rank, np.take(_block_neighbours(cs), kept, axis=0), out=cols[:m, :6])
-    np.minimum(cols[:m, :6], m, out=cols[:m, :6])
-    cols[:, 6] = m
-    cols[m] = m
-    weight = np.empty((m + 1, 7))
-    lower = cols[:m, :6] < np.arange(m, dtype=np.int32)[:, None]
-    np.multiply(lower, sorted_values[:, None], out=weight[:m, :6])  # the values are finite
-    weight[m] = 0.0
-    weight[:m, 6] = np.where(sink[kept], term[kept], 0.0)
-    # all weights are energies > 0 J, so only the unused slots are dropped as zeros; the
+    # row j < m (the block ranked j): its edges to lower-ranked neighbours, weighing its value;
+    # row m ("done"): an edge to each sink, weighing its terminal weight
+    cols = np.empty((m, 6), np.int32)
+    np.take(rank, np.take(_block_neighbours(cs), kept, axis=0), out=cols)
+    lower = cols < np.arange(m, dtype=np.int32)[:, None]
+    edge = np.flatnonzero(lower)
+    sinks_kept = np.flatnonzero(sink[kept])
+    indptr = np.empty(m + 2, np.int64)
+    indptr[0] = 0
+    np.cumsum(lower.view(np.uint8) @ np.ones(6, np.uint8), dtype=np.int64, out=indptr[1 : m + 1])
+    indptr[m + 1] = indptr[m] + sinks_kept.size
+    # all weights are energies > 0 J, so none is dropped as an explicit zero by the MST; the
     # minimax levels do not depend on which spanning tree it picks among equal weights
     graph = sp.csr_matrix(
-        (weight.ravel(), cols.ravel(), np.arange(0, 7 * (m + 2), 7)), shape=(m + 1, m + 1)
+        (
+            np.concatenate([sorted_values[edge // 6], term[kept[sinks_kept]]]),
+            np.concatenate([cols.ravel()[edge], sinks_kept.astype(np.int32)]),
+            indptr,
+        ),
+        shape=(m + 1, m + 1),
     )
-    graph.eliminate_zeros()
     tree = minimum_spanning_tree(graph, overwrite=True).tocsr()
     reached, pred = breadth_first_order(tree, m, directed=False, return_predecessors=True)
     # a block's level is its value, a sink's joined to "done" its terminal weight; the path's
