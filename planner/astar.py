@@ -306,7 +306,7 @@ def _search(
     g = np.full(n, np.inf)
     # written in full at once: filling a fresh array's pages in order costs far less than the
     # page faults of first writes scattered over it
-    parent = np.full(n, -1, np.int64)
+    parent = np.full(n, -1, np.int32 if n < 2**31 else np.int64)
     g[start] = 0.0
     parent[start] = -1
     first = np.array([start])
