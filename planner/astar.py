@@ -2,9 +2,9 @@
 heuristic of ``planner.graph``.
 
 The search (:func:`search`) is A* organised as a bucketed, vectorised label-correcting search: the
-open set is kept in buckets of width ``delta`` in f = g + h, and the whole lowest bucket is
-expanded at once with numpy (a node improved again is re-expanded, so order inside a bucket does not
-matter). It stops once the best target cost found is <= the lowest f still open, which with an
+open set is kept in buckets of width ``delta`` in f = g + h, and the lowest buckets are expanded
+together with numpy, a batch at a time, its size set by how the search progresses (:func:`_search`;
+a node improved again is re-expanded, so order inside a bucket does not matter). It stops once the best target cost found is <= the lowest f still open, which with an
 admissible h makes the result exactly optimal: A*'s cost equals Dijkstra's on the same graph
 (``planner.dijkstra``), the test suite checks it.
 """
