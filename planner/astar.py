@@ -2,9 +2,9 @@
 heuristic of ``planner.graph``.
 
 The search (:func:`search`) is A* organised as a bucketed, vectorised label-correcting search: the
-open set is kept in buckets of width ``delta`` in f = g + h, and the whole lowest bucket is
-expanded at once with numpy (a node improved again is re-expanded, so order inside a bucket does not
-matter). It stops once the best target cost found is <= the lowest f still open, which with an
+open set is kept in buckets of width ``delta`` in f = g + h, and the lowest buckets are expanded
+together with numpy, a batch at a time, its size set by how the search progresses (:func:`_search`;
+a node improved again is re-expanded, so order inside a bucket does not matter). It stops once the best target cost found is <= the lowest f still open, which with an
 admissible h makes the result exactly optimal: A*'s cost equals Dijkstra's on the same graph
 (``planner.dijkstra``), the test suite checks it.
 """
@@ -19,6 +19,7 @@ import time
 import numpy as np
 
 from planner.graph import (
+    _SLACK,
     ROLL_MODE_THRESHOLD,
     TARGET_X,
     Mode,
@@ -31,9 +32,12 @@ from planner.plan import Plan, path_mode
 
 DEFAULT_DELTA = 2e-5  # J, A* bucket width in f
 DEFAULT_MIN_BATCH = 256  # nodes expanded together at least (when the open set has them)
+DEFAULT_NARROW_BATCH = 32  # the same while the search follows a narrow front (_search)
+NARROW_RISE = 4  # buckets the lowest f may rise above the start's f on a narrow front
 DEFAULT_TOLERANCE = 1e-10  # J, A* stops when no open f is below best - tolerance
 _G_LEVELS = 1 << 29  # g buckets in the tie-break (deeper first)
 _STEP_SPAN = 1 << 10  # grid-step part of the tie-break
+_SPAN = 32  # buckets per span of the open set's entries not yet in buckets
 
 
 class _OpenSet:
@@ -45,26 +49,57 @@ class _OpenSet:
     Each bucket holds its entries as parts, (4, m) float64 arrays of rows node, g, f, tie (node
     and tie are integers below 2^53, exact in float64: one array per part keeps the bookkeeping
     to one slice and one concatenation), in push order; each bucket keeps its least f.
+
+    Most entries pushed lie far above the lowest f and many are never popped, so buckets are
+    only made when needed: entries beyond the spans of ``span`` buckets reached so far wait in
+    their span (a second heap), in push order, and a span is split into its buckets when the
+    buckets below it are used up. A bucket's entries, and so what is popped, are the same as if
+    every entry had gone to its bucket at once.
     """
 
-    def __init__(self, delta: float) -> None:
+    def __init__(self, delta: float, *, span: int = _SPAN) -> None:
         self.delta = delta
+        self.span = span
         self.parts: dict[int, list[np.ndarray]] = {}
         self.min_f: dict[int, float] = {}
         self.heap: list[int] = []
+        self.far: dict[int, list[np.ndarray]] = {}  # span -> its entries' parts, not yet split
+        self.far_heap: list[int] = []
+        self.reached = -(1 << 62)  # spans up to this one are split into buckets
 
     def __bool__(self) -> bool:
-        return bool(self.heap)
+        return bool(self.heap or self.far_heap)
 
     def push(self, nodes: np.ndarray, g: np.ndarray, f: np.ndarray, tie: np.ndarray) -> None:
         b = np.floor(f / self.delta).astype(np.int64)
-        lo, hi = int(b.min()), int(b.max())
-        entries = np.stack([nodes.astype(np.float64), g, f, tie.astype(np.float64)])
-        if lo == hi:
-            buckets, fmins, bounds = [lo], [float(f.min())], [0, len(b)]
+        order = np.argsort(b, kind="stable")
+        b = b[order]
+        entries = np.empty((4, len(b)))
+        entries[0] = nodes[order]  # nodes and ties are exact in float64
+        entries[1] = g[order]
+        entries[2] = f[order]
+        entries[3] = tie[order]
+        near = int(np.searchsorted(b, (self.reached + 1) * self.span))  # b is sorted
+        if near:
+            self._bucket(entries[:, :near], b[:near])
+        if near == len(b):
+            return
+        spans = b[near:] // self.span
+        starts = [0, *(np.flatnonzero(np.diff(spans)) + 1).tolist(), len(spans)]
+        for i, j in itertools.pairwise(starts):
+            span, part = int(spans[i]), entries[:, near + i : near + j]
+            held = self.far.get(span)
+            if held is None:
+                self.far[span] = [part]
+                heapq.heappush(self.far_heap, span)
+            else:
+                held.append(part)
+
+    def _bucket(self, entries: np.ndarray, b: np.ndarray) -> None:
+        """Append ``entries`` (4, m), sorted by their buckets ``b`` (m,), to those buckets."""
+        if b[0] == b[-1]:
+            buckets, fmins, bounds = [int(b[0])], [float(entries[2].min())], [0, len(b)]
         else:
-            order = np.argsort(b, kind="stable")
-            b, entries = b[order], entries[:, order]
             starts = np.concatenate([[0], np.flatnonzero(np.diff(b)) + 1])
             fmins = np.minimum.reduceat(entries[2], starts).tolist()  # each bucket's least f
             bounds = [*starts.tolist(), len(b)]
@@ -82,44 +117,91 @@ class _OpenSet:
                 if fmins[k] < min_f[bucket]:
                     min_f[bucket] = fmins[k]
 
+    def _ready(self) -> bool:
+        """Whether a bucket is open, splitting the next span into its buckets if none is."""
+        if not self.heap and self.far_heap:
+            span = heapq.heappop(self.far_heap)
+            held = self.far.pop(span)
+            entries = held[0] if len(held) == 1 else np.concatenate(held, axis=1)
+            b = np.floor(entries[2] / self.delta).astype(np.int64)
+            order = np.argsort(b, kind="stable")
+            self.reached = span
+            self._bucket(entries[:, order], b[order])
+        return bool(self.heap)
+
     def lowest_f(self) -> float:
         """A lower bound of every open f (exact up to stale entries, which only raise it)."""
+        self._ready()
         return self.min_f[self.heap[0]]
+
+    def lowest_size(self) -> int:
+        """The entries in the lowest bucket, stale ones included."""
+        self._ready()
+        return sum(p.shape[1] for p in self.parts[self.heap[0]])
 
     def pop(self, min_batch: int, g_now: np.ndarray) -> np.ndarray:
         """The nodes of up to ``min_batch`` live entries of the lowest bucket, smallest
-        tie-break first (the whole bucket, and the next ones, while it holds fewer)."""
+        tie-break first (the whole bucket, and the next ones, while it holds fewer).
+
+        The lowest buckets are taken from the heap together, as many as hold ``min_batch``
+        entries, stale ones included, and their entries checked at once; those the batch does
+        not need go back unchanged."""
+        heap, parts, min_f = self.heap, self.parts, self.min_f
         out: list[np.ndarray] = []
         size = 0
-        while self.heap and size < min_batch:
-            b = self.heap[0]
-            parts = self.parts[b]
-            cat = parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
+        while size < min_batch and self._ready():
+            buckets: list[int] = []
+            held: list[np.ndarray] = []
+            counts: list[int] = []
+            n_held = 0
+            while n_held < min_batch - size and self._ready():
+                b = heapq.heappop(heap)
+                buckets.append(b)
+                held.extend(parts[b])
+                counts.append(sum(p.shape[1] for p in parts[b]))
+                n_held += counts[-1]
+            cat = held[0] if len(held) == 1 else np.concatenate(held, axis=1)
             nodes = cat[0].astype(np.int64)
             live = g_now[nodes] == cat[1]  # drop entries superseded by a better g
-            nodes, cat = nodes[live], cat[:, live]
-            want = min_batch - size
-            if len(nodes) > want:
-                sel = np.argpartition(cat[3], want - 1)[:want]
-                rest = np.ones(len(nodes), bool)
-                rest[sel] = False
-                kept = cat[:, rest]
-                self.parts[b] = [kept]
-                self.min_f[b] = float(kept[2].min())
-                nodes = nodes[sel]
-            else:
-                heapq.heappop(self.heap)
-                del self.parts[b], self.min_f[b]
-            out.append(nodes)
-            size += len(nodes)
+            bounds = [0, *itertools.accumulate(counts)]
+            n_live = np.add.reduceat(live, bounds[:-1], dtype=np.int64).tolist()
+            whole = len(buckets)  # buckets taken whole, then at most one in part
+            for k, b in enumerate(buckets):
+                want = min_batch - size
+                if n_live[k] > want:
+                    i, j = bounds[k], bounds[k + 1]
+                    mine = live[i:j]
+                    bucket_nodes, bucket = nodes[i:j][mine], cat[:, i:j][:, mine]
+                    sel = np.argpartition(bucket[3], want - 1)[:want]
+                    rest = np.ones(len(bucket_nodes), bool)
+                    rest[sel] = False
+                    kept = bucket[:, rest]
+                    parts[b] = [kept]
+                    min_f[b] = float(kept[2].min())
+                    out.append(bucket_nodes[sel])
+                    size += want
+                    whole = k
+                    break
+                del parts[b], min_f[b]
+                size += n_live[k]
+                if size >= min_batch:
+                    whole = k + 1
+                    break
+            out.append(nodes[: bounds[whole]][live[: bounds[whole]]])
+            for b in buckets[whole:]:  # the part-taken one and those not needed
+                heapq.heappush(heap, b)
         return np.concatenate(out)
 
 
 def _tie(problem: SearchProblem, nodes: np.ndarray, g: np.ndarray, delta: float) -> np.ndarray:
     """Tie-break key among equal f: larger g first, then fewer grid steps to the target."""
+    return _tie_key(problem.target_steps(nodes), g, delta)
+
+
+def _tie_key(steps: np.ndarray, g: np.ndarray, delta: float) -> np.ndarray:
+    """:func:`_tie` from the nodes' grid steps to the target."""
     gb = np.clip(np.floor(g / delta), 0, _G_LEVELS - 1).astype(np.int64)
-    steps = np.minimum(problem.target_steps(nodes), _STEP_SPAN - 1)
-    return (_G_LEVELS - 1 - gb) * _STEP_SPAN + steps
+    return (_G_LEVELS - 1 - gb) * _STEP_SPAN + np.minimum(steps, _STEP_SPAN - 1)
 
 
 def search(
@@ -128,6 +210,7 @@ def search(
     start: int,
     delta: float = DEFAULT_DELTA,
     min_batch: int = DEFAULT_MIN_BATCH,
+    narrow_batch: int = DEFAULT_NARROW_BATCH,
     tolerance: float = DEFAULT_TOLERANCE,
     upper_bound: float = math.inf,
 ) -> tuple[float, np.ndarray, int]:
@@ -135,7 +218,9 @@ def search(
 
     Returns (cost J, path nodes (n,) from start to target, node expansions). The open set is kept
     in buckets of width ``delta`` J in f = g + h, ties broken towards the target; each step expands
-    the lowest buckets together until they hold ``min_batch`` entries. The search stops when every
+    the lowest buckets together until they hold ``min_batch`` entries, or, while the search follows
+    a narrow front (:func:`_search`), ``narrow_batch`` (``narrow_batch >= min_batch``: always
+    ``min_batch``). The search stops when every
     open f is >= best - ``tolerance``, so the cost is optimal to within ``tolerance`` J (1e-10 J by
     default, far below float noise in the landscape). ``upper_bound`` J: a cost some path is
     known to stay below (a caller that has one, e.g. a known path's cost plus a margin), so
@@ -148,6 +233,7 @@ def search(
         split_flag=0,
         delta=delta,
         min_batch=min_batch,
+        narrow_batch=narrow_batch,
         tolerance=tolerance,
         upper_bounds=(upper_bound,),
     )
@@ -161,6 +247,7 @@ def search_split(
     split_flag: int,
     delta: float = DEFAULT_DELTA,
     min_batch: int = DEFAULT_MIN_BATCH,
+    narrow_batch: int = DEFAULT_NARROW_BATCH,
     tolerance: float = DEFAULT_TOLERANCE,
     upper_bounds: tuple[float, float] = (math.inf, math.inf),
 ) -> tuple[tuple[float, np.ndarray], tuple[float, np.ndarray], int]:
@@ -180,6 +267,7 @@ def search_split(
         split_flag=split_flag,
         delta=delta,
         min_batch=min_batch,
+        narrow_batch=narrow_batch,
         tolerance=tolerance,
         upper_bounds=upper_bounds,
     )
@@ -193,20 +281,32 @@ def _search(
     split_flag: int,
     delta: float,
     min_batch: int,
+    narrow_batch: int,
     tolerance: float,
     upper_bounds: tuple[float, ...],
 ) -> tuple[list[tuple[float, np.ndarray]], int]:
     """The A* loop of :func:`search` (``split_flag`` 0: one kind of target) and
-    :func:`search_split` (two kinds, told apart by that flag bit)."""
+    :func:`search_split` (two kinds, told apart by that flag bit).
+
+    The batch size. Where h is tight the lowest f stays at the start's and the search follows a
+    narrow front along the optimal path, about one batch per step of it whatever the batch's
+    size, so the nodes beyond the front that a large batch takes only cost time: while the lowest
+    f is within ``NARROW_RISE`` buckets of the start's, a batch is the lowest bucket's entries, at
+    least ``narrow_batch`` and at most ``min_batch`` (a crowded bucket is a plateau of equal f to
+    flood). Once it has risen further, there is a band of f below the optimum to expand, and a
+    batch takes ``min_batch``. Which nodes share a batch changes only the order of expansion:
+    a node improved again is expanded again, so the cost is optimal either way."""
     if not (math.isfinite(delta) and delta > 0):
         raise ValueError(f"delta must be a positive bucket width in J, got {delta!r}")
-    if min_batch < 1:
-        raise ValueError(f"min_batch must be >= 1, got {min_batch!r}")
+    if min_batch < 1 or narrow_batch < 1:
+        raise ValueError(f"batch sizes must be >= 1, got {min_batch!r}, {narrow_batch!r}")
     if not (math.isfinite(tolerance) and tolerance >= 0):
         raise ValueError(f"tolerance must be >= 0 J, got {tolerance!r}")
     n = problem.n_nodes
     g = np.full(n, np.inf)
-    parent = np.empty(n, np.int64)
+    # written in full at once: filling a fresh array's pages in order costs far less than the
+    # page faults of first writes scattered over it
+    parent = np.full(n, -1, np.int32 if n < 2**31 else np.int64)
     g[start] = 0.0
     parent[start] = -1
     first = np.array([start])
@@ -220,32 +320,45 @@ def _search(
         best[kind], best_node[kind] = 0.0, start
     open_set = _OpenSet(delta)
     open_set.push(first, np.zeros(1), h0, _tie(problem, first, np.zeros(1), delta))
+    n_cells, energy, coarse, steps = problem.n_cells, problem.energy, problem.coarse, problem.steps
+    levels, n_blocks = problem.heuristic_levels(), problem.bounds.shape[1]
+    is_target = np.zeros(n, bool)
+    is_target[problem.target_nodes()] = True
     expanded = 0
+    narrow_below = float(h0[0]) + NARROW_RISE * delta
     while open_set:
         top = max(best)  # the dearest kind's best: every kind is settled below it
-        if open_set.lowest_f() >= top - tolerance:  # nothing open can beat ``best``
+        lowest = open_set.lowest_f()
+        if lowest >= top - tolerance:  # nothing open can beat ``best``
             break
-        nodes = open_set.pop(min_batch, g)
-        nodes = np.unique(nodes)
+        batch = min_batch
+        if narrow_batch < min_batch and lowest < narrow_below:
+            batch = min(max(narrow_batch, open_set.lowest_size()), min_batch)
+        nodes = np.sort(open_set.pop(batch, g))
         if nodes.size == 0:
             continue
+        nodes = nodes[np.concatenate(([True], nodes[1:] != nodes[:-1]))]  # as np.unique
         expanded += nodes.size
-        pos, heads, costs = problem.successors(nodes)
-        ng = g[nodes][pos] + costs
-        better = ng < g[heads]
-        heads, ng, tails = heads[better], ng[better], nodes[pos[better]]
+        flags, cells = np.divmod(nodes, n_cells)
+        head, cost = problem.expand(nodes, flags, cells)  # (6, n), direction-major
+        ng = g[nodes] + cost
+        better = ng < g[head]  # never a missing edge's loop back to the tail
+        heads, ng = head[better], ng[better]
         if heads.size == 0:
             continue
+        tails = nodes[np.nonzero(better)[1]]
         np.minimum.at(g, heads, ng)
         win = ng == g[heads]
         heads, ng, tails = heads[win], ng[win], tails[win]
-        heads, first_idx = np.unique(heads, return_index=True)
-        ng, tails = ng[first_idx], tails[first_idx]
+        order = np.argsort(heads, kind="stable")  # as np.unique, with each first occurrence
+        heads = heads[order]
+        lead = np.concatenate(([True], heads[1:] != heads[:-1]))
+        heads, ng, tails = heads[lead], ng[order[lead]], tails[order[lead]]
         parent[heads] = tails
-        is_t = problem.is_target(heads)
+        is_t = is_target[heads]
         if is_t.any():
             if split_flag:
-                flagged = ((heads // problem.n_cells) & split_flag) != 0
+                flagged = ((heads // n_cells) & split_flag) != 0
                 kinds = [is_t & ~flagged, is_t & flagged]
             else:
                 kinds = [is_t]
@@ -254,11 +367,14 @@ def _search(
                 if mask[i] and ng[i] < best[kind]:
                     best[kind], best_node[kind] = float(ng[i]), int(heads[i])
             top = max(best)
-        f = ng + problem.heuristic(heads)
+        head_flags, head_cells = np.divmod(heads, n_cells)
+        h = levels[head_flags * n_blocks + coarse[head_cells]] - energy[heads] - _SLACK
+        f = ng + np.maximum(h, 0.0)
         keep = f < top - tolerance  # f bounds any path through the node from below
         if keep.any():
-            heads = heads[keep]
-            open_set.push(heads, ng[keep], f[keep], _tie(problem, heads, ng[keep], delta))
+            heads, ng = heads[keep], ng[keep]
+            tie = _tie_key(steps[head_cells[keep]], ng, delta)
+            open_set.push(heads, ng, f[keep], tie)
     if min(best_node) < 0:
         raise ValueError(f"no path from node {start} to the target")
     paths = []
@@ -307,13 +423,19 @@ def astar(
     engaged: tuple[bool, bool] | None = None,
     delta: float = DEFAULT_DELTA,
     min_batch: int = DEFAULT_MIN_BATCH,
+    narrow_batch: int = DEFAULT_NARROW_BATCH,
     tolerance: float = DEFAULT_TOLERANCE,
 ) -> Plan:
     """The least-cost :class:`Plan` from the start state (see :func:`start_node`) to the target."""
     t0 = time.perf_counter()
     start = start_node(problem, x=x, alpha=alpha, beta=beta, engaged=engaged)
     cost, path, expanded = search(
-        problem, start=start, delta=delta, min_batch=min_batch, tolerance=tolerance
+        problem,
+        start=start,
+        delta=delta,
+        min_batch=min_batch,
+        narrow_batch=narrow_batch,
+        tolerance=tolerance,
     )
     return _make_plan(
         problem, cost=cost, path=path, expanded=expanded, solve_s=time.perf_counter() - t0

@@ -12,7 +12,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.sparse.csgraph import dijkstra
 
-from planner.astar import astar, plan_path, search, search_split
+from planner.astar import (
+    DEFAULT_MIN_BATCH,
+    DEFAULT_NARROW_BATCH,
+    astar,
+    plan_path,
+    search,
+    search_split,
+)
 from planner.cache import cached_geometry_grid
 from planner.dijkstra import build_csgraph, dijkstra_cost
 from planner.geometry import GridSpec, update_engagement
@@ -125,6 +132,26 @@ def test_heuristic_never_overestimates_and_is_consistent(coarse, k1, k2, mode, p
     hu, hv = h[feasible][pos], h[heads]
     ok = np.isfinite(hu)
     assert np.all(hu[ok] <= costs[ok] + hv[ok] + 1e-12)
+
+
+@pytest.mark.parametrize(
+    ("k1", "k2", "x", "pace"),
+    [
+        (0.2, 0.2, -0.044, PACE),
+        (0.01, 0.01, -0.044, PACE),
+        (0.01, 0.01, -0.12, None),
+    ],
+)
+def test_batch_sizes_change_the_expansions_not_the_cost(full, k1, k2, x, pace):
+    """Narrow batches on a narrow front (roll mode: tight h), the full batch on a band of f
+    (flimsy beams at a pace) or a plateau (the quasi-static cost): each gives Dijkstra's cost."""
+    problem = build_problem(build_landscape(full, k1=k1, k2=k2), pace=pace)
+    start = start_node(problem, x=x, alpha=0.0, beta=0.0)
+    expect, _, _ = dijkstra_cost(problem, build_csgraph(problem), start=start)
+    for narrow in (DEFAULT_NARROW_BATCH, 4, DEFAULT_MIN_BATCH):
+        cost, path, _ = search(problem, start=start, narrow_batch=narrow)
+        assert cost == pytest.approx(expect, abs=1e-9)
+        assert problem.edge_cost(path[:-1], path[1:])[0].sum() == pytest.approx(cost, abs=1e-12)
 
 
 def test_planner_picks_pitch_for_flimsy_and_roll_for_stiff(full):
@@ -255,6 +282,31 @@ def test_neighbour_table_is_one_grid_step_into_an_allowed_state(coarse):
     assert np.array_equal(steps, np.abs(idx - target).sum(axis=1))
 
 
+@pytest.mark.parametrize(("mode", "pace"), [(None, PACE), ("pitch", None), ("roll", PACE)])
+def test_expand_is_the_successors_with_loops_where_an_edge_is_missing(coarse, mode, pace):
+    """The search's (6, n) expansion: each present edge as :meth:`successors` (and
+    :meth:`edge_cost`) has it, bit for bit; each missing one a loop back to the tail that costs
+    >= 0; and the flat heuristic levels give :meth:`heuristic` exactly."""
+    problem = build_problem(build_landscape(coarse, k1=0.03, k2=0.2), mode=mode, pace=pace)
+    nodes = np.arange(problem.n_nodes)
+    cells, flags = nodes % problem.n_cells, nodes // problem.n_cells
+    nodes = nodes[flags == (problem.set_bits[cells] | (flags & problem.keep_bits[cells]))]
+    nodes = nodes[problem.allowed[nodes % problem.n_cells]]
+    flags, cells = np.divmod(nodes, problem.n_cells)
+    head, cost = problem.expand(nodes, flags, cells)
+    present = problem.neighbours[:, cells] >= 0
+    pos, heads, costs = problem.successors(nodes)
+    assert np.array_equal(head[present], heads) and np.array_equal(cost[present], costs)
+    tails = np.broadcast_to(nodes, head.shape)
+    assert np.array_equal(head[~present], tails[~present]) and np.all(cost[~present] >= 0)
+    assert np.array_equal(problem.edge_cost(tails[present], heads)[0], costs)
+    levels, n_blocks = problem.heuristic_levels(), problem.bounds.shape[1]
+    flat = np.maximum(
+        levels[flags * n_blocks + problem.coarse[cells]] - problem.energy[nodes] - 1e-12, 0.0
+    )
+    assert np.array_equal(flat, problem.heuristic(nodes))
+
+
 def test_an_upper_bound_prunes_without_changing_the_plan(coarse):
     problem = build_problem(build_landscape(coarse, k1=0.05, k2=0.05), mode="roll", pace=PACE)
     start = start_node(problem, x=-0.12, alpha=0.0, beta=0.0)
@@ -325,13 +377,17 @@ def test_the_mode_pair_heuristic_is_admissible_and_consistent(coarse, pace):
     assert np.all(hu[ok] <= costs[ok] + hv[ok] + 1e-12)
 
 
-def test_minimax_to_sinks_is_the_least_highest_level_on_any_path():
+@pytest.mark.parametrize("tied", [False, True])
+def test_minimax_to_sinks_is_the_least_highest_level_on_any_path(tied):
     """Against a brute-force fixed point: B(v) = max(value(v), min(terminal(v), min over
-    neighbours B(u))), iterated from +inf."""
+    neighbours B(u))), iterated from +inf; also with many equal block values (their order by
+    rank is arbitrary)."""
     rng = np.random.default_rng(5)
     cs = (4, 3, 5)
     n = int(np.prod(cs))
     values = rng.uniform(0.1, 1.0, n)
+    if tied:
+        values = np.round(values, 1)
     values[rng.choice(n, 8, replace=False)] = np.inf  # removed blocks
     sinks = np.array([3, 17, 17])
     weights = np.array([0.5, 0.9, 0.2])
