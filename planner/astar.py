@@ -32,8 +32,6 @@ from planner.plan import Plan, path_mode
 
 DEFAULT_DELTA = 2e-5  # J, A* bucket width in f
 DEFAULT_MIN_BATCH = 256  # nodes expanded together at least (when the open set has them)
-DEFAULT_NARROW_BATCH = 32  # the same while the search follows a narrow front (_search)
-NARROW_RISE = 4  # buckets the lowest f may rise above the start's f on a narrow front
 DEFAULT_TOLERANCE = 1e-10  # J, A* stops when no open f is below best - tolerance
 _G_LEVELS = 1 << 29  # g buckets in the tie-break (deeper first)
 _STEP_SPAN = 1 << 10  # grid-step part of the tie-break
@@ -134,11 +132,6 @@ class _OpenSet:
         self._ready()
         return self.min_f[self.heap[0]]
 
-    def lowest_size(self) -> int:
-        """The entries in the lowest bucket, stale ones included."""
-        self._ready()
-        return sum(p.shape[1] for p in self.parts[self.heap[0]])
-
     def pop(self, min_batch: int, g_now: np.ndarray) -> np.ndarray:
         """The nodes of up to ``min_batch`` live entries of the lowest bucket, smallest
         tie-break first (the whole bucket, and the next ones, while it holds fewer).
@@ -210,7 +203,6 @@ def search(
     start: int,
     delta: float = DEFAULT_DELTA,
     min_batch: int = DEFAULT_MIN_BATCH,
-    narrow_batch: int = DEFAULT_NARROW_BATCH,
     tolerance: float = DEFAULT_TOLERANCE,
     upper_bound: float = math.inf,
 ) -> tuple[float, np.ndarray, int]:
@@ -218,9 +210,7 @@ def search(
 
     Returns (cost J, path nodes (n,) from start to target, node expansions). The open set is kept
     in buckets of width ``delta`` J in f = g + h, ties broken towards the target; each step expands
-    the lowest buckets together until they hold ``min_batch`` entries, or, while the search follows
-    a narrow front (:func:`_search`), ``narrow_batch`` (``narrow_batch >= min_batch``: always
-    ``min_batch``). The search stops when every
+    the lowest buckets together until they hold ``min_batch`` entries. The search stops when every
     open f is >= best - ``tolerance``, so the cost is optimal to within ``tolerance`` J (1e-10 J by
     default, far below float noise in the landscape). ``upper_bound`` J: a cost some path is
     known to stay below (a caller that has one, e.g. a known path's cost plus a margin), so
@@ -233,7 +223,6 @@ def search(
         split_flag=0,
         delta=delta,
         min_batch=min_batch,
-        narrow_batch=narrow_batch,
         tolerance=tolerance,
         upper_bounds=(upper_bound,),
     )
@@ -247,7 +236,6 @@ def search_split(
     split_flag: int,
     delta: float = DEFAULT_DELTA,
     min_batch: int = DEFAULT_MIN_BATCH,
-    narrow_batch: int = DEFAULT_NARROW_BATCH,
     tolerance: float = DEFAULT_TOLERANCE,
     upper_bounds: tuple[float, float] = (math.inf, math.inf),
 ) -> tuple[tuple[float, np.ndarray], tuple[float, np.ndarray], int]:
@@ -267,7 +255,6 @@ def search_split(
         split_flag=split_flag,
         delta=delta,
         min_batch=min_batch,
-        narrow_batch=narrow_batch,
         tolerance=tolerance,
         upper_bounds=upper_bounds,
     )
@@ -281,25 +268,15 @@ def _search(
     split_flag: int,
     delta: float,
     min_batch: int,
-    narrow_batch: int,
     tolerance: float,
     upper_bounds: tuple[float, ...],
 ) -> tuple[list[tuple[float, np.ndarray]], int]:
     """The A* loop of :func:`search` (``split_flag`` 0: one kind of target) and
-    :func:`search_split` (two kinds, told apart by that flag bit).
-
-    The batch size. Where h is tight the lowest f stays at the start's and the search follows a
-    narrow front along the optimal path, about one batch per step of it whatever the batch's
-    size, so the nodes beyond the front that a large batch takes only cost time: while the lowest
-    f is within ``NARROW_RISE`` buckets of the start's, a batch is the lowest bucket's entries, at
-    least ``narrow_batch`` and at most ``min_batch`` (a crowded bucket is a plateau of equal f to
-    flood). Once it has risen further, there is a band of f below the optimum to expand, and a
-    batch takes ``min_batch``. Which nodes share a batch changes only the order of expansion:
-    a node improved again is expanded again, so the cost is optimal either way."""
+    :func:`search_split` (two kinds, told apart by that flag bit)."""
     if not (math.isfinite(delta) and delta > 0):
         raise ValueError(f"delta must be a positive bucket width in J, got {delta!r}")
-    if min_batch < 1 or narrow_batch < 1:
-        raise ValueError(f"batch sizes must be >= 1, got {min_batch!r}, {narrow_batch!r}")
+    if min_batch < 1:
+        raise ValueError(f"min_batch must be >= 1, got {min_batch!r}")
     if not (math.isfinite(tolerance) and tolerance >= 0):
         raise ValueError(f"tolerance must be >= 0 J, got {tolerance!r}")
     n = problem.n_nodes
@@ -325,16 +302,11 @@ def _search(
     is_target = np.zeros(n, bool)
     is_target[problem.target_nodes()] = True
     expanded = 0
-    narrow_below = float(h0[0]) + NARROW_RISE * delta
     while open_set:
         top = max(best)  # the dearest kind's best: every kind is settled below it
-        lowest = open_set.lowest_f()
-        if lowest >= top - tolerance:  # nothing open can beat ``best``
+        if open_set.lowest_f() >= top - tolerance:  # nothing open can beat ``best``
             break
-        batch = min_batch
-        if narrow_batch < min_batch and lowest < narrow_below:
-            batch = min(max(narrow_batch, open_set.lowest_size()), min_batch)
-        nodes = np.sort(open_set.pop(batch, g))
+        nodes = np.sort(open_set.pop(min_batch, g))
         if nodes.size == 0:
             continue
         nodes = nodes[np.concatenate(([True], nodes[1:] != nodes[:-1]))]  # as np.unique
@@ -423,19 +395,13 @@ def astar(
     engaged: tuple[bool, bool] | None = None,
     delta: float = DEFAULT_DELTA,
     min_batch: int = DEFAULT_MIN_BATCH,
-    narrow_batch: int = DEFAULT_NARROW_BATCH,
     tolerance: float = DEFAULT_TOLERANCE,
 ) -> Plan:
     """The least-cost :class:`Plan` from the start state (see :func:`start_node`) to the target."""
     t0 = time.perf_counter()
     start = start_node(problem, x=x, alpha=alpha, beta=beta, engaged=engaged)
     cost, path, expanded = search(
-        problem,
-        start=start,
-        delta=delta,
-        min_batch=min_batch,
-        narrow_batch=narrow_batch,
-        tolerance=tolerance,
+        problem, start=start, delta=delta, min_batch=min_batch, tolerance=tolerance
     )
     return _make_plan(
         problem, cost=cost, path=path, expanded=expanded, solve_s=time.perf_counter() - t0

@@ -12,14 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.sparse.csgraph import dijkstra
 
-from planner.astar import (
-    DEFAULT_MIN_BATCH,
-    DEFAULT_NARROW_BATCH,
-    astar,
-    plan_path,
-    search,
-    search_split,
-)
+from planner.astar import astar, plan_path, search, search_split
 from planner.cache import cached_geometry_grid
 from planner.dijkstra import build_csgraph, dijkstra_cost
 from planner.geometry import GridSpec, update_engagement
@@ -132,26 +125,6 @@ def test_heuristic_never_overestimates_and_is_consistent(coarse, k1, k2, mode, p
     hu, hv = h[feasible][pos], h[heads]
     ok = np.isfinite(hu)
     assert np.all(hu[ok] <= costs[ok] + hv[ok] + 1e-12)
-
-
-@pytest.mark.parametrize(
-    ("k1", "k2", "x", "pace"),
-    [
-        (0.2, 0.2, -0.044, PACE),
-        (0.01, 0.01, -0.044, PACE),
-        (0.01, 0.01, -0.12, None),
-    ],
-)
-def test_batch_sizes_change_the_expansions_not_the_cost(full, k1, k2, x, pace):
-    """Narrow batches on a narrow front (roll mode: tight h), the full batch on a band of f
-    (flimsy beams at a pace) or a plateau (the quasi-static cost): each gives Dijkstra's cost."""
-    problem = build_problem(build_landscape(full, k1=k1, k2=k2), pace=pace)
-    start = start_node(problem, x=x, alpha=0.0, beta=0.0)
-    expect, _, _ = dijkstra_cost(problem, build_csgraph(problem), start=start)
-    for narrow in (DEFAULT_NARROW_BATCH, 4, DEFAULT_MIN_BATCH):
-        cost, path, _ = search(problem, start=start, narrow_batch=narrow)
-        assert cost == pytest.approx(expect, abs=1e-9)
-        assert problem.edge_cost(path[:-1], path[1:])[0].sum() == pytest.approx(cost, abs=1e-12)
 
 
 def test_planner_picks_pitch_for_flimsy_and_roll_for_stiff(full):
