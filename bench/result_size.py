@@ -1,7 +1,7 @@
 """What one stored run costs on disk, per strategy, and what other encodings would give.
 
 The service stores each result as its JSON (series rounded to 7 decimals) compressed with gzip
-level 6, and serves those bytes as they are to clients that accept gzip. Printed side by side for
+level 1 (``RESULT_GZIP_LEVEL``), and serves those bytes as they are to clients that accept gzip. Printed side by side for
 one run of each strategy: samples, raw JSON, the stored size, gzip 9, xz (stdlib lzma, which the
 API would have to re-encode for every download), and the series as float32 columns in a
 compressed .npz (binary, but noisier digits compress worse than rounded text).

@@ -66,13 +66,18 @@ def finite(obj: Any) -> Any:
     return obj
 
 
+# gzip's fastest level: the worker encodes every result it stores, and higher levels shrink the
+# rounded JSON little more for several times the time (bench/result_size.py prints both).
+RESULT_GZIP_LEVEL = 1
+
+
 def encode_result(result_json: dict[str, Any]) -> tuple[bytes, int]:
     """Result JSON -> (gzip bytes, uncompressed size)."""
     try:
         raw = json.dumps(result_json, allow_nan=False, separators=(",", ":")).encode()
     except ValueError:
         raw = json.dumps(finite(result_json), allow_nan=False, separators=(",", ":")).encode()
-    return gzip.compress(raw, compresslevel=6, mtime=0), len(raw)
+    return gzip.compress(raw, compresslevel=RESULT_GZIP_LEVEL, mtime=0), len(raw)
 
 
 def completion_for(result: RunResult) -> Completion:
