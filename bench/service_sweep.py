@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import sys
 import tempfile
 import time
@@ -108,6 +109,16 @@ def cold_start(tmp: Path) -> None:
     )
 
 
+def timed_get(client: httpx.Client, url: str, **kwargs: object) -> float:
+    """Median wall seconds of five GETs of ``url``."""
+    times = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        client.get(url, **kwargs).raise_for_status()  # type: ignore[arg-type]
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
 def throughput(tmp: Path, runs: int, cache: Path) -> None:
     configs = [
         RunConfig(strategy="push", beams=BeamsConfig(k1=0.2, k2=0.2), seed=i) for i in range(runs)
@@ -119,15 +130,22 @@ def throughput(tmp: Path, runs: int, cache: Path) -> None:
         t0 = time.perf_counter()
         sweep = client.post("/api/sweeps", json={"configs": [c.to_dict() for c in configs]})
         sweep_id = sweep.json()["id"]
+        # Polled through the listing's summary (counts only): the sweep's own page builds its
+        # table of every run on each request, which at 20 polls a second takes CPU from the
+        # workers and so slows what it measures.
         done = wait_for(
             lambda: (
-                (s := client.get(f"/api/sweeps/{sweep_id}").json())["progress"]["done"] == runs
+                (s := client.get("/api/sweeps", params={"limit": 1}).json()["data"][0])["id"]
+                == sweep_id
+                and s["progress"]["done"] == runs
                 and s
             ),
             600,
             interval_s=0.05,
         )
         service_s = time.perf_counter() - t0
+        table_s = timed_get(client, f"/api/sweeps/{sweep_id}")
+        listing_s = timed_get(client, "/api/sweeps", params={"limit": 1})
     server.stop()
     study = Study(
         name="bench",
@@ -146,6 +164,10 @@ def throughput(tmp: Path, runs: int, cache: Path) -> None:
     print(f"  reproduce's pool (run_studies):   {pool_s:6.2f} s, {runs / pool_s:5.2f} runs/s")
     print(f"    {ok} of {runs} not failed")
     print(f"  service / reproduce: {pool_s / service_s:.2f}x (goal >= 0.9x)")
+    print(
+        f"  one poll: the sweep's page {1e3 * table_s:.1f} ms, the listing's summary "
+        f"{1e3 * listing_s:.1f} ms (wall, median of 5)"
+    )
 
 
 def main() -> None:
