@@ -12,8 +12,10 @@ only reads them.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -43,6 +45,11 @@ class PlannerWarmup:
     def warm(self) -> bool:
         return self.status == "warm"
 
+    @property
+    def pid(self) -> int | None:
+        """The child's process id, which is also its process group's."""
+        return None if self._process is None else self._process.pid
+
     def start(self, *, nice: int = 0) -> None:
         """Start the child process, at niceness ``nice`` (the workers': it is batch work as
         they are, and a worker must not starve behind it), and a thread that waits for it."""
@@ -54,6 +61,7 @@ class PlannerWarmup:
                 stdout=subprocess.PIPE,
                 stderr=subprocess.PIPE,
                 text=True,
+                start_new_session=True,  # a group of its own, its pool's process with it: stop()
             )
         log.info("planner cache: warming in the background (geometry grid, critical stiffness)")
         self._thread = threading.Thread(target=self._wait, name="planner-warmup", daemon=True)
@@ -76,17 +84,20 @@ class PlannerWarmup:
             log.error("planner cache: warm-up failed after %.1f s: %s", self.wall_s, self.error)
 
     def stop(self) -> None:
-        """End the child process if it still runs (the service is stopping)."""
+        """End the child process if it still runs (the service is stopping), and the process its
+        pool spawned with it (the group's SIGTERM): a pool worker whose parent is terminated
+        alone waits for work forever."""
         with self._lock:
             process = self._process
-            if process is not None and process.poll() is None:
-                self.status = "off"
-                process.terminate()
-        if process is not None:
-            try:
-                process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                process.kill()
+            if process is None or process.poll() is not None:
+                return  # never started, or done (its pool shut down with it)
+            self.status = "off"
+            _signal_group(process, signal.SIGTERM)
+        try:
+            process.wait(timeout=10)
+        except subprocess.TimeoutExpired:  # while it is unreaped, its group id is still its own
+            _signal_group(process, signal.SIGKILL)
+            process.wait()
 
     def describe(self) -> dict[str, Any]:
         with self._lock:
@@ -96,3 +107,9 @@ class PlannerWarmup:
                 "error": self.error,
                 "wall_s": self.wall_s,
             }
+
+
+def _signal_group(process: subprocess.Popen[str], sig: signal.Signals) -> None:
+    """Send ``sig`` to the process group ``process`` leads, if any of it is left."""
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(process.pid, sig)
