@@ -19,7 +19,6 @@ Phases, measured from the first contact t_c:
 
 from __future__ import annotations
 
-import contextlib
 import math
 import time
 from collections import deque
@@ -113,13 +112,6 @@ class ForceFeedback(Strategy):
 
     def __post_init__(self) -> None:
         self.sensing = StiffnessSensing(config=self.config, body=self.body, beams=self.beams)
-        # What the run will read from the planner cache, read now (or waited for, or built):
-        # on a cold cache the wait is then at the run's start, not a stall in its middle that a
-        # realtime run would fall behind the clock for.
-        geometry = Geometry(body=self.body, beams=self.beams)
-        cached_geometry_grid(geometry)
-        with contextlib.suppress(ValueError):  # no crossing for these beams: the report says so
-            cached_critical_stiffness(geometry, pace=plan_pace(self.config.control))
 
     def control(self, obs: Observation) -> Command:
         executor = self.executor
@@ -194,7 +186,8 @@ class ForceFeedback(Strategy):
     # -- result --------------------------------------------------------------------------------
     def _critical_stiffness(self) -> float | None:
         """k0 of the cost the plan was made on, for the classification: reporting only (the plan
-        already chose the mode); the cache holds it since the run's start."""
+        already chose the mode), so it is looked up after the run, not at control start, where
+        a cold cache would stall a realtime run."""
         geometry = Geometry(body=self.body, beams=self.beams)
         try:
             k0 = cached_critical_stiffness(geometry, pace=plan_pace(self.config.control))
