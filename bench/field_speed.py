@@ -20,7 +20,7 @@ from sim.config import RunConfig
 from sim.field import field_rows, row_config
 from sim.result import RunResult
 from sim.run import simulate
-from sim.strategies.force_feedback import warm_caches
+from sim.warmup import warm_caches
 
 
 def cpu(config: RunConfig) -> tuple[float, RunResult]:

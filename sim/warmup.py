@@ -1,5 +1,6 @@
 """``python -m sim.warmup``: build, into the planner's cache directory, what a force-feedback run
-reads on first use (:func:`sim.strategies.force_feedback.warm_caches`), and print what it holds.
+reads on first use (:func:`warm_caches`, here with a second process to share the work), and print
+what it holds.
 The service runs it in a child process at start-up (``app.warmup``), so the API stays responsive
 while a cold cache is built.
 
@@ -45,6 +46,23 @@ def default_paces() -> list[tuple[float, float] | None]:
     return [None, plan_pace(ControlConfig())]
 
 
+def warm_caches() -> list[str]:
+    """Build, into the planner's cache directory, what a force-feedback run with the default
+    geometry reads on first use (in this process alone): the geometry grid and the critical
+    stiffness on both costs (:func:`default_paces`). Returns what it holds."""
+    cached_geometry_grid()
+    return ["geometry grid", *_held_critical()]
+
+
+def _held_critical() -> list[str]:
+    """The critical stiffness on both costs, read (or built), as :func:`warm_caches` says it."""
+    held = []
+    for pace in default_paces():
+        k0 = cached_critical_stiffness(pace=pace)
+        held.append(f"k0 = {k0.numeric:.4f} N m/rad (pace {pace})")
+    return held
+
+
 def _critical(pace: tuple[float, float] | None) -> float:
     return cached_critical_stiffness(pace=pace).numeric
 
@@ -83,7 +101,6 @@ def main(argv: Sequence[str] | None = None) -> None:
     os.environ.setdefault(BUILDER_ENV, "python -m sim.warmup")  # and its pool's
     paces = list(dict.fromkeys(default_paces()))  # None twice when the default is quasi-static
     missing = [pace for pace in paces if not critical_stiffness_path(pace=pace).exists()]
-    held = ["geometry grid"]
     grid_missing = not geometry_grid_path().exists()
     if len(missing) > 1 or (missing and grid_missing):  # a second process to share the work
         with ProcessPoolExecutor(1, mp_context=get_context("spawn")) as pool:
@@ -94,9 +111,7 @@ def main(argv: Sequence[str] | None = None) -> None:
                 other.result()
     else:
         cached_geometry_grid()
-    for pace in default_paces():  # all read from the cache now (or built, if one is missing)
-        k0 = cached_critical_stiffness(pace=pace)
-        held.append(f"k0 = {k0.numeric:.4f} N m/rad (pace {pace})")
+    held = ["geometry grid", *_held_critical()]  # all read from the cache now
     for item in held:
         print(item)
     print(f"warm in {time.perf_counter() - t0:.1f} s")

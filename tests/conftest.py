@@ -60,7 +60,7 @@ NEEDS_WARM_CACHE = ("sim", "app", "browser")  # test folders that run strategies
 @pytest.fixture(scope="session")
 def planner_cache() -> CacheWarmUp:
     """The session's cache directory, warmed (module docstring)."""
-    from sim.strategies.force_feedback import warm_caches
+    from sim.warmup import warm_caches
 
     folder = Path(os.environ[CACHE_ENV])
     before = sorted(os.listdir(folder))

@@ -15,8 +15,7 @@ def critical_stiffness() -> K0Record:
     """k0 on the paper's quasi-static cost and on force feedback's damping-aware one, for the
     paper's geometry (cached on disk, :func:`planner.cache.cached_critical_stiffness`)."""
     from planner.cache import cached_critical_stiffness
-    from sim.config import ControlConfig
-    from sim.strategies.force_feedback import plan_pace
+    from sim.config import ControlConfig, plan_pace
 
     t0 = time.perf_counter()
     quasi_static = cached_critical_stiffness()

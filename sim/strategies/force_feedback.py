@@ -45,18 +45,6 @@ ENGAGED_THETA = math.radians(1.0)  # a beam deflected more than this counts as e
 MIN_TURN_IN_PLACE = math.radians(10.0)  # shorter in-place turns are taken while moving on
 
 
-def warm_caches() -> list[str]:
-    """Build, into the planner's cache directory, what a force-feedback run with the default
-    geometry reads on first use: the geometry grid and the critical stiffness on both costs
-    (quasi-static and at the default pace). Returns what it holds."""
-    cached_geometry_grid()
-    held = ["geometry grid"]
-    for pace in (None, plan_pace(ControlConfig())):
-        k0 = cached_critical_stiffness(pace=pace)
-        held.append(f"k0 = {k0.numeric:.4f} N m/rad (pace {pace})")
-    return held
-
-
 def plan_traversal(
     obs: Observation,
     *,

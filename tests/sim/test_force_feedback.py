@@ -176,7 +176,7 @@ def test_warm_caches_holds_what_a_run_reads(planner_cache):
     into an empty cache directory it writes the geometry grid and both critical stiffnesses
     (quasi-static and damping-aware), and a run then reads them instead of building them."""
     from planner.cache import cached_critical_stiffness, critical_stiffness_path
-    from sim.strategies.force_feedback import plan_pace
+    from sim.config import plan_pace
 
     assert planner_cache.before == []
     assert planner_cache.held[0] == "geometry grid" and len(planner_cache.held) == 3

@@ -11,9 +11,8 @@ from pathlib import Path
 import pytest
 
 from planner.cache import CACHE_ENV
-from sim.config import ControlConfig
-from sim.strategies.force_feedback import plan_pace, warm_caches
-from sim.warmup import default_paces, shared_map
+from sim.config import ControlConfig, plan_pace
+from sim.warmup import default_paces, shared_map, warm_caches
 
 ROOT = Path(__file__).resolve().parents[2]
 
