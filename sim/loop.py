@@ -175,18 +175,13 @@ class Loop:
         self.x_history: list[tuple[float, float]] = []
         self.x_servo = XServo(x_ref=START_X)
         self.force_limit = FORCE_LIMIT if world.limited else None
-        self.torque_limit = TORQUE_LIMIT  # applied with the force limit, in a limited world
         self.z_feedforward = world.body.mass * -self.model.opt.gravity[2]
         # MjData arrays are views of fixed buffers: bind them once, off the per-tick path.
         d = self.data
         self.qpos, self.qvel, self.ctrl = d.qpos, d.qvel, d.ctrl
         self.qfrc_actuator = d.qfrc_actuator
         self.oscillating = oscillation.active
-        self.vertical = (
-            VerticalTrack(oscillation, TIMESTEP, SUBSTEPS, CONTROL_DT / 2)
-            if oscillation.vertical_on
-            else lambda t: (0.0, 0.0)
-        )
+        self.vertical = VerticalTrack(oscillation, TIMESTEP, SUBSTEPS, CONTROL_DT / 2)
         if self.oscillating:  # start on the oscillation, not with a jump onto it
             (d.qpos[Y], d.qvel[Y]), (dz, d.qvel[Z]) = (
                 oscillation.lateral(0.0),
@@ -256,8 +251,8 @@ class Loop:
             ctrl[w.act_pitch] = cmd.pitch_torque
         else:
             ctrl[w.act_x_motor] = _clamp(fx, self.force_limit)
-            ctrl[w.act_roll] = _clamp(cmd.roll_torque, self.torque_limit)
-            ctrl[w.act_pitch] = _clamp(cmd.pitch_torque, self.torque_limit)
+            ctrl[w.act_roll] = _clamp(cmd.roll_torque, TORQUE_LIMIT)
+            ctrl[w.act_pitch] = _clamp(cmd.pitch_torque, TORQUE_LIMIT)
         if not self.oscillating:
             return
         # Oscillation references at the middle of the tick: the ripple of the held reference is

@@ -227,18 +227,21 @@ class ProfileController(Strategy):
     _lean_ticks: int = 0
     _x: dict[str, np.ndarray] = field(default_factory=dict)
     _ref: dict[str, list[float]] = field(default_factory=dict)
-    _gains: AttitudeControl | None = None
+    _gains: AttitudeControl = field(init=False)
+
+    def __post_init__(self) -> None:
+        self._gains = AttitudeControl.of(self.body, ROLL_KP)
 
     def _prepare(self, obs: Observation) -> None:
         """Precompute the X references on the control ticks from this start on."""
         p = self.profile
         n = max(2, math.ceil((self.horizon_s - obs.t) / CONTROL_DT) + 2)
         tau = CONTROL_DT * np.arange(n)
-        v0 = max(float(obs.qd[0]), 0.0)
+        v0 = max(obs.qd[0], 0.0)
         t_knots = np.concatenate([[0.0], p.duration * speed_knot_fractions(len(p.speeds))])
         v, a, _ = _pchip(t_knots, np.concatenate([[v0], p.speeds]), tau)
         # X reference: the integral of v_ref over each tick (trapezoid), from the body's X
-        s = float(obs.x) + np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * CONTROL_DT)])
+        s = obs.x + np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * CONTROL_DT)])
         self._x = {"v": v, "a": a, "s": s}
         self._ref = {"v": v.tolist(), "force": (self.body.mass * a).tolist()}
         self._j0 = round(obs.t / CONTROL_DT)
@@ -257,7 +260,7 @@ class ProfileController(Strategy):
         pad = np.zeros(j)
         spec = FamilySpec(p.family, p.clock)
         if p.clock == "x":
-            clock, rate, at0 = s, v, float(obs.x)
+            clock, rate, at0 = s, v, obs.x
             scale = 1.0
         else:
             clock, rate, at0 = CONTROL_DT * (j + np.arange(len(v))), np.ones(len(v)), j * CONTROL_DT
@@ -290,7 +293,6 @@ class ProfileController(Strategy):
                 return PUSH
         if not self._ref:
             self._prepare(obs)
-            self._gains = AttitudeControl.of(self.body, ROLL_KP)
             if self.after_sensing:
                 self.control_start_t = obs.t
         roll = obs.roll
@@ -307,7 +309,6 @@ class ProfileController(Strategy):
         if "roll" not in r:
             self._prepare_attitude(obs, j)
         gains = self._gains
-        assert gains is not None
         pitch = obs.pitch
         load_roll, load_pitch = gains.gravity(roll, pitch)
         roll_torque, pitch_torque = gains.torques(
