@@ -3,8 +3,8 @@ heuristic of ``planner.graph``.
 
 The search (:func:`search`) is A* organised as a bucketed, vectorised label-correcting search: the
 open set is kept in buckets of width ``delta`` in f = g + h, and the lowest buckets are expanded
-together with numpy, a batch at a time, its size set by how the search progresses (:func:`_search`;
-a node improved again is re-expanded, so order inside a bucket does not matter). It stops once the best target cost found is <= the lowest f still open, which with an
+together with numpy, a fixed-size batch at a time (:func:`_search`; a node improved again is
+re-expanded, so order inside a bucket does not matter). It stops once the best target cost found is <= the lowest f still open, which with an
 admissible h makes the result exactly optimal: A*'s cost equals Dijkstra's on the same graph
 (``planner.dijkstra``), the test suite checks it.
 """
@@ -285,7 +285,6 @@ def _search(
     # page faults of first writes scattered over it
     parent = np.full(n, -1, np.int32 if n < 2**31 else np.int64)
     g[start] = 0.0
-    parent[start] = -1
     first = np.array([start])
     h0 = problem.heuristic(first)
     if not np.isfinite(h0[0]):

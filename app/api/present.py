@@ -56,4 +56,5 @@ def _phase(job: Job) -> Phase | None:
     """What a running job's attempt does (simulating until its worker says otherwise)."""
     if job.status != JobStatus.running:
         return None
-    return next((p for p in PHASES if p == job.progress_phase), SIMULATING)
+    phase = job.progress_phase
+    return phase if phase in PHASES else SIMULATING
