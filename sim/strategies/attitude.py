@@ -1,5 +1,5 @@
 """Eq 7 on roll and pitch with the body's constants worked out once, for the strategies that run it
-every control tick (avoid, and force feedback's tracker).
+every control tick (avoid, force feedback's tracker, the optimiser's families).
 
 The model is :func:`sim.strategies.base.attitude_torques` with gravity's torque from
 :func:`sim.strategies.base.gravity_torques`: u = -load + I qddot_d + K_p (q_d - q) +
