@@ -39,7 +39,7 @@ USER beamsense
 # both costs (about 20 s) into $BEAMSENSE_CACHE_DIR, so the first force_feedback run and
 # /api/landscape need not (and matplotlib's font cache, for the sweep plots). Built as the
 # runtime user: the cache files are written with mode 0600.
-RUN python -c "from sim.strategies.force_feedback import warm_caches; print(warm_caches()); import matplotlib.pyplot"
+RUN python -c "from sim.warmup import warm_caches; print(warm_caches()); import matplotlib.pyplot"
 
 # 8000 API, 8080 3D viewer, 8786 Dask scheduler. The API binds BEAMSENSE_HOST (127.0.0.1 unless
 # set): to reach it from outside the container set BEAMSENSE_HOST=0.0.0.0, which the settings
