@@ -276,6 +276,11 @@ class Client:
         """Progress and the table of the sweep (``GET /api/sweeps/{id}``)."""
         return self._json("GET", f"/api/sweeps/{sweep_id}")
 
+    def sweep_progress(self, sweep_id: str) -> dict[str, Any]:
+        """The sweep without its table: ``progress`` (``done``, ``total``, ``fraction``,
+        ``counts``) and what it is (``GET /api/sweeps/{id}/progress``)."""
+        return self._json("GET", f"/api/sweeps/{sweep_id}/progress")
+
     def sweeps(self, *, limit: int = 50, offset: int = 0) -> dict[str, Any]:
         """One page of sweeps, newest first (``data``, ``count``, ``links``)."""
         return self._json("GET", "/api/sweeps", params={"limit": limit, "offset": offset})
@@ -288,20 +293,23 @@ class Client:
         poll_s: float = 1.0,
         progress: bool | TextIO = True,
     ) -> dict[str, Any]:
-        """Poll until every run of the sweep has ended; the sweep as :meth:`sweep` gives it."""
+        """Poll until every run of the sweep has ended; the sweep as :meth:`sweep` gives it.
+
+        Polls :meth:`sweep_progress`, and asks for the table once, at the end."""
 
         def state(sweep: dict[str, Any]) -> tuple[float, str, bool]:
             p = sweep["progress"]
             return p["fraction"], f"{p['done']}/{p['total']} runs", p["done"] >= p["total"]
 
-        return _poll(
-            lambda: self.sweep(sweep_id),
+        _poll(
+            lambda: self.sweep_progress(sweep_id),
             state,
             label=f"sweep {sweep_id[:8]}",
             timeout_s=timeout_s,
             poll_s=poll_s,
             progress=progress,
         )
+        return self.sweep(sweep_id)
 
     def cancel_sweep(self, sweep_id: str) -> dict[str, Any]:
         return self._json("POST", f"/api/sweeps/{sweep_id}/cancel")

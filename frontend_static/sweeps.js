@@ -6,6 +6,11 @@ import { ApiError, api, el, showMessage } from "./api.js";
 import { viewerUrl } from "./runs_table.js";
 
 const COMPARE_MAX = 4; // runs the sweep's "compare" link opens together
+const POLL_MS = 1500; // the progress line
+// The table of a large sweep costs the service far more to build than its progress: it is
+// fetched again only when runs have ended or started, and at most every TABLE_MS_PER_RUN ms
+// per run (6 s for 2000 runs, every poll for a few hundred), and once more at the end.
+const TABLE_MS_PER_RUN = 3;
 
 // Suggestions only: the service checks the name and lists the valid ones if it is unknown.
 const STUDY_SUGGESTIONS = ["table1", "table2", "table3", "table4", "fig6", "fig8", "ksweep"];
@@ -43,6 +48,8 @@ export class Sweeps {
     this.timer = null;
     this.plot = null;
     this.data = null;
+    this.tableAt = 0; // when this.data's table was fetched (ms)
+    this.busy = null; // the sweep a refresh is under way for
     const list = document.getElementById("study-names");
     for (const name of STUDY_SUGGESTIONS) list.append(el("option", { value: name }));
     form.addEventListener("change", (e) => {
@@ -114,27 +121,55 @@ export class Sweeps {
   open(id) {
     this.sweepId = id;
     this.data = null;
+    this.tableAt = 0;
     document.getElementById("sweep-open-id").value = id;
     clearInterval(this.timer);
     this.refresh();
-    this.timer = setInterval(() => this.refresh(), 1500);
+    this.timer = setInterval(() => this.refresh(), POLL_MS);
   }
 
+  // The progress every poll; the table when it has changed (see TABLE_MS_PER_RUN).
   async refresh() {
-    if (!this.sweepId) return;
+    const id = this.sweepId;
+    if (!id || this.busy === id) return;
+    this.busy = id;
+    const path = `/api/sweeps/${encodeURIComponent(id)}`;
     try {
-      const sweep = await api(`/api/sweeps/${encodeURIComponent(this.sweepId)}`);
+      if (this.data) {
+        const summary = await api(`${path}/progress`);
+        if (id !== this.sweepId) return;
+        this.renderSummary(summary);
+        const finished = summary.progress.done >= summary.progress.total;
+        const changed = JSON.stringify(summary.progress.counts) !== JSON.stringify(this.data.progress.counts);
+        const due = Date.now() - this.tableAt >= TABLE_MS_PER_RUN * summary.n_runs;
+        if (!changed && finished) clearInterval(this.timer); // the table shown is the final one
+        if (!changed || !(due || finished)) return;
+      }
+      const sweep = await api(path);
+      if (id !== this.sweepId) return;
+      this.tableAt = Date.now();
       this.render(sweep);
       if (sweep.progress.done >= sweep.progress.total) clearInterval(this.timer);
     } catch (err) {
+      if (id !== this.sweepId) return;
       clearInterval(this.timer);
-      showMessage(this.message, "error", err, `Could not load sweep ${this.sweepId}:`);
+      showMessage(this.message, "error", err, `Could not load sweep ${id}:`);
+    } finally {
+      if (this.busy === id) this.busy = null;
     }
   }
 
   render(sweep) {
-    this.view.hidden = false;
     this.data = sweep;
+    this.renderSummary(sweep);
+    this.renderTable(sweep);
+    this.fillAxes(sweep);
+    this.drawPlot();
+  }
+
+  // What the sweep is and how far it has got (its table's rows may be a poll or two older).
+  renderSummary(sweep) {
+    this.view.hidden = false;
     document.getElementById("sweep-title").textContent =
       `Sweep ${sweep.id}${sweep.name ? ` (${sweep.name})` : ""}: ${sweep.kind}, varied ${sweep.varied.join(", ") || "nothing"}`;
     const counts = Object.entries(sweep.progress.counts)
@@ -147,9 +182,6 @@ export class Sweeps {
     const png = document.getElementById("sweep-png");
     png.hidden = !sweep.links.plot;
     if (sweep.links.plot) png.href = sweep.links.plot;
-    this.renderTable(sweep);
-    this.fillAxes(sweep);
-    this.drawPlot();
   }
 
   renderTable(sweep) {

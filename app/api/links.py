@@ -40,6 +40,7 @@ def sweep_links(sweep_id: str) -> SweepLinks:
     base = f"/api/sweeps/{sweep_id}"
     return SweepLinks(
         self=base,
+        progress=f"{base}/progress",
         csv=f"{base}?format=csv",
         plot=f"{base}/plot.png",
         runs=f"/api/runs?sweep_id={sweep_id}",

@@ -13,7 +13,7 @@ from sqlalchemy.orm import Session
 from app.jobqueue import enqueue, new_id
 from app.models import IdempotencyKey, Job, JobStatus, Sweep
 from app.repository import runs as runs_repo
-from app.sweep_spec import Expanded, flatten
+from app.sweep_spec import Expanded
 
 ALWAYS = ("strategy", "beams.k1", "beams.k2")
 RESULT_COLUMNS = (
@@ -98,21 +98,42 @@ def columns(sweep: Sweep) -> list[str]:
 
 
 def table(session: Session, sweep: Sweep) -> list[dict[str, Any]]:
-    """One row per run in sweep order: its varied parameters, then its summary figures."""
+    """One row per run in sweep order: its varied parameters, then its summary figures.
+
+    Reads only the columns a row shows, and each parameter by its path in the run's config (as
+    :func:`app.sweep_spec.flatten` would name it), so a page of thousands of runs, polled while
+    the sweep runs, costs little beside the workers."""
     cols = columns(sweep)
-    params = [c for c in cols[3:] if c not in RESULT_COLUMNS]
+    params = [(c, c.split(".")) for c in cols[3:] if c not in RESULT_COLUMNS]
+    figures = [c for c in RESULT_COLUMNS if c != "error"]
     rows = []
-    for job in session.scalars(
-        select(Job).where(Job.sweep_id == sweep.id).order_by(Job.sweep_index)
-    ):
-        config = flatten(json.loads(job.config_json))
-        summary = json.loads(job.summary_json) if job.summary_json else {}
-        row: dict[str, Any] = {"index": job.sweep_index, "run_id": job.id, "status": job.status}
-        row |= {p: config.get(p) for p in params}
-        row |= {c: summary.get(c) for c in RESULT_COLUMNS if c != "error"}
-        row["error"] = job.error if job.status == JobStatus.failed else None
+    query = (
+        select(Job.sweep_index, Job.id, Job.status, Job.config_json, Job.summary_json, Job.error)
+        .where(Job.sweep_id == sweep.id)
+        .order_by(Job.sweep_index)
+    )
+    for index, run_id, status, config_json, summary_json, error in session.execute(query):
+        config = json.loads(config_json)
+        summary = json.loads(summary_json) if summary_json else {}
+        row: dict[str, Any] = {"index": index, "run_id": run_id, "status": status}
+        for name, path in params:
+            row[name] = _at(config, path)
+        for name in figures:
+            row[name] = summary.get(name)
+        row["error"] = error if status == JobStatus.failed else None
         rows.append(row)
     return rows
+
+
+def _at(config: dict[str, Any], path: list[str]) -> Any:
+    """The leaf value at ``path`` in a nested config, None where there is none (what
+    ``flatten(config).get(".".join(path))`` gives)."""
+    value: Any = config
+    for part in path:
+        if not isinstance(value, dict) or part not in value:
+            return None
+        value = value[part]
+    return None if isinstance(value, dict) else value
 
 
 def cancel_queued(session: Session, sweep_id: str) -> int:

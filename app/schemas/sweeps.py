@@ -72,6 +72,7 @@ class SweepCreate(BaseModel):
 
 class SweepLinks(BaseModel):
     self: str
+    progress: str
     csv: str
     plot: str
     runs: str

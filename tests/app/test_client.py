@@ -132,6 +132,13 @@ def test_sweeps_are_listed_newest_first_and_paged(client) -> None:
     listed = {s["id"]: s for s in client.sweeps(limit=50)["data"]}
     assert listed[ids[0]]["progress"]["counts"]["succeeded"] == 1
     assert listed[ids[0]]["name"] == "list 0" and "table" not in listed[ids[0]]
+    progress = client.sweep_progress(ids[0])
+    assert progress == listed[ids[0]] and progress["links"]["progress"] == (
+        f"/api/sweeps/{ids[0]}/progress"
+    )
+    with pytest.raises(ApiError) as missing:
+        client.sweep_progress("no-such-sweep")
+    assert missing.value.status == 404
 
 
 def test_progress_is_measured_along_the_traversal(client) -> None:

@@ -128,7 +128,13 @@ def test_sweep_table_and_plot(
     page: Page, service: LiveService, screenshot: Callable[..., Path]
 ) -> None:
     open_page(page, service.url)
+    asked: list[str] = []  # the sweep's GETs: its page (with the table) or its progress alone
+    page.on(
+        "request",
+        lambda r: asked.append(r.url) if "/api/sweeps/" in r.url and r.method == "GET" else None,
+    )
     page.select_option("#f-strategy", "push")
+    page.select_option("#f-pace", "realtime")  # a few seconds each: the page polls meanwhile
     page.fill("#f-time_limit_s", "10")
     page.fill("#sweep-grid", "beams.k1 = 0.05, 0.3")
     page.click("#sweep-submit")
@@ -136,6 +142,10 @@ def test_sweep_table_and_plot(
     expect(page.locator("#sweep-progress")).to_contain_text("2 / 2 done", timeout=RUN_DONE_MS)
     rows = page.locator("#sweep-table tbody tr")
     expect(rows).to_have_count(2)
+    # The table shown at the end is the final one, though the page polled the progress alone.
+    expect(rows.filter(has_text="succeeded")).to_have_count(2)
+    assert any(u.endswith("/progress") for u in asked), asked
+    assert not any(u.endswith("/progress") for u in asked[:1]), asked  # first the table
     expect(page.locator("#sweep-x")).to_have_value("beams.k1")
     expect(page.locator("#sweep-y")).to_have_value("energy_mj")
     expect(page.locator("#sweep-plot canvas")).to_have_count(1)

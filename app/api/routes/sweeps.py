@@ -158,6 +158,16 @@ def get_sweep(
     )
 
 
+@router.get("/{sweep_id}/progress")
+def sweep_progress(sweep_id: str, session: SessionDep) -> SweepSummary:
+    """How far the sweep has got, without its table: what to poll while it runs (the table of a
+    sweep of thousands of runs costs the service far more to build)."""
+    sweep = sweeps_repo.get(session, sweep_id)
+    if sweep is None:
+        raise HTTPException(404, f"no sweep with id {sweep_id!r}")
+    return _summary(sweep, sweeps_repo.counts(session, sweep_id))
+
+
 @router.get(
     "/{sweep_id}/plot.png",
     response_class=Response,
