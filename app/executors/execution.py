@@ -8,13 +8,14 @@ The local worker processes and the Dask task both call :func:`run_attempt` with 
 from __future__ import annotations
 
 import gzip
-import json
 import logging
 import math
 import time
 import traceback
 from collections.abc import Callable
 from typing import Any
+
+import pydantic_core
 
 from app.jobqueue import Completion
 from app.models import AttemptOutcome, JobStatus
@@ -72,11 +73,13 @@ RESULT_GZIP_LEVEL = 1
 
 
 def encode_result(result_json: dict[str, Any]) -> tuple[bytes, int]:
-    """Result JSON -> (gzip bytes, uncompressed size)."""
-    try:
-        raw = json.dumps(result_json, allow_nan=False, separators=(",", ":")).encode()
-    except ValueError:
-        raw = json.dumps(finite(result_json), allow_nan=False, separators=(",", ":")).encode()
+    """Result JSON -> (gzip bytes, uncompressed size). NaN and infinities are stored as null (as
+    :func:`finite` does), so the stored JSON is standard JSON.
+
+    Encoded by pydantic-core's serializer: the worker encodes every result, and for tens of
+    thousands of floats the standard library's encoder takes many times longer
+    (``bench/result_size.py`` prints both); the text parses to the same values."""
+    raw = pydantic_core.to_json(result_json, inf_nan_mode="null")
     return gzip.compress(raw, compresslevel=RESULT_GZIP_LEVEL, mtime=0), len(raw)
 
 

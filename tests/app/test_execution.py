@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import gzip
 import json
+import math
 
-from app.executors.execution import run_attempt
+import pytest
+
+from app.executors.execution import encode_result, finite, run_attempt
 from app.models import AttemptOutcome, JobStatus
 from sim.config import RunConfig
 from sim.hooks import RunHooks
+from sim.run import simulate
 
 SHORT = RunConfig(strategy="push", time_limit_s=1.0).to_dict()
 
@@ -51,3 +55,21 @@ def test_a_run_that_raises_fails_its_job_with_the_error() -> None:
     assert (completion.status, completion.outcome) == (JobStatus.failed, AttemptOutcome.failed)
     assert completion.error is not None and completion.error.startswith("ConfigError: ")
     assert "fly" in completion.error and completion.result_gzip is None
+
+
+def test_a_stored_result_parses_to_its_json_with_non_finite_floats_as_null() -> None:
+    """The stored text is standard JSON (NaN and infinities as null, as ``finite`` gives), and
+    parses to the same values, every float exactly, as the standard library's encoding."""
+    result = simulate(RunConfig(strategy="push", time_limit_s=1.0)).to_json()
+    result["estimate"] = {"k1": math.nan, "k2": [math.inf, -math.inf, 1e-300, -0.0]}
+    result["notes"] = ("tuple", 2**60, None, True, "ünïcode \u2028")
+    blob, size = encode_result(result)
+    raw = gzip.decompress(blob)
+    assert len(raw) == size
+    strict = json.loads(raw, parse_constant=lambda c: pytest.fail(f"non-standard JSON {c}"))
+    expected = json.loads(json.dumps(finite(result), allow_nan=False))
+    assert strict == expected
+    assert strict["estimate"] == {"k1": None, "k2": [None, None, 1e-300, -0.0]}
+    assert math.copysign(1.0, strict["estimate"]["k2"][3]) == -1.0
+    series = strict["series"]["x_m"]
+    assert series == list(result["series"]["x_m"]) and len(series) > 100
