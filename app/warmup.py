@@ -3,11 +3,12 @@
 On an empty cache the first force-feedback run would build the geometry grid and both critical
 stiffnesses itself, seconds before it could go on. The service instead starts ``python -m
 sim.warmup`` in a child process as it starts (the API process stays responsive), logs when it
-starts and ends, and reports its state in ``GET /api/health`` (``warm``, ``planner_cache``). A
-worker that claims a force-feedback run meanwhile waits on the cache's build lock
-(``planner.cache``) instead of building the same files again, and its progress says so: the
-warm-up signs its build locks (``BUILDER``), so the run's message names it. On a warm cache it
-only reads them.
+starts and ends, and reports its state in ``GET /api/health`` (``warm``, ``planner_cache``). It
+promises the child's files (``planner.cache.promise``) before the workers start, so a worker that
+claims a force-feedback run meanwhile waits for them, even before the child has taken their
+build locks, instead of building the same files again; its progress says so, naming the
+builder (``BUILDER``, with which the child also signs its locks). On a warm cache it only reads
+them.
 """
 
 from __future__ import annotations
@@ -20,9 +21,12 @@ import subprocess
 import sys
 import threading
 import time
+import uuid
+from pathlib import Path
 from typing import Any
 
-from planner.cache import BUILDER_ENV
+from planner.cache import BUILDER_ENV, PROMISE_ENV, promise, withdraw
+from sim.warmup import cache_files
 
 log = logging.getLogger("beamsense")
 BUILDER = "the start-up warm-up"  # as a run waiting for its build names it
@@ -39,6 +43,7 @@ class PlannerWarmup:
         self.started: float | None = None
         self.wall_s: float | None = None
         self._process: subprocess.Popen[str] | None = None
+        self._promise: Path | None = None
         self._thread: threading.Thread | None = None
 
     @property
@@ -53,15 +58,19 @@ class PlannerWarmup:
     def start(self, *, nice: int = 0) -> None:
         """Start the child process, at niceness ``nice`` (the workers': it is batch work as
         they are, and a worker must not starve behind it), and a thread that waits for it."""
+        token = uuid.uuid4().hex  # the child and its pool's process build what it promises
         with self._lock:
             self.status, self.started = "warming", time.perf_counter()
             self._process = subprocess.Popen(
                 [sys.executable, "-m", "sim.warmup", "--nice", str(nice)],
-                env={**os.environ, BUILDER_ENV: BUILDER},
+                env={**os.environ, BUILDER_ENV: BUILDER, PROMISE_ENV: token},
                 stdout=subprocess.PIPE,
                 stderr=subprocess.PIPE,
                 text=True,
                 start_new_session=True,  # a group of its own, its pool's process with it: stop()
+            )
+            self._promise = promise(
+                cache_files(), pid=self._process.pid, builder=BUILDER, token=token
             )
         log.info("planner cache: warming in the background (geometry grid, critical stiffness)")
         self._thread = threading.Thread(target=self._wait, name="planner-warmup", daemon=True)
@@ -70,6 +79,7 @@ class PlannerWarmup:
     def _wait(self) -> None:
         assert self._process is not None and self.started is not None
         out, err = self._process.communicate()
+        withdraw(self._promise)  # built, or it failed: a run that still needs a file builds it
         with self._lock:
             self.wall_s = time.perf_counter() - self.started
             if self._process.returncode == 0:
@@ -93,6 +103,7 @@ class PlannerWarmup:
                 return  # never started, or done (its pool shut down with it)
             self.status = "off"
             _signal_group(process, signal.SIGTERM)
+            withdraw(self._promise)
         try:
             process.wait(timeout=10)
         except subprocess.TimeoutExpired:  # while it is unreaped, its group id is still its own

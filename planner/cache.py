@@ -16,7 +16,10 @@ service warming up while a worker claims a run) build it once: the others wait f
 then read what the first wrote. The holder writes its name into the lock file
 (``$BEAMSENSE_CACHE_BUILDER``, e.g. "the start-up warm-up"), and within :func:`reporting` a
 caller is told when it waits for another's build (and whose) or builds a file itself, so it can
-say why it stands still instead of freezing silently. Within a process, a loaded grid is kept
+say why it stands still instead of freezing silently. A process that will build files soon, but
+has yet to take their locks (the service's warm-up, started as the service starts, while a
+worker may claim a run at once), can promise them (:func:`promise`): until they are there, or it
+has ended, a process that needs one waits for it as for a lock. Within a process, a loaded grid is kept
 (keyed by the file's identity), so a worker that plans many runs reads it once: this module is
 the one holder of geometry grids, for the strategies, the API and the viewer alike.
 """
@@ -31,8 +34,9 @@ import json
 import os
 import tempfile
 import threading
+import time
 import zipfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextvars import ContextVar
 from pathlib import Path
 from typing import Any
@@ -55,6 +59,8 @@ GRID_FORMAT = 1  # bump when the grid file changes shape
 CRITICAL_FORMAT = 3  # bump when the critical-stiffness record changes shape or value
 CACHE_ENV = "BEAMSENSE_CACHE_DIR"
 BUILDER_ENV = "BEAMSENSE_CACHE_BUILDER"  # who builds, as the processes waiting for it name it
+PROMISE_ENV = "BEAMSENSE_CACHE_PROMISE"  # the promise a builder's processes keep (not wait on)
+_PROMISE_POLL_S = 0.1  # how often a process waiting on a promise looks again
 _ARRAYS = ("z_com", "theta_push", "cut", "in_reach")
 _LOADED_MAX = 4  # grids kept per process, oldest dropped first
 
@@ -138,6 +144,69 @@ def build_lock(path: Path, what: str = "file") -> Iterator[None]:
                 report(None, what, None)
 
 
+def promise(paths: Sequence[Path], *, pid: int, builder: str, token: str) -> Path | None:
+    """Say that process ``pid``, named ``builder``, will build ``paths`` (files of one cache
+    folder): until a file is there, or that process has ended, a process that needs it waits
+    (:func:`await_promise`) instead of building it too, but for the builder's own processes,
+    which carry ``token`` in ``$BEAMSENSE_CACHE_PROMISE``. Only the missing files are promised.
+    Returns the promise's own file, for :func:`withdraw`, or None if nothing is missing."""
+    missing = [p for p in paths if not p.exists()]
+    if not missing:
+        return None
+    record = {"pid": pid, "builder": builder, "token": token, "files": [p.name for p in missing]}
+    path = missing[0].parent / "locks" / f"promise-{pid}.json"
+    write_atomic(path, lambda fh: json.dump(record, fh), binary=False)
+    return path
+
+
+def withdraw(promised: Path | None) -> None:
+    """Take back a :func:`promise` (its builder has ended)."""
+    if promised is not None:
+        promised.unlink(missing_ok=True)
+
+
+def await_promise(path: Path, what: str) -> None:
+    """While a live process has promised ``path`` and it is not there yet, wait, reported as a
+    wait for that builder's build (:func:`reporting`)."""
+    builder = _promised_by(path)
+    if builder is None or path.exists():
+        return
+    report = _report.get()
+    if report is not None:
+        report("waiting", what, builder)
+    try:
+        while not path.exists() and _promised_by(path) is not None:
+            time.sleep(_PROMISE_POLL_S)
+    finally:
+        if report is not None:
+            report(None, what, None)
+
+
+def _promised_by(path: Path) -> str | None:
+    """The builder named by a live process's promise of ``path`` (but this process's own
+    builder's), None if there is none."""
+    own = os.environ.get(PROMISE_ENV)
+    for file in sorted((path.parent / "locks").glob("promise-*.json")):
+        try:
+            record = json.loads(file.read_text())
+            pid, files, token = int(record["pid"]), record["files"], record["token"]
+        except (OSError, ValueError, KeyError, TypeError):
+            continue  # being written, or not a promise
+        if path.name in files and token != own and _alive(pid):
+            return str(record.get("builder") or f"process {pid}")
+    return None
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's: it exists
+        return True
+    return True
+
+
 def geometry_grid_path(
     geometry: Geometry = DEFAULT_GEOMETRY,
     grid: GridSpec = DEFAULT_GRID,
@@ -170,6 +239,7 @@ def cached_geometry_grid(
         loaded = _load_grid(path, geometry, grid)
         if loaded is not None:
             return loaded
+        await_promise(path, "geometry grid")
         with build_lock(path, "geometry grid"):
             loaded = _load_grid(path, geometry, grid)  # built by another process meanwhile
             if loaded is not None:
@@ -244,6 +314,7 @@ def cached_critical_stiffness(
     if found is not None:
         return found
     grid_ = cached_geometry_grid(geometry, grid, cache_dir=cache_dir)
+    await_promise(path, "critical stiffness")
     with build_lock(path, "critical stiffness"):
         found = _load_critical(path)  # computed by another process meanwhile
         if found is not None:

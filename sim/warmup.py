@@ -24,6 +24,7 @@ import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
 from multiprocessing import get_context
+from pathlib import Path
 from typing import TypeVar
 
 from planner.cache import (
@@ -44,6 +45,12 @@ def default_paces() -> list[tuple[float, float] | None]:
     quasi-static one (None, what ``GET /api/landscape`` reports) and, with ``plan_damping``,
     the reference's pace (v_X m/s, turn rate rad/s): :func:`sim.config.plan_pace`."""
     return [None, plan_pace(ControlConfig())]
+
+
+def cache_files() -> list[Path]:
+    """The files :func:`warm_caches` (and ``main``) build in the planner's cache directory."""
+    paces = dict.fromkeys(default_paces())
+    return [geometry_grid_path(), *(critical_stiffness_path(pace=pace) for pace in paces)]
 
 
 def warm_caches() -> list[str]:

@@ -19,6 +19,7 @@ Phases, measured from the first contact t_c:
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from collections import deque
@@ -97,9 +98,19 @@ class ForceFeedback(Strategy):
     refinement: Refinement | None = None
     control_start_t: float | None = None
     track: deque[tuple[float, float]] = field(default_factory=deque)  # (t, X) to control start
+    # k0 of the cost the plan is made on (N m/rad), for the classification; None: no crossing
+    critical_k0: float | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
         self.sensing = StiffnessSensing(config=self.config, body=self.body, beams=self.beams)
+        # What the run reads from the planner cache, read now (or waited for, or built): on a
+        # cold cache the wait is then at the run's start, not a stall in its middle that a
+        # realtime run would fall behind the clock for.
+        geometry = Geometry(body=self.body, beams=self.beams)
+        cached_geometry_grid(geometry)
+        with contextlib.suppress(ValueError):  # no crossing for these beams: the report says so
+            pace = plan_pace(self.config.control)
+            self.critical_k0 = cached_critical_stiffness(geometry, pace=pace).numeric
 
     def control(self, obs: Observation) -> Command:
         executor = self.executor
@@ -172,17 +183,6 @@ class ForceFeedback(Strategy):
         return self.executor is not None and self.executor.deliberate_pause(t)
 
     # -- result --------------------------------------------------------------------------------
-    def _critical_stiffness(self) -> float | None:
-        """k0 of the cost the plan was made on, for the classification: reporting only (the plan
-        already chose the mode), so it is looked up after the run, not at control start, where
-        a cold cache would stall a realtime run."""
-        geometry = Geometry(body=self.body, beams=self.beams)
-        try:
-            k0 = cached_critical_stiffness(geometry, pace=plan_pace(self.config.control))
-        except ValueError:
-            return None
-        return k0.numeric
-
     def report(self) -> StrategyReport:
         sensing = self.sensing
         est: dict[str, Any] | None = None
@@ -195,7 +195,7 @@ class ForceFeedback(Strategy):
                 "estimated_at_s": sensing.estimated_at,
                 "relative_error": [None if math.isnan(e) else float(e) for e in rel],
             }
-            k_crit = self._critical_stiffness()
+            k_crit = self.critical_k0
             if k_crit is not None:
                 khat = sensing.stiffness_hat()
                 classification = {

@@ -4,8 +4,8 @@ the start-up warm-up's build, then completes.
 
 A real server (uvicorn, one worker process, the warm-up's child processes) on a cache directory
 of its own, empty (``BEAMSENSE_CACHE_DIR``, which the service's processes inherit). The run
-tracks with eq 7 (no refinement), so it needs the geometry grid at its control start and the
-critical stiffness a moment later: whichever of them the warm-up still builds then, it waits for.
+tracks with eq 7 (no refinement); before its first tick it reads the geometry grid and the
+critical stiffness, and whichever of them the warm-up still builds then, it waits for.
 """
 
 from __future__ import annotations

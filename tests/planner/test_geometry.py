@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
+import subprocess
+import sys
 import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -18,10 +21,13 @@ from hypothesis import strategies as st
 
 from planner.cache import (
     BUILDER_ENV,
+    PROMISE_ENV,
     build_lock,
     cached_geometry_grid,
     geometry_grid_path,
+    promise,
     reporting,
+    withdraw,
 )
 from planner.geometry import (
     GridSpec,
@@ -248,6 +254,76 @@ def test_a_wait_for_another_build_and_a_build_are_reported(tmp_path, monkeypatch
     events.clear()
     needs_the_grid()
     assert events == []
+
+
+def test_a_promised_file_is_waited_for_until_it_is_there(tmp_path):
+    """A live process's promise of a missing file makes a process that needs it wait, reported as
+    a wait for the promised builder, even though nobody holds its lock yet; then it reads what
+    lands instead of building it. Files already there are not promised."""
+    path = geometry_grid_path(GEO, COARSE, cache_dir=tmp_path)
+    other = tmp_path / "elsewhere"
+    cached_geometry_grid(GEO, COARSE, cache_dir=other)  # the build the promiser will deliver
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    events: list[tuple] = []
+    try:
+        promised = promise([path], pid=sleeper.pid, builder="the promiser", token="t")
+        assert promised is not None and promised.parent == path.parent / "locks"
+
+        def needs_the_grid() -> None:
+            with reporting(lambda *event: events.append(event)):
+                cached_geometry_grid(GEO, COARSE, cache_dir=tmp_path)
+
+        waiter = threading.Thread(target=needs_the_grid)
+        waiter.start()
+        time.sleep(1.0)
+        assert waiter.is_alive() and not path.exists()  # waiting, not building
+        assert events == [("waiting", "geometry grid", "the promiser")]
+        shutil.copy(geometry_grid_path(GEO, COARSE, cache_dir=other), path)
+        written = path.stat().st_mtime_ns
+        waiter.join(timeout=30)
+        assert not waiter.is_alive() and path.stat().st_mtime_ns == written  # read, not rebuilt
+        assert events[1:] == [(None, "geometry grid", None)]
+        assert (
+            promise([path], pid=sleeper.pid, builder="the promiser", token="t") is None
+        )  # it is there
+        withdraw(promised)
+        assert not promised.exists()
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+
+
+def test_the_promisers_own_processes_do_not_wait_on_its_promise(tmp_path, monkeypatch):
+    """The builder's processes carry the promise's token ($BEAMSENSE_CACHE_PROMISE): they build
+    what it promised rather than wait for themselves."""
+    path = geometry_grid_path(GEO, COARSE, cache_dir=tmp_path)
+    promised = promise([path], pid=os.getpid(), builder="this process", token="mine")
+    monkeypatch.setenv(PROMISE_ENV, "mine")
+    events: list[tuple] = []
+    with reporting(lambda *event: events.append(event)):
+        cached_geometry_grid(GEO, COARSE, cache_dir=tmp_path)
+    assert path.exists() and [e[0] for e in events] == ["building", None]
+    withdraw(promised)
+
+
+def test_a_promise_of_an_ended_process_or_a_withdrawn_one_is_not_waited_for(tmp_path):
+    path = geometry_grid_path(GEO, COARSE, cache_dir=tmp_path)
+    ended = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    promise([path], pid=int(ended.stdout), builder="gone", token="t")
+    t0 = time.monotonic()
+    cached_geometry_grid(GEO, COARSE, cache_dir=tmp_path)  # built here, at once
+    assert path.exists() and time.monotonic() - t0 < 30
+    path.unlink()
+    withdraw(promise([path], pid=os.getpid(), builder="this process", token="t"))
+    events: list[tuple] = []
+    with reporting(lambda *event: events.append(event)):
+        cached_geometry_grid(GEO, COARSE, cache_dir=tmp_path)
+    assert [e[0] for e in events] == ["building", None]
 
 
 def test_cache_dir_from_environment(tmp_path, monkeypatch):
