@@ -45,6 +45,7 @@ from sim.strategies.base import (
     Strategy,
     StrategyReport,
 )
+from sim.world import PITCH, ROLL, X
 
 Family = Literal["push", "roll", "lean"]
 Problem = Literal["free", "after_sensing"]
@@ -227,6 +228,10 @@ class ProfileController(Strategy):
     _lean_ticks: int = 0
     _x: dict[str, np.ndarray] = field(default_factory=dict)
     _ref: dict[str, list[float]] = field(default_factory=dict)
+    # per control tick from _j0 on: (v, force), and once the attitude is prepared (v, force,
+    # roll, pitch, their rates and accelerations), so that a tick reads one tuple
+    _rows: list[tuple[float, ...]] = field(default_factory=list)
+    _attitude: bool = False
     _gains: AttitudeControl = field(init=False)
 
     def __post_init__(self) -> None:
@@ -244,6 +249,7 @@ class ProfileController(Strategy):
         s = obs.x + np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * CONTROL_DT)])
         self._x = {"v": v, "a": a, "s": s}
         self._ref = {"v": v.tolist(), "force": (self.body.mass * a).tolist()}
+        self._rows = list(zip(self._ref["v"], self._ref["force"], strict=True))
         self._j0 = round(obs.t / CONTROL_DT)
         self._last = n - 1
         self._lean_ticks = round(p.lean_s / CONTROL_DT) if p.family == "lean" else 0
@@ -285,6 +291,16 @@ class ProfileController(Strategy):
             self._ref[name] = np.concatenate([pad, q]).tolist()
             self._ref[name + "_rate"] = np.concatenate([pad, dq * rate]).tolist()
             self._ref[name + "_accel"] = np.concatenate([pad, accel]).tolist()
+        r = self._ref
+        self._rows = list(
+            zip(
+                *(r[k] for k in ("v", "force", "roll", "pitch", "roll_rate", "pitch_rate")),
+                r["roll_accel"],
+                r["pitch_accel"],
+                strict=True,
+            )
+        )
+        self._attitude = True
 
     def control(self, obs: Observation) -> Command:
         if self.after_sensing:
@@ -295,39 +311,42 @@ class ProfileController(Strategy):
             self._prepare(obs)
             if self.after_sensing:
                 self.control_start_t = obs.t
-        roll = obs.roll
-        self.peak_roll = max(self.peak_roll, abs(roll))
-        if obs.x > self.profile.release_x:
-            return Command(x_velocity=None, x_force=0.0)
+        q = obs.q
+        roll = q[ROLL]
+        peak = abs(roll)
+        if peak > self.peak_roll:
+            self.peak_roll = peak
+        profile = self.profile
+        if q[X] > profile.release_x:
+            return Command(None, 0.0)
         j = min(round(obs.t / CONTROL_DT) - self._j0, self._last)
-        r = self._ref
-        v, force = r["v"][j], r["force"][j]
-        if self.profile.family == "push":
-            return Command(x_velocity=v, x_force=force)
-        if j < self._lean_ticks:
-            return Command(x_velocity=v, x_force=force, roll_torque=self.profile.seed_torque)
-        if "roll" not in r:
+        if not self._attitude:
+            v, force = self._rows[j][:2]
+            if profile.family == "push":
+                return Command(v, force)
+            if j < self._lean_ticks:
+                return Command(v, force, profile.seed_torque)
             self._prepare_attitude(obs, j)
+        v, force, to_roll, to_pitch, rate_roll, rate_pitch, acc_roll, acc_pitch = self._rows[j]
         gains = self._gains
-        pitch = obs.pitch
+        pitch = q[PITCH]
+        qd = obs.qd
         load_roll, load_pitch = gains.gravity(roll, pitch)
         roll_torque, pitch_torque = gains.torques(
             roll,
             pitch,
-            obs.roll_rate,
-            obs.pitch_rate,
-            r["roll"][j],
-            r["pitch"][j],
-            r["roll_rate"][j],
-            r["pitch_rate"][j],
-            r["roll_accel"][j],
-            r["pitch_accel"][j],
+            qd[ROLL],
+            qd[PITCH],
+            to_roll,
+            to_pitch,
+            rate_roll,
+            rate_pitch,
+            acc_roll,
+            acc_pitch,
             load_roll,
             load_pitch,
         )
-        return Command(
-            x_velocity=v, x_force=force, roll_torque=roll_torque, pitch_torque=pitch_torque
-        )
+        return Command(v, force, roll_torque, pitch_torque)
 
     def control_start(self) -> float | None:
         return self.control_start_t
