@@ -18,10 +18,11 @@ then read what the first wrote. The holder writes its name into the lock file
 caller is told when it waits for another's build (and whose) or builds a file itself, so it can
 say why it stands still instead of freezing silently. A process that will build files soon, but
 has yet to take their locks (the service's warm-up, started as the service starts, while a
-worker may claim a run at once), can promise them (:func:`promise`): until they are there, or it
-has ended, a process that needs one waits for it as for a lock. Within a process, a loaded grid is kept
-(keyed by the file's identity), so a worker that plans many runs reads it once: this module is
-the one holder of geometry grids, for the strategies, the API and the viewer alike.
+worker may claim a run at once), can promise them (:func:`promise`): until they are there, or
+it has ended, a process that needs one waits for it as for a lock. Within a process, a loaded
+grid is kept (keyed by the file's identity), so a worker that plans many runs reads it once:
+this module is the one holder of geometry grids, for the strategies, the API and the viewer
+alike.
 """
 
 from __future__ import annotations
