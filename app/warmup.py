@@ -21,11 +21,9 @@ import subprocess
 import sys
 import threading
 import time
-import uuid
-from pathlib import Path
 from typing import Any
 
-from planner.cache import BUILDER_ENV, PROMISE_ENV, promise, withdraw
+from planner.cache import BUILDER_ENV, PROMISE_ENV, Promise, promise, withdraw
 from sim.warmup import cache_files
 
 log = logging.getLogger("beamsense")
@@ -43,7 +41,7 @@ class PlannerWarmup:
         self.started: float | None = None
         self.wall_s: float | None = None
         self._process: subprocess.Popen[str] | None = None
-        self._promise: Path | None = None
+        self._promise: Promise | None = None
         self._thread: threading.Thread | None = None
 
     @property
@@ -58,20 +56,28 @@ class PlannerWarmup:
     def start(self, *, nice: int = 0) -> None:
         """Start the child process, at niceness ``nice`` (the workers': it is batch work as
         they are, and a worker must not starve behind it), and a thread that waits for it."""
-        token = uuid.uuid4().hex  # the child and its pool's process build what it promises
+        try:
+            promised = promise(cache_files(), builder=BUILDER)
+        except OSError as exc:  # an unwritable cache: the child will say so; runs do not wait
+            log.warning("planner cache: cannot promise the warm-up's files: %s", exc)
+            promised = None
         with self._lock:
             self.status, self.started = "warming", time.perf_counter()
-            self._process = subprocess.Popen(
-                [sys.executable, "-m", "sim.warmup", "--nice", str(nice)],
-                env={**os.environ, BUILDER_ENV: BUILDER, PROMISE_ENV: token},
-                stdout=subprocess.PIPE,
-                stderr=subprocess.PIPE,
-                text=True,
-                start_new_session=True,  # a group of its own, its pool's process with it: stop()
-            )
-            self._promise = promise(
-                cache_files(), pid=self._process.pid, builder=BUILDER, token=token
-            )
+            self._promise = promised
+            try:
+                self._process = subprocess.Popen(
+                    [sys.executable, "-m", "sim.warmup", "--nice", str(nice)],
+                    # the child and its pool's process build what is promised, never wait on it
+                    env={**os.environ, BUILDER_ENV: BUILDER, PROMISE_ENV: "1"},
+                    stdout=subprocess.PIPE,
+                    stderr=subprocess.PIPE,
+                    text=True,
+                    start_new_session=True,  # a group of its own, its pool's process with it
+                    pass_fds=() if promised is None else (promised.fd,),  # the promise lives on
+                )
+            except BaseException:
+                withdraw(promised)
+                raise
         log.info("planner cache: warming in the background (geometry grid, critical stiffness)")
         self._thread = threading.Thread(target=self._wait, name="planner-warmup", daemon=True)
         self._thread.start()
@@ -79,8 +85,8 @@ class PlannerWarmup:
     def _wait(self) -> None:
         assert self._process is not None and self.started is not None
         out, err = self._process.communicate()
-        withdraw(self._promise)  # built, or it failed: a run that still needs a file builds it
         with self._lock:
+            withdraw(self._promise)  # built, or it failed: a run that still needs a file builds it
             self.wall_s = time.perf_counter() - self.started
             if self._process.returncode == 0:
                 self.status = "warm"

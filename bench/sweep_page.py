@@ -4,8 +4,10 @@ listing's summary, through a real service (``python -m app.serve``, no workers) 
 
 The sweeps are a grid over three parameters with every run finished: each run's summary is the
 summary of one real push run, written into its row as a worker would. Prints wall ms per GET
-(median of 7) and the server's CPU ms per GET, for each size. To compare trees, run the same
-script with ``PYTHONPATH=<that tree>`` (it calls only APIs older than itself).
+(median of 7) and the server's CPU ms per GET, for each size ("listing" is the listing's first
+page of one, the newest sweep). To compare trees, copy this script into the other tree's
+``bench/`` and run it there (it measures the tree it sits in; it calls only APIs older than
+itself, and says so where a tree lacks ``/progress``).
 
 Usage: .venv/bin/python bench/sweep_page.py [--runs 100 1000 5000]
 """
@@ -109,7 +111,7 @@ def main() -> None:
                         ("page (JSON)", f"/api/sweeps/{sweep_id}", {}),
                         ("table (CSV)", f"/api/sweeps/{sweep_id}", {"format": "csv"}),
                         ("progress", f"/api/sweeps/{sweep_id}/progress", {}),
-                        ("listing summary", "/api/sweeps", {"limit": 1}),
+                        ("listing", "/api/sweeps", {"limit": 1}),
                     ):
                         if client.get(path, params=params).status_code == 404:
                             print(f"{n:6d} {what:<18} {'(none in this tree)':>24}")

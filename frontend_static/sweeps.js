@@ -49,7 +49,8 @@ export class Sweeps {
     this.plot = null;
     this.data = null;
     this.tableAt = 0; // when this.data's table was fetched (ms)
-    this.busy = null; // the sweep a refresh is under way for
+    this.opened = 0; // counts open(): a refresh begun for an earlier one drops its answers
+    this.busy = null; // the open() a refresh is under way for
     const list = document.getElementById("study-names");
     for (const name of STUDY_SUGGESTIONS) list.append(el("option", { value: name }));
     form.addEventListener("change", (e) => {
@@ -120,6 +121,7 @@ export class Sweeps {
 
   open(id) {
     this.sweepId = id;
+    this.opened += 1;
     this.data = null;
     this.tableAt = 0;
     document.getElementById("sweep-open-id").value = id;
@@ -131,13 +133,15 @@ export class Sweeps {
   // The progress every poll; the table when it has changed (see TABLE_MS_PER_RUN).
   async refresh() {
     const id = this.sweepId;
-    if (!id || this.busy === id) return;
-    this.busy = id;
+    const opened = this.opened;
+    if (!id || this.busy === opened) return;
+    this.busy = opened;
+    const stale = () => opened !== this.opened; // another sweep (or this one again) was opened
     const path = `/api/sweeps/${encodeURIComponent(id)}`;
     try {
       if (this.data) {
         const summary = await api(`${path}/progress`);
-        if (id !== this.sweepId) return;
+        if (stale()) return;
         this.renderSummary(summary);
         const finished = summary.progress.done >= summary.progress.total;
         const changed = JSON.stringify(summary.progress.counts) !== JSON.stringify(this.data.progress.counts);
@@ -146,16 +150,16 @@ export class Sweeps {
         if (!changed || !(due || finished)) return;
       }
       const sweep = await api(path);
-      if (id !== this.sweepId) return;
+      if (stale()) return;
       this.tableAt = Date.now();
       this.render(sweep);
       if (sweep.progress.done >= sweep.progress.total) clearInterval(this.timer);
     } catch (err) {
-      if (id !== this.sweepId) return;
+      if (stale()) return;
       clearInterval(this.timer);
       showMessage(this.message, "error", err, `Could not load sweep ${id}:`);
     } finally {
-      if (this.busy === id) this.busy = null;
+      if (this.busy === opened) this.busy = null;
     }
   }
 

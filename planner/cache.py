@@ -60,7 +60,7 @@ GRID_FORMAT = 1  # bump when the grid file changes shape
 CRITICAL_FORMAT = 3  # bump when the critical-stiffness record changes shape or value
 CACHE_ENV = "BEAMSENSE_CACHE_DIR"
 BUILDER_ENV = "BEAMSENSE_CACHE_BUILDER"  # who builds, as the processes waiting for it name it
-PROMISE_ENV = "BEAMSENSE_CACHE_PROMISE"  # the promise a builder's processes keep (not wait on)
+PROMISE_ENV = "BEAMSENSE_CACHE_PROMISE"  # set in a promised builder's processes: they never wait
 _PROMISE_POLL_S = 0.1  # how often a process waiting on a promise looks again
 _ARRAYS = ("z_com", "theta_push", "cut", "in_reach")
 _LOADED_MAX = 4  # grids kept per process, oldest dropped first
@@ -145,30 +145,60 @@ def build_lock(path: Path, what: str = "file") -> Iterator[None]:
                 report(None, what, None)
 
 
-def promise(paths: Sequence[Path], *, pid: int, builder: str, token: str) -> Path | None:
-    """Say that process ``pid``, named ``builder``, will build ``paths`` (files of one cache
-    folder): until a file is there, or that process has ended, a process that needs it waits
-    (:func:`await_promise`) instead of building it too, but for the builder's own processes,
-    which carry ``token`` in ``$BEAMSENSE_CACHE_PROMISE``. Only the missing files are promised.
-    Returns the promise's own file, for :func:`withdraw`, or None if nothing is missing."""
+@dataclasses.dataclass
+class Promise:
+    """A :func:`promise` of cache files: its file, and the descriptor whose lock on it says that
+    the promise stands (-1 once :func:`withdraw` has closed it)."""
+
+    path: Path
+    fd: int
+
+
+def promise(paths: Sequence[Path], *, builder: str) -> Promise | None:
+    """Say that ``builder`` will build ``paths`` (files of one cache folder) soon: until a file is
+    there, or the promise has ended, a process that needs it waits (:func:`await_promise`)
+    instead of building it too. Only the missing files are promised; None if none is.
+
+    The promise stands while its file (``locks/promise-<random>.json``) is locked, by this
+    process and by every process that is handed ``Promise.fd`` (the builder's:
+    ``subprocess.Popen(pass_fds=...)``), so it ends with :func:`withdraw` or when they have all
+    exited, however they end: a killed service leaves no promise that a reused pid could keep
+    alive. The builder's processes carry ``$BEAMSENSE_CACHE_PROMISE`` and never wait on a
+    promise, their own or another builder's: between builders, the build locks decide."""
     missing = [p for p in paths if not p.exists()]
     if not missing:
         return None
-    record = {"pid": pid, "builder": builder, "token": token, "files": [p.name for p in missing]}
-    path = missing[0].parent / "locks" / f"promise-{pid}.json"
-    write_atomic(path, lambda fh: json.dump(record, fh), binary=False)
-    return path
+    folder = missing[0].parent / "locks"
+    folder.mkdir(parents=True, exist_ok=True)
+    record = {"builder": builder, "pid": os.getpid(), "files": [p.name for p in missing]}
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".promise-", suffix=".json")
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)  # before the file has its name: never seen unlocked
+        os.write(fd, json.dumps(record).encode())
+        path = folder / f"promise-{Path(tmp).stem.removeprefix('.promise-')}.json"
+        os.replace(tmp, path)
+    except BaseException:
+        os.close(fd)
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return Promise(path=path, fd=fd)
 
 
-def withdraw(promised: Path | None) -> None:
-    """Take back a :func:`promise` (its builder has ended)."""
-    if promised is not None:
-        promised.unlink(missing_ok=True)
+def withdraw(promised: Promise | None) -> None:
+    """End a :func:`promise` (its builder has ended), as far as this process holds it; again,
+    it does nothing."""
+    if promised is None or promised.fd < 0:
+        return
+    fd, promised.fd = promised.fd, -1
+    with contextlib.suppress(OSError):
+        promised.path.unlink(missing_ok=True)
+    with contextlib.suppress(OSError):
+        os.close(fd)
 
 
 def await_promise(path: Path, what: str) -> None:
-    """While a live process has promised ``path`` and it is not there yet, wait, reported as a
-    wait for that builder's build (:func:`reporting`)."""
+    """While a promise of ``path`` stands and it is not there yet, wait, reported as a wait
+    for that promise's builder (:func:`reporting`). A builder's process does not wait."""
     builder = _promised_by(path)
     if builder is None or path.exists():
         return
@@ -184,28 +214,24 @@ def await_promise(path: Path, what: str) -> None:
 
 
 def _promised_by(path: Path) -> str | None:
-    """The builder named by a live process's promise of ``path`` (but this process's own
-    builder's), None if there is none."""
-    own = os.environ.get(PROMISE_ENV)
+    """The builder of a standing promise of ``path``, None if there is none or this process
+    builds for a promise. A promise file that nobody holds locked is stale and removed."""
+    if os.environ.get(PROMISE_ENV):
+        return None
     for file in sorted((path.parent / "locks").glob("promise-*.json")):
         try:
-            record = json.loads(file.read_text())
-            pid, files, token = int(record["pid"]), record["files"], record["token"]
+            with open(file, "rb") as fh:
+                record = json.loads(fh.read())
+                if path.name not in record["files"]:
+                    continue
+                try:
+                    fcntl.flock(fh.fileno(), fcntl.LOCK_SH | fcntl.LOCK_NB)
+                except BlockingIOError:  # held: the promise stands
+                    return str(record.get("builder") or "another process")
+            file.unlink(missing_ok=True)  # nobody holds it: its builders have all ended
         except (OSError, ValueError, KeyError, TypeError):
-            continue  # being written, or not a promise
-        if path.name in files and token != own and _alive(pid):
-            return str(record.get("builder") or f"process {pid}")
+            continue  # gone meanwhile, or not a promise
     return None
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # another user's: it exists
-        return True
-    return True
 
 
 def geometry_grid_path(

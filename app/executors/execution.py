@@ -78,7 +78,9 @@ def encode_result(result_json: dict[str, Any]) -> tuple[bytes, int]:
 
     Encoded by pydantic-core's serializer: the worker encodes every result, and for tens of
     thousands of floats the standard library's encoder takes many times longer
-    (``bench/result_size.py`` prints both); the text parses to the same values."""
+    (``bench/result_size.py`` prints both); the text parses to the same values. (It would also
+    encode what ``json.dumps`` refuses, such as datetimes, sets or bytes; a result's JSON
+    holds only JSON's types.)"""
     raw = pydantic_core.to_json(result_json, inf_nan_mode="null")
     return gzip.compress(raw, compresslevel=RESULT_GZIP_LEVEL, mtime=0), len(raw)
 

@@ -52,6 +52,8 @@ def test_a_run_on_a_cold_cache_says_it_waits_for_the_warm_up(tmp_path):
     finally:
         server.stop()
     assert run["status"] == "succeeded" and run["summary"]["outcome"] == "traversed", run
+    # the warm-up's promise of its files ended with it
+    assert not list((tmp_path / "cache" / "locks").glob("promise-*.json"))
     running = [s[1:] for s in seen if s[0] == "running"]
     waits = [message for phase, message in running if phase == "waiting_for_cache"]
     assert waits, seen

@@ -257,70 +257,77 @@ def test_a_wait_for_another_build_and_a_build_are_reported(tmp_path, monkeypatch
 
 
 def test_a_promised_file_is_waited_for_until_it_is_there(tmp_path):
-    """A live process's promise of a missing file makes a process that needs it wait, reported as
-    a wait for the promised builder, even though nobody holds its lock yet; then it reads what
-    lands instead of building it. Files already there are not promised."""
+    """A standing promise of a missing file makes a process that needs it wait, reported as a
+    wait for the promised builder, though nobody holds the file's build lock; then it reads
+    what lands instead of building it. Files already there are not promised."""
     path = geometry_grid_path(GEO, COARSE, cache_dir=tmp_path)
     other = tmp_path / "elsewhere"
-    cached_geometry_grid(GEO, COARSE, cache_dir=other)  # the build the promiser will deliver
-    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    cached_geometry_grid(GEO, COARSE, cache_dir=other)  # the build the promise will deliver
+    promised = promise([path], builder="the promiser")
+    assert promised is not None and promised.path.parent == path.parent / "locks"
     events: list[tuple] = []
+
+    def needs_the_grid() -> None:
+        with reporting(lambda *event: events.append(event)):
+            cached_geometry_grid(GEO, COARSE, cache_dir=tmp_path)
+
+    waiter = threading.Thread(target=needs_the_grid)
+    waiter.start()
+    time.sleep(1.0)
+    assert waiter.is_alive() and not path.exists()  # waiting, not building
+    assert events == [("waiting", "geometry grid", "the promiser")]
+    shutil.copy(geometry_grid_path(GEO, COARSE, cache_dir=other), path)
+    written = path.stat().st_mtime_ns
+    waiter.join(timeout=30)
+    assert not waiter.is_alive() and path.stat().st_mtime_ns == written  # read, not rebuilt
+    assert events[1:] == [(None, "geometry grid", None)]
+    assert promise([path], builder="the promiser") is None  # it is there: nothing to promise
+    withdraw(promised)
+    withdraw(promised)  # again: nothing
+    assert not promised.path.exists() and promised.fd == -1
+
+
+def test_a_promise_stands_while_a_process_handed_it_lives(tmp_path):
+    """The builder's process keeps the promise standing after the promiser has let go (a killed
+    service); once it has exited too, the promise is stale: removed, and not waited for."""
+    path = geometry_grid_path(GEO, COARSE, cache_dir=tmp_path)
+    promised = promise([path], builder="the builder")
+    assert promised is not None
+    builder = subprocess.Popen(
+        [sys.executable, "-c", "import time; time.sleep(60)"], pass_fds=(promised.fd,)
+    )
     try:
-        promised = promise([path], pid=sleeper.pid, builder="the promiser", token="t")
-        assert promised is not None and promised.parent == path.parent / "locks"
-
-        def needs_the_grid() -> None:
-            with reporting(lambda *event: events.append(event)):
-                cached_geometry_grid(GEO, COARSE, cache_dir=tmp_path)
-
-        waiter = threading.Thread(target=needs_the_grid)
+        os.close(promised.fd)  # the promiser is gone, its promise file left behind
+        waiter = threading.Thread(
+            target=cached_geometry_grid, args=(GEO, COARSE), kwargs={"cache_dir": tmp_path}
+        )
         waiter.start()
         time.sleep(1.0)
-        assert waiter.is_alive() and not path.exists()  # waiting, not building
-        assert events == [("waiting", "geometry grid", "the promiser")]
-        shutil.copy(geometry_grid_path(GEO, COARSE, cache_dir=other), path)
-        written = path.stat().st_mtime_ns
-        waiter.join(timeout=30)
-        assert not waiter.is_alive() and path.stat().st_mtime_ns == written  # read, not rebuilt
-        assert events[1:] == [(None, "geometry grid", None)]
-        assert (
-            promise([path], pid=sleeper.pid, builder="the promiser", token="t") is None
-        )  # it is there
-        withdraw(promised)
-        assert not promised.exists()
+        assert waiter.is_alive() and not path.exists()  # the builder still holds it
     finally:
-        sleeper.kill()
-        sleeper.wait()
+        builder.kill()
+        builder.wait()
+    waiter.join(timeout=120)
+    assert not waiter.is_alive() and path.exists()  # then built here
+    assert not promised.path.exists()  # the stale promise removed
 
 
-def test_the_promisers_own_processes_do_not_wait_on_its_promise(tmp_path, monkeypatch):
-    """The builder's processes carry the promise's token ($BEAMSENSE_CACHE_PROMISE): they build
-    what it promised rather than wait for themselves."""
+def test_a_builders_processes_never_wait_on_a_promise(tmp_path, monkeypatch):
+    """A process carrying $BEAMSENSE_CACHE_PROMISE builds what it needs, whoever promised it
+    (two services' warm-ups on one cache would otherwise wait on each other); a withdrawn
+    promise is waited for by nobody."""
     path = geometry_grid_path(GEO, COARSE, cache_dir=tmp_path)
-    promised = promise([path], pid=os.getpid(), builder="this process", token="mine")
-    monkeypatch.setenv(PROMISE_ENV, "mine")
+    promised = promise([path], builder="another builder")
+    monkeypatch.setenv(PROMISE_ENV, "1")
     events: list[tuple] = []
     with reporting(lambda *event: events.append(event)):
         cached_geometry_grid(GEO, COARSE, cache_dir=tmp_path)
     assert path.exists() and [e[0] for e in events] == ["building", None]
     withdraw(promised)
-
-
-def test_a_promise_of_an_ended_process_or_a_withdrawn_one_is_not_waited_for(tmp_path):
-    path = geometry_grid_path(GEO, COARSE, cache_dir=tmp_path)
-    ended = subprocess.run(
-        [sys.executable, "-c", "import os; print(os.getpid())"],
-        check=True,
-        capture_output=True,
-        text=True,
-    )
-    promise([path], pid=int(ended.stdout), builder="gone", token="t")
-    t0 = time.monotonic()
-    cached_geometry_grid(GEO, COARSE, cache_dir=tmp_path)  # built here, at once
-    assert path.exists() and time.monotonic() - t0 < 30
+    monkeypatch.delenv(PROMISE_ENV)
     path.unlink()
-    withdraw(promise([path], pid=os.getpid(), builder="this process", token="t"))
-    events: list[tuple] = []
+    withdraw(promise([path], builder="gone"))
+    events.clear()
     with reporting(lambda *event: events.append(event)):
         cached_geometry_grid(GEO, COARSE, cache_dir=tmp_path)
     assert [e[0] for e in events] == ["building", None]

@@ -141,6 +141,7 @@ def get_sweep(
     sweep = sweeps_repo.get(session, sweep_id)
     if sweep is None:
         raise HTTPException(404, f"no sweep with id {sweep_id!r}")
+    counts = sweeps_repo.counts(session, sweep_id)  # first: the table is at least as new
     columns = sweeps_repo.columns(sweep)
     table = sweeps_repo.table(session, sweep)
     if format == "csv":
@@ -152,7 +153,7 @@ def get_sweep(
             },
         )
     return SweepPublic(
-        **dict(_summary(sweep, sweeps_repo.counts(session, sweep_id))),
+        **dict(_summary(sweep, counts)),
         columns=columns,
         table=table,
     )
