@@ -113,24 +113,61 @@ def run_one(run: StudyRun, keep_series: bool) -> RunRecord:
 
 
 class Progress:
-    """A one-line progress bar on ``stream`` (a line per 10% when it is not a terminal)."""
+    """A one-line progress bar on ``stream`` (a line per 10% when it is not a terminal).
+
+    With the ``kinds`` of the runs (:func:`expected_cost`, one per run) and the ``workers``
+    they share, the ETA is each kind's remaining runs times that kind's mean run time so far,
+    over the workers: a reproduction runs its optimisations first, and one of them takes a
+    hundred single simulations' time, so a rate over all runs would be far off. Runs of a kind
+    none of which has ended yet are counted, not guessed ("+ N runs not yet timed"). Without
+    kinds: elapsed time per run done, times the runs left."""
 
     WIDTH = 30
 
-    def __init__(self, total: int, stream: TextIO = sys.stderr):
+    def __init__(
+        self,
+        total: int,
+        stream: TextIO = sys.stderr,
+        *,
+        kinds: Sequence[int] | None = None,
+        workers: int = 1,
+    ):
         self.total, self.done, self.stream = total, 0, stream
         self.start = time.perf_counter()
         self.tty = stream.isatty()
         self.last_decile = -1
+        self.workers = max(1, workers)
+        self.left: dict[int, int] = {}
+        for kind in kinds or ():
+            self.left[kind] = self.left.get(kind, 0) + 1
+        self.run_s: dict[int, list[float]] = {}
 
-    def step(self, label: str = "") -> None:
+    def eta(self, elapsed: float) -> str:
+        if not self.left:
+            return f"{elapsed / self.done * (self.total - self.done):4.0f} s"
+        known = untimed = 0.0
+        for kind, n in self.left.items():
+            times = self.run_s.get(kind)
+            if times:
+                known += n * sum(times) / len(times)
+            else:
+                untimed += n
+        text = f"{known / self.workers:4.0f} s"
+        return text + (f" + {untimed:.0f} runs not yet timed" if untimed else "")
+
+    def step(self, label: str = "", *, kind: int | None = None, run_s: float | None = None) -> None:
+        """One run has ended: of ``kind`` (if kinds were given), taking ``run_s`` s in its
+        worker (None: unknown, e.g. it failed)."""
         self.done += 1
+        if kind is not None and kind in self.left:
+            self.left[kind] -= 1
+            if run_s is not None:
+                self.run_s.setdefault(kind, []).append(run_s)
         elapsed = time.perf_counter() - self.start
-        eta = elapsed / self.done * (self.total - self.done)
         filled = round(self.WIDTH * self.done / max(self.total, 1))
         line = (
             f"[{'#' * filled}{'.' * (self.WIDTH - filled)}] {self.done}/{self.total} runs "
-            f"{elapsed:5.1f} s elapsed, ETA {eta:4.0f} s {label}"
+            f"{elapsed:5.1f} s elapsed, ETA {self.eta(elapsed)} {label}"
         )
         decile = 10 * self.done // max(self.total, 1)
         if self.tty:
@@ -162,7 +199,9 @@ def run_studies(
     jobs = [(study.name, i, run) for study in studies for i, run in enumerate(study.runs)]
     jobs.sort(key=lambda job: -expected_cost(job[2]))  # stable: study order within a rank
     slots: dict[tuple[str, int], RunRecord] = {}
-    progress = Progress(len(jobs))
+    progress = Progress(
+        len(jobs), kinds=[expected_cost(run) for _, _, run in jobs], workers=workers
+    )
     if jobs:
         with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
             futures = {
@@ -171,8 +210,8 @@ def run_studies(
             }
             for future in as_completed(futures):
                 name, i, run = futures[future]
-                slots[name, i] = future.result()
-                progress.step(f"{name} {run.labels}")
+                slots[name, i] = record = future.result()
+                progress.step(f"{name} {run.labels}", kind=expected_cost(run), run_s=record.wall_s)
     return {
         study.name: tuple(slots[study.name, i] for i in range(len(study.runs))) for study in studies
     }

@@ -4,6 +4,7 @@ with the reason, not recomputed with the verdicts' rules."""
 
 from __future__ import annotations
 
+import io
 import json
 import subprocess
 import sys
@@ -11,6 +12,7 @@ import sys
 import pytest
 
 from sim.reproduce.publish import publish
+from sim.reproduce.running import Progress
 
 # The verdict each claim must get from table 4's eight runs and k0, and why.
 EXPECTED = {
@@ -100,3 +102,28 @@ def test_publish_renders_the_same_report_as_a_docs_page(report, tmp_path):
     text = page.read_text()
     assert text.endswith(md.replace("](table4_", "](results/table4_"))
     assert (tmp_path / "results" / "table4_series.png").is_file()
+
+
+def test_the_eta_counts_each_kind_of_run_at_its_own_rate():
+    """Optimisations run first and take far longer than single simulations: the ETA takes each
+    kind's mean run time over the workers, and counts, rather than guesses, the runs of a kind
+    not yet timed."""
+    stream = io.StringIO()  # not a terminal: a line per decile, here per run
+    progress = Progress(5, stream, kinds=[2, 2, 0, 0, 0], workers=2)
+    progress.step("a", kind=2, run_s=10.0)
+    progress.step("b", kind=2, run_s=20.0)
+    progress.step("c", kind=0, run_s=1.0)
+    progress.step("d", kind=0, run_s=None)  # failed: no time
+    progress.step("e", kind=0, run_s=3.0)
+    etas = [line.split("ETA ", 1)[1].rsplit(" ", 1)[0] for line in stream.getvalue().splitlines()]
+    assert etas == [
+        "   5 s + 3 runs not yet timed",  # one optimisation left at 10 s, on 2 workers
+        "   0 s + 3 runs not yet timed",
+        "   1 s",  # two left at 1 s each, on 2 workers
+        "   0 s",
+        "   0 s",
+    ]
+    plain = io.StringIO()
+    uniform = Progress(4, plain)  # without kinds: the rate over all runs
+    uniform.step("x")
+    assert "ETA " in plain.getvalue() and "not yet timed" not in plain.getvalue()
