@@ -90,9 +90,9 @@ def start_services(settings: Settings) -> Services:
     db = open_database(settings)
     viewer = None
     warmup = PlannerWarmup()
-    if settings.warm_planner_cache:
-        warmup.start(nice=settings.worker_nice)
     try:
+        if settings.warm_planner_cache:  # first: it promises its files before workers start
+            warmup.start(nice=settings.worker_nice)
         viewer = start_viewer(settings, db)
         sink = viewer.publish_frame if viewer is not None else None
         executor = make_executor(settings, db, sink)
