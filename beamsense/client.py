@@ -299,7 +299,9 @@ class Client:
 
         def state(sweep: dict[str, Any]) -> tuple[float, str, bool]:
             p = sweep["progress"]
-            return p["fraction"], f"{p['done']}/{p['total']} runs", p["done"] >= p["total"]
+            eta = p.get("eta_s")
+            note = f"{p['done']}/{p['total']} runs" + ("" if eta is None else f", ETA {eta:.0f} s")
+            return p["fraction"], note, p["done"] >= p["total"]
 
         _poll(
             lambda: self.sweep_progress(sweep_id),

@@ -16,6 +16,13 @@ const TABLE_MS_PER_RUN = 3;
 const STUDY_SUGGESTIONS = ["table1", "table2", "table3", "table4", "fig6", "fig8", "ksweep"];
 const NUMERIC_HINT = ["energy_mj", "sim_time_s", "peak_contact_force_n", "final_x_m", "k1_hat", "k2_hat", "wall_s"];
 
+// "40 s", "12 min", "3.5 h": an ETA's precision
+function duration(s) {
+  if (s < 90) return `${Math.max(1, Math.round(s))} s`;
+  if (s < 90 * 60) return `${Math.round(s / 60)} min`;
+  return `${(s / 3600).toFixed(1)} h`;
+}
+
 function parseValue(text) {
   const t = text.trim();
   if (t === "true" || t === "false") return t === "true";
@@ -180,8 +187,10 @@ export class Sweeps {
       .filter(([, n]) => n)
       .map(([s, n]) => `${n} ${s}`)
       .join(", ");
+    const eta = sweep.progress.eta_s;
     document.getElementById("sweep-progress").textContent =
-      `${sweep.progress.done} / ${sweep.progress.total} done (${counts})`;
+      `${sweep.progress.done} / ${sweep.progress.total} done (${counts})` +
+      (eta === null || eta === undefined ? "" : `, about ${duration(eta)} left`);
     document.getElementById("sweep-csv").href = sweep.links.csv;
     const png = document.getElementById("sweep-png");
     png.hidden = !sweep.links.plot;

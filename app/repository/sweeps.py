@@ -82,6 +82,29 @@ def counts_of(session: Session, sweep_ids: list[str]) -> dict[str, dict[JobStatu
     return out
 
 
+def first_starts(session: Session, sweep_ids: list[str]) -> dict[str, float | None]:
+    """When each of ``sweep_ids`` had its first run started (epoch s), None if none has, in one
+    query."""
+    rows = session.execute(
+        select(Job.sweep_id, func.min(Job.started_at))
+        .where(Job.sweep_id.in_(sweep_ids))
+        .group_by(Job.sweep_id)
+    ).all()
+    out: dict[str, float | None] = dict.fromkeys(sweep_ids)
+    for sid, started in rows:
+        out[str(sid)] = None if started is None else float(started)
+    return out
+
+
+def eta_s(*, done: int, total: int, first_start: float | None, now: float) -> float | None:
+    """Seconds until all ``total`` runs have ended, if they go on ending at the rate ``done``
+    have since ``first_start``: the sweep's own throughput, whatever runs it (local workers or a
+    cluster) and whatever else shares it. None before a run has ended and once all have."""
+    if first_start is None or done <= 0 or done >= total:
+        return None
+    return (total - done) * max(now - first_start, 0.0) / done
+
+
 def page(session: Session, *, limit: int, offset: int) -> tuple[list[Sweep], int]:
     """Sweeps, newest first, and how many there are."""
     count = session.scalar(select(func.count()).select_from(Sweep)) or 0

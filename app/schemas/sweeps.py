@@ -91,6 +91,11 @@ class SweepProgress(BaseModel):
     total: int
     fraction: float
     counts: dict[JobStatus, int]
+    eta_s: float | None = Field(
+        default=None,
+        description="seconds until every run has ended, at the rate runs have ended since the "
+        "sweep's first run started; null before a run has ended and once all have",
+    )
 
 
 class SweepSummary(BaseModel):

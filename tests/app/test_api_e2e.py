@@ -301,11 +301,18 @@ def test_sweep_of_12_runs_and_csv(server):
         sweep = r.json()
         assert sweep["n_runs"] == 12 and len(set(sweep["run_ids"])) == 12
 
-        def finished():
-            body = client.get(f"/api/sweeps/{sweep['id']}").json()
-            return body if body["progress"]["done"] == 12 else None
+        etas = []  # the progress's ETA as polled: seconds while runs are left, then none
 
-        body = wait_for(finished, 90, what="sweep to finish")
+        def finished():
+            body = client.get(f"/api/sweeps/{sweep['id']}/progress").json()
+            etas.append((body["progress"]["done"], body["progress"]["eta_s"]))
+            return body["progress"]["done"] == 12
+
+        wait_for(finished, 90, what="sweep to finish")
+        body = client.get(f"/api/sweeps/{sweep['id']}").json()
+        assert etas[-1] == (12, None) and body["progress"]["eta_s"] is None
+        assert all((eta is None) == (done in (0, 12)) for done, eta in etas), etas
+        assert all(eta >= 0 for _, eta in etas if eta is not None)
         assert body["progress"]["counts"]["succeeded"] == 12
         assert body["varied"] == list(grid)
         r = client.get(f"/api/sweeps/{sweep['id']}", params={"format": "csv"})

@@ -129,6 +129,7 @@ def test_sweeps_are_listed_newest_first_and_paged(client) -> None:
     assert second["data"][0]["id"] == ids[0] and second["links"]["prev"].startswith("/api/")
     done = client.wait_sweep(ids[0], timeout_s=120, progress=False, poll_s=0.2)
     assert done["progress"]["done"] == 1 and done["table"][0]["outcome"] == "stuck"
+    assert done["progress"]["eta_s"] is None  # every run has ended
     listed = {s["id"]: s for s in client.sweeps(limit=50)["data"]}
     assert listed[ids[0]]["progress"]["counts"]["succeeded"] == 1
     assert listed[ids[0]]["name"] == "list 0" and "table" not in listed[ids[0]]

@@ -48,10 +48,14 @@ def test_the_table_is_each_runs_flattened_config_then_its_summary(db):
         s.execute(
             update(Job).where(Job.id == ids[2]).values(status=JobStatus.failed, error="diverged")
         )
+        for i, started in ((1, 1000.0), (2, 1004.0)):
+            s.execute(update(Job).where(Job.id == ids[i]).values(started_at=started))
     with db.read() as s:
         sweep = sweeps_repo.get(s, sweep_id)
         columns = sweeps_repo.columns(sweep)
         table = sweeps_repo.table(s, sweep)
+        starts = sweeps_repo.first_starts(s, [sweep_id, "no-such-sweep"])
+    assert starts == {sweep_id: 1000.0, "no-such-sweep": None}
     assert columns[3:6] == list(GRID["grid"])  # the varied, then the fixed ones
     assert "beams.k1" in columns and "field.rows" not in columns
     assert len(table) == len(ids) == 8
@@ -82,3 +86,12 @@ def test_the_table_is_each_runs_flattened_config_then_its_summary(db):
 )
 def test_a_parameter_is_read_as_flatten_names_it(config, path, value):
     assert sweeps_repo._at(config, path.split(".")) == value == flatten(config).get(path)
+
+
+def test_the_eta_is_the_runs_left_at_the_rate_runs_have_ended():
+    eta = sweeps_repo.eta_s
+    assert eta(done=2, total=8, first_start=1000.0, now=1010.0) == 30.0  # 5 s a run, 6 left
+    assert eta(done=0, total=8, first_start=1000.0, now=1010.0) is None  # no rate yet
+    assert eta(done=3, total=8, first_start=None, now=1010.0) is None
+    assert eta(done=8, total=8, first_start=1000.0, now=1010.0) is None  # over
+    assert eta(done=1, total=2, first_start=1010.0, now=1000.0) == 0.0  # clocks apart

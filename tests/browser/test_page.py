@@ -136,14 +136,20 @@ def test_sweep_table_and_plot(
     page.select_option("#f-strategy", "push")
     page.select_option("#f-pace", "realtime")  # a few seconds each: the page polls meanwhile
     page.fill("#f-time_limit_s", "10")
-    page.fill("#sweep-grid", "beams.k1 = 0.05, 0.3")
+    page.fill("#sweep-grid", "beams.k1 = 0.05, 0.3, 0.1")  # the third waits for a worker
     page.click("#sweep-submit")
-    expect(page.locator("#sweep-message")).to_contain_text("2 runs queued")
-    expect(page.locator("#sweep-progress")).to_contain_text("2 / 2 done", timeout=RUN_DONE_MS)
+    expect(page.locator("#sweep-message")).to_contain_text("3 runs queued")
+    # once a run has ended, the progress line says how long is left, then no more
+    progress = page.locator("#sweep-progress")
+    expect(progress).to_contain_text(
+        re.compile(r"[12] / 3 done .*, about \d+ s left"), timeout=RUN_DONE_MS
+    )
+    expect(progress).to_contain_text("3 / 3 done", timeout=RUN_DONE_MS)
+    expect(progress).not_to_contain_text("left")
     rows = page.locator("#sweep-table tbody tr")
-    expect(rows).to_have_count(2)
+    expect(rows).to_have_count(3)
     # The table shown at the end is the final one, though the page polled the progress alone.
-    expect(rows.filter(has_text="succeeded")).to_have_count(2)
+    expect(rows.filter(has_text="succeeded")).to_have_count(3)
     assert any(u.endswith("/progress") for u in asked), asked
     assert not any(u.endswith("/progress") for u in asked[:1]), asked  # first the table
     expect(page.locator("#sweep-x")).to_have_value("beams.k1")
@@ -152,15 +158,15 @@ def test_sweep_table_and_plot(
     header = page.locator("#sweep-table thead th").all_inner_texts()
     k1_col = header.index("beams.k1")
     k1s = sorted(float(r.locator("td").nth(k1_col).inner_text()) for r in rows.all())
-    assert k1s == [0.05, 0.3]
+    assert k1s == [0.05, 0.1, 0.3]
     # Each point on the plot links to its run in the viewer.
     run_col = header.index("run_id")
     run_ids = {r.locator("td").nth(run_col).inner_text().strip() for r in rows.all()}
     points = page.locator("#sweep-plot a.plot-point")
-    expect(points).to_have_count(2)
-    hrefs = {points.nth(i).get_attribute("href") for i in range(2)}
+    expect(points).to_have_count(3)
+    hrefs = {points.nth(i).get_attribute("href") for i in range(3)}
     assert hrefs == {f"/viewer?run={r}" for r in run_ids}
     csv = httpx.get(service.url + page.locator("#sweep-csv").get_attribute("href")).text
     assert csv.splitlines()[0].startswith("index,run_id,status")
-    assert len(csv.strip().splitlines()) == 3
+    assert len(csv.strip().splitlines()) == 4
     screenshot(page, full_page=True)

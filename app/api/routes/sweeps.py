@@ -5,9 +5,11 @@ from __future__ import annotations
 import csv
 import io
 import json
+import time
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Depends, HTTPException, Query, Request, Response
+from sqlalchemy.orm import Session
 
 from app.api.deps import (
     ExecutorDep,
@@ -102,9 +104,8 @@ def list_sweeps(
 ) -> SweepsPublic:
     """Sweeps, newest first, each with its progress (its table is at ``links.self``)."""
     sweeps, count = sweeps_repo.page(session, limit=limit, offset=offset)
-    counts = sweeps_repo.counts_of(session, [s.id for s in sweeps])
     return SweepsPublic(
-        data=[_summary(s, counts[s.id]) for s in sweeps],
+        data=_summaries(session, sweeps),
         count=count,
         limit=limit,
         offset=offset,
@@ -112,9 +113,20 @@ def list_sweeps(
     )
 
 
-def _summary(sweep: Sweep, counts: dict[JobStatus, int]) -> SweepSummary:
+def _summaries(session: Session, sweeps: list[Sweep]) -> list[SweepSummary]:
+    """Each sweep with its progress, in two queries for all of them."""
+    ids = [s.id for s in sweeps]
+    counts, starts = sweeps_repo.counts_of(session, ids), sweeps_repo.first_starts(session, ids)
+    now = time.time()
+    return [_summary(s, counts[s.id], first_start=starts[s.id], now=now) for s in sweeps]
+
+
+def _summary(
+    sweep: Sweep, counts: dict[JobStatus, int], *, first_start: float | None, now: float
+) -> SweepSummary:
     done = sum(n for s, n in counts.items() if s in TERMINAL)
     total = sweep.n_runs
+    eta = sweeps_repo.eta_s(done=done, total=total, first_start=first_start, now=now)
     return SweepSummary(
         id=sweep.id,
         name=sweep.name,
@@ -123,7 +135,11 @@ def _summary(sweep: Sweep, counts: dict[JobStatus, int]) -> SweepSummary:
         n_runs=total,
         varied=json.loads(sweep.varied_json),
         progress=SweepProgress(
-            done=done, total=total, fraction=done / total if total else 1.0, counts=counts
+            done=done,
+            total=total,
+            fraction=done / total if total else 1.0,
+            counts=counts,
+            eta_s=eta,
         ),
         links=sweep_links(sweep.id),
     )
@@ -141,7 +157,7 @@ def get_sweep(
     sweep = sweeps_repo.get(session, sweep_id)
     if sweep is None:
         raise HTTPException(404, f"no sweep with id {sweep_id!r}")
-    counts = sweeps_repo.counts(session, sweep_id)  # first: the table is at least as new
+    summary = _summaries(session, [sweep])[0]  # first: the table is at least as new
     columns = sweeps_repo.columns(sweep)
     table = sweeps_repo.table(session, sweep)
     if format == "csv":
@@ -153,7 +169,7 @@ def get_sweep(
             },
         )
     return SweepPublic(
-        **dict(_summary(sweep, counts)),
+        **dict(summary),
         columns=columns,
         table=table,
     )
@@ -166,7 +182,7 @@ def sweep_progress(sweep_id: str, session: SessionDep) -> SweepSummary:
     sweep = sweeps_repo.get(session, sweep_id)
     if sweep is None:
         raise HTTPException(404, f"no sweep with id {sweep_id!r}")
-    return _summary(sweep, sweeps_repo.counts(session, sweep_id))
+    return _summaries(session, [sweep])[0]
 
 
 @router.get(
