@@ -328,13 +328,10 @@ class ProfileController(Strategy):
                 return Command(v, force, profile.seed_torque)
             self._prepare_attitude(obs, j)
         v, force, to_roll, to_pitch, rate_roll, rate_pitch, acc_roll, acc_pitch = self._rows[j]
-        gains = self._gains
-        pitch = q[PITCH]
         qd = obs.qd
-        load_roll, load_pitch = gains.gravity(roll, pitch)
-        roll_torque, pitch_torque = gains.torques(
+        roll_torque, pitch_torque = self._gains.balanced(
             roll,
-            pitch,
+            q[PITCH],
             qd[ROLL],
             qd[PITCH],
             to_roll,
@@ -343,8 +340,6 @@ class ProfileController(Strategy):
             rate_pitch,
             acc_roll,
             acc_pitch,
-            load_roll,
-            load_pitch,
         )
         return Command(v, force, roll_torque, pitch_torque)
 

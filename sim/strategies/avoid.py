@@ -59,9 +59,7 @@ class Avoid(Strategy):
         q, qd = obs.q, obs.qd
         roll, pitch = q[ROLL], q[PITCH]
         alpha_d, slope, curvature = self.roll_reference(q[X])
-        attitude = self.attitude
-        g_roll, g_pitch = attitude.gravity(roll, pitch)
-        roll_torque, pitch_torque = attitude.torques(
+        roll_torque, pitch_torque = self.attitude.balanced(
             roll,
             pitch,
             qd[ROLL],
@@ -72,8 +70,6 @@ class Avoid(Strategy):
             0.0,
             curvature * FORWARD_SPEED**2,
             0.0,
-            g_roll,
-            g_pitch,
         )
         return Command(roll_torque=roll_torque, pitch_torque=pitch_torque)
 

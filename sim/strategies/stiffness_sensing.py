@@ -19,7 +19,6 @@ import numpy as np
 
 from planner.contact import (
     DEFAULT_RULE,
-    ContactLoad,
     ContactModel,
     ContactRule,
     PositionError,
@@ -74,20 +73,11 @@ class StiffnessSensing:
             rule=self.rule,
         )
 
-    def load(
-        self,
-        pose: tuple[float, float, float, float, float],
-        theta: tuple[float, float],
-        omega: tuple[float, float],
-        k: tuple[float, float],
-    ) -> ContactLoad:
-        """The same model's force and torque on the body of one sample at stiffness ``k``."""
-        return self.sample_contact(pose, theta, omega, k)
-
     @functools.cached_property
     def sample_contact(self) -> SampleContact:
-        """:meth:`load` as a callable with the model's parameters bound once, for a controller
-        that asks it for one sample at a time."""
+        """The same model's force and torque on the body of one sample at a stiffness k, as a
+        callable ``(pose, theta, omega, k) -> ContactLoad`` with the model's parameters bound
+        once, for a controller that asks it for one sample at a time."""
         return sample_contact(self.body, self.beams, self.position_error, self.rule)
 
     def update(self, log: ForceLog, t: float, *, final: bool) -> None:
