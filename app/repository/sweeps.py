@@ -65,10 +65,6 @@ def run_ids(session: Session, sweep_id: str) -> list[str]:
     return list(session.scalars(query))
 
 
-def counts(session: Session, sweep_id: str) -> dict[JobStatus, int]:
-    return counts_of(session, [sweep_id])[sweep_id]
-
-
 def counts_of(session: Session, sweep_ids: list[str]) -> dict[str, dict[JobStatus, int]]:
     """Runs by status for each of ``sweep_ids``, in one query."""
     rows = session.execute(

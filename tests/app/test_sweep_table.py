@@ -9,7 +9,6 @@ import json
 import pytest
 from sqlalchemy import update
 
-from app.db import Database
 from app.models import Job, JobStatus
 from app.repository import sweeps as sweeps_repo
 from app.schemas.sweeps import SweepCreate
@@ -26,10 +25,9 @@ GRID = {
 
 
 @pytest.fixture
-def db(queue_db_url):
-    database = Database.connect(queue_db_url)
-    yield database
-    database.dispose()
+def db_url(queue_db_url: str) -> str:
+    """The conftest's ``db`` and these tests on every backend (``queue_db_url``)."""
+    return queue_db_url
 
 
 def test_the_table_is_each_runs_flattened_config_then_its_summary(db):

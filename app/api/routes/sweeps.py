@@ -113,6 +113,13 @@ def list_sweeps(
     )
 
 
+def _sweep_or_404(session: Session, sweep_id: str) -> Sweep:
+    sweep = sweeps_repo.get(session, sweep_id)
+    if sweep is None:
+        raise HTTPException(404, f"no sweep with id {sweep_id!r}")
+    return sweep
+
+
 def _summaries(session: Session, sweeps: list[Sweep]) -> list[SweepSummary]:
     """Each sweep with its progress, in two queries for all of them."""
     ids = [s.id for s in sweeps]
@@ -154,13 +161,12 @@ def get_sweep(
     sweep_id: str, session: SessionDep, format: Literal["json", "csv"] = "json"
 ) -> SweepPublic | Response:
     """Progress and the aggregate table (one row per run); ``?format=csv`` for the table alone."""
-    sweep = sweeps_repo.get(session, sweep_id)
-    if sweep is None:
-        raise HTTPException(404, f"no sweep with id {sweep_id!r}")
-    summary = _summaries(session, [sweep])[0]  # first: the table is at least as new
+    sweep = _sweep_or_404(session, sweep_id)
+    # the progress first: the table is at least as new
+    summary = None if format == "csv" else _summaries(session, [sweep])[0]
     columns = sweeps_repo.columns(sweep)
     table = sweeps_repo.table(session, sweep)
-    if format == "csv":
+    if summary is None:
         return Response(
             _csv(columns, table),
             media_type="text/csv",
@@ -179,9 +185,7 @@ def get_sweep(
 def sweep_progress(sweep_id: str, session: SessionDep) -> SweepSummary:
     """How far the sweep has got, without its table: what to poll while it runs (the table of a
     sweep of thousands of runs costs the service far more to build)."""
-    sweep = sweeps_repo.get(session, sweep_id)
-    if sweep is None:
-        raise HTTPException(404, f"no sweep with id {sweep_id!r}")
+    sweep = _sweep_or_404(session, sweep_id)
     return _summaries(session, [sweep])[0]
 
 
@@ -201,9 +205,7 @@ def plot_sweep(
 ) -> Response:
     """``y`` (default energy_mj) against ``x`` (default: the first numeric varied parameter),
     one line per value of ``group`` (default strategy)."""
-    sweep = sweeps_repo.get(session, sweep_id)
-    if sweep is None:
-        raise HTTPException(404, f"no sweep with id {sweep_id!r}")
+    sweep = _sweep_or_404(session, sweep_id)
     columns = sweeps_repo.columns(sweep)
     table = sweeps_repo.table(session, sweep)
     x = x or default_x(json.loads(sweep.varied_json), table)
@@ -219,8 +221,7 @@ def plot_sweep(
 def cancel_sweep(sweep_id: str, session: WriteSessionDep) -> dict[str, int | str]:
     """Cancel the sweep's queued runs and stop its running ones."""
     with session.begin():
-        if sweeps_repo.get(session, sweep_id) is None:
-            raise HTTPException(404, f"no sweep with id {sweep_id!r}")
+        _sweep_or_404(session, sweep_id)
         cancelled = sweeps_repo.cancel_queued(session, sweep_id)
     return {"id": sweep_id, "cancelled_queued": cancelled}
 
@@ -238,8 +239,7 @@ def _csv(columns: list[str], rows: list[dict]) -> str:
 def delete_sweep(sweep_id: str, session: WriteSessionDep, services: ServicesDep) -> Response:
     """Delete a sweep and all its runs (running ones stop); the space goes back as for a run."""
     with session.begin():
-        if sweeps_repo.get(session, sweep_id) is None:
-            raise HTTPException(404, f"no sweep with id {sweep_id!r}")
+        _sweep_or_404(session, sweep_id)
         sweeps_repo.delete(session, sweep_id)
     services.db.reclaim()
     return Response(status_code=204)
