@@ -116,7 +116,10 @@ def reporting(report: BuildReport) -> Iterator[None]:
 def build_lock(path: Path, what: str = "file") -> Iterator[None]:
     """Hold an exclusive lock on ``path``'s lock file (``locks/<name>.lock`` beside it) while
     building it, with this process's name (``$BEAMSENSE_CACHE_BUILDER``, else its pid) in the
-    lock file meanwhile; a wait for the lock and the build are reported (:func:`reporting`)."""
+    lock file meanwhile; a wait for the lock and the build are reported (:func:`reporting`).
+    First, while a promise of ``path`` stands, it waits for that (:func:`await_promise`), as
+    for a lock not yet taken."""
+    await_promise(path, what)
     folder = path.parent / "locks"
     folder.mkdir(parents=True, exist_ok=True)
     report = _report.get()
@@ -266,7 +269,6 @@ def cached_geometry_grid(
         loaded = _load_grid(path, geometry, grid)
         if loaded is not None:
             return loaded
-        await_promise(path, "geometry grid")
         with build_lock(path, "geometry grid"):
             loaded = _load_grid(path, geometry, grid)  # built by another process meanwhile
             if loaded is not None:
@@ -341,7 +343,6 @@ def cached_critical_stiffness(
     if found is not None:
         return found
     grid_ = cached_geometry_grid(geometry, grid, cache_dir=cache_dir)
-    await_promise(path, "critical stiffness")
     with build_lock(path, "critical stiffness"):
         found = _load_critical(path)  # computed by another process meanwhile
         if found is not None:

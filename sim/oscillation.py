@@ -73,7 +73,7 @@ class Oscillation:
         """(z offset, dz/dt) of the sum of sines."""
         if not self.vertical_on:
             return 0.0, 0.0
-        w = self._angular_frequencies  # the servos ask every control tick
+        w = self._angular_frequencies
         arg = w * t + self.sine_phases
         return float(self.sine_amplitudes @ np.sin(arg)), float(
             self.sine_amplitudes @ (w * np.cos(arg))

@@ -58,12 +58,7 @@ def warm_caches() -> list[str]:
     geometry reads on first use (in this process alone): the geometry grid and the critical
     stiffness on both costs (:func:`default_paces`). Returns what it holds."""
     cached_geometry_grid()
-    return ["geometry grid", *_held_critical()]
-
-
-def _held_critical() -> list[str]:
-    """The critical stiffness on both costs, read (or built), as :func:`warm_caches` says it."""
-    held = []
+    held = ["geometry grid"]
     for pace in default_paces():
         k0 = cached_critical_stiffness(pace=pace)
         held.append(f"k0 = {k0.numeric:.4f} N m/rad (pace {pace})")
@@ -116,9 +111,7 @@ def main(argv: Sequence[str] | None = None) -> None:
             _critical(missing[0])
             if other is not None:
                 other.result()
-    else:
-        cached_geometry_grid()
-    held = ["geometry grid", *_held_critical()]  # all read from the cache now
+    held = warm_caches()  # what is left to build, in this process; the rest is read
     for item in held:
         print(item)
     print(f"warm in {time.perf_counter() - t0:.1f} s")

@@ -291,14 +291,9 @@ class ProfileController(Strategy):
             self._ref[name] = np.concatenate([pad, q]).tolist()
             self._ref[name + "_rate"] = np.concatenate([pad, dq * rate]).tolist()
             self._ref[name + "_accel"] = np.concatenate([pad, accel]).tolist()
-        r = self._ref
+        names = ("v", "force", "roll", "pitch", "roll_rate", "pitch_rate")
         self._rows = list(
-            zip(
-                *(r[k] for k in ("v", "force", "roll", "pitch", "roll_rate", "pitch_rate")),
-                r["roll_accel"],
-                r["pitch_accel"],
-                strict=True,
-            )
+            zip(*(self._ref[k] for k in (*names, "roll_accel", "pitch_accel")), strict=True)
         )
         self._attitude = True
 

@@ -69,10 +69,7 @@ class PlanTracker:
     def external_load(self, obs: Observation) -> tuple[float, float, float]:
         """Modelled generalized external force on (X, roll, pitch): contact (eqs 3-4, k-hat)
         plus gravity on the CoM h_c below the centre."""
-        return self._external_load(obs.q, obs)
-
-    def _external_load(self, q: list[float], obs: Observation) -> tuple[float, float, float]:
-        x, y, z, alpha, beta = q
+        x, y, z, alpha, beta = obs.q
         theta1, theta2 = obs.theta
         omega1, omega2 = obs.omega
         load = self.model((x, y, z, alpha, beta), (theta1, theta2), (omega1, omega2), self.k_hat)
@@ -87,7 +84,7 @@ class PlanTracker:
     def command(self, obs: Observation) -> Command:
         q = obs.q
         if self._ticks % MODEL_EVERY == 0:
-            self._load = self._external_load(q, obs)
+            self._load = self.external_load(obs)
         self._ticks += 1
         h = REFERENCE_H
         t, at = obs.t, self.reference.at
