@@ -4,9 +4,13 @@ heuristic of ``planner.graph``.
 The search (:func:`search`) is A* organised as a bucketed, vectorised label-correcting search: the
 open set is kept in buckets of width ``delta`` in f = g + h, and the lowest buckets are expanded
 together with numpy, a fixed-size batch at a time (:func:`_search`; a node improved again is
-re-expanded, so order inside a bucket does not matter). It stops once the best target cost found is <= the lowest f still open, which with an
-admissible h makes the result exactly optimal: A*'s cost equals Dijkstra's on the same graph
-(``planner.dijkstra``), the test suite checks it.
+re-expanded, so order inside a bucket does not matter). It stops once the best target cost found
+is <= the lowest f still open, which with an admissible h makes the result exactly optimal: A*'s
+cost equals Dijkstra's on the same graph (``planner.dijkstra``), the test suite checks it.
+
+Where f is flat, as over the final descent (no fall costs anything), the batches would cross it one
+grid step each; a plateau dive (:func:`_dive`) follows it node by node instead, and a target it
+reaches at the lowest open f ends the search.
 """
 
 from __future__ import annotations
@@ -197,6 +201,102 @@ def _tie_key(steps: np.ndarray, g: np.ndarray, delta: float) -> np.ndarray:
     return (_G_LEVELS - 1 - gb) * _STEP_SPAN + np.minimum(steps, _STEP_SPAN - 1)
 
 
+def _dive(
+    problem: SearchProblem,
+    node: int,
+    g_node: float,
+    f_node: float,
+    g: np.ndarray,
+    *,
+    levels: np.ndarray,
+    tolerance: float,
+    limit: int,
+) -> tuple[float, list[int]] | None:
+    """A plateau dive: from ``node`` (cost ``g_node``, f = ``f_node``, the lowest open f), step
+    by step along an edge that keeps f within ``tolerance`` of ``f_node``, to the head with the
+    larger g, then the fewer grid steps to the target, skipping heads already reached more
+    cheaply (in ``g``) or on the dive. Returns (cost J, the nodes after ``node``) if it reaches
+    a target within ``limit`` steps, else None.
+
+    A path found so costs ``f_node`` (h is 0 at a target), which is the lowest f still open: by
+    A*'s stopping rule it is optimal, and the search can stop. This is how the final descent is
+    crossed, where every step is free (eq 6 charges no fall) and f is flat: the batched search
+    would advance one grid step per batch over it, at the cost of a whole batch each."""
+    n_cells, energy, coarse, steps = problem.n_cells, problem.energy, problem.coarse, problem.steps
+    n_blocks, target_cell, target_flags = (
+        problem.bounds.shape[1],
+        problem.target_cell,
+        problem.target_flags,
+    )
+    ceiling = f_node + tolerance
+    chain: list[int] = []
+    seen = {node}
+    cur, g_cur = node, g_node
+    for _ in range(limit):
+        flags, cell = divmod(cur, n_cells)
+        if cell == target_cell and flags & target_flags == target_flags:
+            return g_cur, chain
+        head, cost = problem.expand(np.array([cur]), np.array([flags]), np.array([cell]))
+        pick: tuple[float, int, int] | None = None  # (-g, steps, head) of the best head so far
+        for hd, c in zip(head[:, 0].tolist(), cost[:, 0].tolist(), strict=True):
+            ng = g_cur + c
+            if hd in seen or ng > g[hd]:
+                continue
+            head_flags, head_cell = divmod(hd, n_cells)
+            h = levels[head_flags * n_blocks + coarse[head_cell]] - energy[hd] - _SLACK
+            if ng + (h if h > 0.0 else 0.0) > ceiling:
+                continue
+            key = (-ng, int(steps[head_cell]), hd)
+            if pick is None or key < pick:
+                pick = key
+        if pick is None:
+            return None
+        g_cur, cur = -pick[0], pick[2]
+        seen.add(cur)
+        chain.append(cur)
+    return None
+
+
+def _dive_from(
+    problem: SearchProblem,
+    nodes: np.ndarray,
+    g: np.ndarray,
+    parent: np.ndarray,
+    lowest: float,
+    levels: np.ndarray,
+    tolerance: float,
+) -> tuple[float, np.ndarray] | None:
+    """:func:`_dive` from the batch's best node at the ``lowest`` open f (larger g, then fewer
+    steps to the target), and the whole path to the target if it gets there: the node's parent
+    chain, then the dive's steps."""
+    flags, cells = np.divmod(nodes, problem.n_cells)
+    h = levels[flags * problem.bounds.shape[1] + problem.coarse[cells]] - problem.energy[nodes]
+    g_nodes = g[nodes]
+    f = g_nodes + np.maximum(h - _SLACK, 0.0)
+    level = np.flatnonzero(f <= lowest + tolerance)
+    if level.size == 0:
+        return None
+    steps = problem.steps[cells[level]]
+    i = int(level[np.lexsort((steps, -g_nodes[level]))[0]])
+    root = int(nodes[i])
+    found = _dive(
+        problem,
+        root,
+        float(g_nodes[i]),
+        float(f[i]),
+        g,
+        levels=levels,
+        tolerance=tolerance,
+        limit=4 * int(steps.max()) + 16,
+    )
+    if found is None:
+        return None
+    path = [root]
+    while parent[path[-1]] >= 0:
+        path.append(int(parent[path[-1]]))
+    return found[0], np.array(path[::-1] + found[1], np.int64)
+
+
 def search(
     problem: SearchProblem,
     *,
@@ -301,14 +401,29 @@ def _search(
     is_target = np.zeros(n, bool)
     is_target[problem.target_nodes()] = True
     expanded = 0
+    # Plateau dives (one kind of target only): from the first batch on, and after each failed
+    # dive 1, 2, 4, ... batches later, so a search whose f rises along every path (the beams'
+    # damping) pays for few dives that fail.
+    dived: np.ndarray | None = None  # the path a dive found
+    dive_in, dive_wait = 0, 1  # batches until the next dive; the wait after the next failure
     while open_set:
         top = max(best)  # the dearest kind's best: every kind is settled below it
-        if open_set.lowest_f() >= top - tolerance:  # nothing open can beat ``best``
+        lowest = open_set.lowest_f()
+        if lowest >= top - tolerance:  # nothing open can beat ``best``
             break
         nodes = np.sort(open_set.pop(min_batch, g))
         if nodes.size == 0:
             continue
         nodes = nodes[np.concatenate(([True], nodes[1:] != nodes[:-1]))]  # as np.unique
+        if not split_flag:
+            dive_in -= 1
+            if dive_in <= 0:
+                found = _dive_from(problem, nodes, g, parent, lowest, levels, tolerance)
+                if found is not None and found[0] < best[0]:
+                    best[0], dived, best_node[0] = found[0], found[1], -1
+                    top = best[0]
+                else:
+                    dive_in, dive_wait = dive_wait, 2 * dive_wait
         expanded += nodes.size
         flags, cells = np.divmod(nodes, n_cells)
         head, cost = problem.expand(nodes, flags, cells)  # (6, n), direction-major
@@ -346,6 +461,8 @@ def _search(
             heads, ng = heads[keep], ng[keep]
             tie = _tie_key(steps[head_cells[keep]], ng, delta)
             open_set.push(heads, ng, f[keep], tie)
+    if dived is not None and best_node[0] < 0:
+        return [(best[0], dived)], expanded
     if min(best_node) < 0:
         raise ValueError(f"no path from node {start} to the target")
     paths = []

@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.sparse.csgraph import dijkstra
 
-from planner.astar import astar, plan_path, search, search_split
+from planner.astar import DEFAULT_MIN_BATCH, astar, plan_path, search, search_split
 from planner.cache import cached_geometry_grid
 from planner.dijkstra import build_csgraph, dijkstra_cost
 from planner.geometry import GridSpec, update_engagement
@@ -88,6 +88,23 @@ def test_astar_cost_equals_dijkstra_full_grid(full):
         plan = astar(problem, x=x, alpha=0.0, beta=0.0, engaged=engaged)
         assert plan.cost == pytest.approx(expect, abs=1e-9)
         assert plan.expanded < reached  # A* expands fewer nodes than Dijkstra settles
+
+
+def test_a_plateau_dive_crosses_the_free_descent_and_ends_the_search(full):
+    # stiff beams from force feedback's control start: past the roll, every step down is free,
+    # so f is flat to the target and the batches alone would cross it one grid step each
+    problem = build_problem(build_landscape(full, k1=0.2, k2=0.2), pace=PACE)
+    start = start_node(problem, x=-0.044, alpha=0.0, beta=0.0)
+    cost, path, expanded = search(problem, start=start)
+    expect, _, _ = dijkstra_cost(problem, build_csgraph(problem), start=start)
+    assert cost == pytest.approx(expect, abs=1e-12)
+    assert expanded < DEFAULT_MIN_BATCH  # far fewer than one batch per step of the path
+    assert len(path) > 50 and path[0] == start and problem.is_target(path[-1:])[0]
+    flags, cells = np.divmod(path[:-1], problem.n_cells)
+    heads, costs = problem.expand(path[:-1], flags, cells)
+    step = heads == path[1:]  # each node one edge on from the last
+    assert step.any(axis=0).all()
+    assert costs[step].sum() == pytest.approx(cost, abs=1e-15)
 
 
 @pytest.mark.parametrize(
