@@ -15,9 +15,9 @@ Node numbering: ``node = flags * n_cells + cell`` with ``cell = (ix * nA + ia) *
 The heuristic (admissible and consistent, so A* is exact). Any path's cost is at least the highest
 energy it must climb to, minus where it starts. Relax the flags per grid cell to the lowest energy
 any feasible engagement allows (a beam must be engaged where it cuts the body and cannot be where it
-is out of reach), take the block minimum over 2 x 2 x 2 cells, and compute on that coarse, undirected
-grid the minimax level B (the lowest "pass" any path to the target must cross) through a minimum
-spanning tree (``planner.heuristic``). Then h = max(0, B - E, E_target - E). Both terms are
+is out of reach), take the minimum over blocks of cells (``planner.heuristic.BLOCK`` a side),
+and compute on that coarse, undirected grid the minimax level B (the lowest "pass" any path to
+the target must cross) through a minimum spanning tree (``planner.heuristic``). Then h = max(0, B - E, E_target - E). Both terms are
 consistent, so is their max.
 """
 
@@ -34,6 +34,7 @@ import numpy as np
 
 from planner.geometry import GeometryGrid
 from planner.heuristic import (
+    block_cells,
     block_min,
     coarse_index,
     feasible_engagements,
@@ -305,7 +306,7 @@ def search_structure(
         feasible=feasible_engagements(geometry_grid, allowed=allowed),
         target_cell=int(np.ravel_multi_index(target, shape)),
         target_flags=target_flags,
-        coarse=coarse_index(shape),
+        coarse=coarse_index(shape, block_cells(grid)),
         neighbours=neighbours,
         heads_or_self=np.where(neighbours >= 0, neighbours, np.arange(n_cells, dtype=np.int32)),
         steps=steps_to(target, shape),
@@ -375,7 +376,7 @@ def build_problem(
         energy = np.concatenate([energy, energy])
     t0 = time.perf_counter()
     layer = relaxed_energy(landscape, allowed=st.allowed, feasible=st.feasible)
-    values = block_min(layer)
+    values = block_min(layer, block_cells(landscape.grid))
     relaxed = relaxed_bounds(
         landscape,
         allowed=st.allowed,

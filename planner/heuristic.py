@@ -5,9 +5,10 @@ energy. So h(node) = max(0, B(node) - E(node)), with B a lower bound of the high
 path from the node to the target, is admissible; it is also consistent whenever
 B(u) <= max(E(u), B(v)) along each edge u -> v (then h(u) <= max(0, B(v) - E(u)) <= c(u, v) + h(v)).
 
-B here is a minimax level over blocks of 2 x 2 x 2 grid cells (block value = the lowest energy of
-its cells, so the coarse level never exceeds the fine one), computed exactly with a minimum
-spanning tree and a pointer-doubling sweep to a super node that stands for "done".
+B here is a minimax level over blocks of grid cells (:func:`block_cells` a side; block value =
+the lowest energy of its cells, so the coarse level never exceeds the fine one), computed exactly
+with a minimum spanning tree and a pointer-doubling sweep to a super node that stands for
+"done".
 
 The block energies relax the engagement flags: each cell takes the cheapest engagement feasible
 there (a beam must be engaged where it would cut the body, may be either where merely in reach,
@@ -23,40 +24,67 @@ Each ingredient satisfies B(u) <= max(E(u), B(v)), hence so does their maximum.
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
 
-from planner.geometry import GeometryGrid
+from planner.geometry import GeometryGrid, GridSpec
 from planner.landscape import N_FLAGS, Landscape
 
+# The extent a block should span at most: along X (m), and in alpha and beta (rad). Coarser
+# blocks make the bound cheaper to compute and looser, so A* expands more; see
+# docs/landscape.md#the-heuristic for how this was chosen.
+BLOCK_SPAN_X = 0.008
+BLOCK_SPAN_ANGLE = math.radians(8.0)
 
-def coarse_shape(shape: tuple[int, int, int]) -> tuple[int, int, int]:
-    return (-(-shape[0] // 2), -(-shape[1] // 2), -(-shape[2] // 2))
+
+def block_cells(grid: GridSpec) -> int:
+    """Cells per block side: the largest power of two whose block spans at most BLOCK_SPAN_X
+    along X and BLOCK_SPAN_ANGLE in alpha and beta (1 on a grid already that coarse)."""
+    fits = min(
+        BLOCK_SPAN_X / grid.x_step,
+        BLOCK_SPAN_ANGLE / grid.alpha_step,
+        BLOCK_SPAN_ANGLE / grid.beta_step,
+    )
+    block = 1
+    while 2 * block <= fits + 1e-9:
+        block *= 2
+    return block
 
 
-def coarse_index(shape: tuple[int, int, int]) -> np.ndarray:
-    """(n_cells,) the 2 x 2 x 2 block of each grid cell, C order."""
-    cs = coarse_shape(shape)
-    cx, ca, cb = np.meshgrid(*(np.arange(s) // 2 for s in shape), indexing="ij")
+def coarse_shape(shape: tuple[int, int, int], block: int) -> tuple[int, int, int]:
+    """The shape of the grid of blocks of ``block`` cells a side over a grid of ``shape``."""
+    return (-(-shape[0] // block), -(-shape[1] // block), -(-shape[2] // block))
+
+
+def coarse_index(shape: tuple[int, int, int], block: int) -> np.ndarray:
+    """(n_cells,) the block (``block`` cells a side) of each grid cell, C order."""
+    cs = coarse_shape(shape, block)
+    cx, ca, cb = np.meshgrid(*(np.arange(s) // block for s in shape), indexing="ij")
     return ((cx * cs[1] + ca) * cs[2] + cb).ravel()
 
 
-def block_min(values: np.ndarray) -> np.ndarray:
-    """(nX, nA, nB) -> (n_blocks,) minimum over each 2 x 2 x 2 block (a last, odd cell alone).
+def block_min(values: np.ndarray, block: int) -> np.ndarray:
+    """(nX, nA, nB) -> (n_blocks,) minimum over each block of ``block`` cells a side (a power of
+    two; blocks at the far edges hold what cells are left).
 
-    Pairwise minima along one axis at a time: the same values as one reduction over the blocks,
-    without a padded copy and a strided reduce."""
+    Pairwise minima along one axis at a time, halving each axis until the blocks are reached:
+    the same values as one reduction over the blocks, without a padded copy and a strided
+    reduce."""
+    if block < 1 or block & (block - 1):
+        raise ValueError(f"block must be a power of two, got {block!r}")
     out = values
-    for axis in range(3):
-        n = out.shape[axis]
-        even = np.take(out, np.arange(0, n, 2), axis=axis)
-        odd = np.take(out, np.arange(1, n, 2), axis=axis)
-        pairs = [slice(None)] * 3
-        pairs[axis] = slice(0, n // 2)
-        np.minimum(even[tuple(pairs)], odd, out=even[tuple(pairs)])
-        out = even
+    for _ in range(block.bit_length() - 1):
+        for axis in range(3):
+            n = out.shape[axis]
+            even = np.take(out, np.arange(0, n, 2), axis=axis)
+            odd = np.take(out, np.arange(1, n, 2), axis=axis)
+            pairs = [slice(None)] * 3
+            pairs[axis] = slice(0, n // 2)
+            np.minimum(even[tuple(pairs)], odd, out=even[tuple(pairs)])
+            out = even
     return out.ravel()
 
 
@@ -187,19 +215,19 @@ def relaxed_bounds(
 
     allowed: (nX, nA, nB) bool states the search may visit; target_cell: flat index. ``layer``
     (:func:`relaxed_energy`), ``coarse`` (:func:`coarse_index`) and ``values`` (the layer's
-    :func:`block_min`), if already computed.
+    :func:`block_min`), if already computed; blocks of :func:`block_cells` of the grid.
     """
-    shape = landscape.grid.shape
+    shape, block = landscape.grid.shape, block_cells(landscape.grid)
     if layer is None:
         layer = relaxed_energy(landscape, allowed=allowed)
     if coarse is None:
-        coarse = coarse_index(shape)
+        coarse = coarse_index(shape, block)
     t_e = layer.ravel()[target_cell]
     if not np.isfinite(t_e):
         raise ValueError(f"the target cell {target_cell} is not an allowed state")
     return minimax_to_sinks(
-        block_min(layer) if values is None else values,
-        coarse_shape(shape),
+        block_min(layer, block) if values is None else values,
+        coarse_shape(shape, block),
         sinks=np.array([coarse[target_cell]]),
         weights=np.array([t_e]),
     )
@@ -223,13 +251,14 @@ def roll_entry_bounds(
     :func:`coarse_index`, if already computed.
     """
     shape = landscape.grid.shape
-    cs = coarse_shape(shape)
+    block = block_cells(landscape.grid)
+    cs = coarse_shape(shape, block)
     if coarse is None:
-        coarse = coarse_index(shape)
+        coarse = coarse_index(shape, block)
     if layer is None:
         layer = relaxed_energy(landscape, allowed=allowed)
     if values is None:
-        values = block_min(layer)
+        values = block_min(layer, block)
     cells = np.flatnonzero(region.ravel() & np.isfinite(layer.ravel()))
     if cells.size == 0:
         return np.full(values.size, np.inf)

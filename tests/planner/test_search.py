@@ -25,7 +25,13 @@ from planner.graph import (
     start_node,
     steps_to,
 )
-from planner.heuristic import block_min, coarse_shape, minimax_to_sinks
+from planner.heuristic import (
+    block_cells,
+    block_min,
+    coarse_index,
+    coarse_shape,
+    minimax_to_sinks,
+)
 from planner.landscape import build_landscape
 from planner.params import FORWARD_SPEED
 from planner.reference import plan_reference
@@ -309,12 +315,28 @@ def test_an_upper_bound_prunes_without_changing_the_plan(coarse):
 
 def test_block_min_is_the_minimum_over_each_block():
     rng = np.random.default_rng(3)
-    for shape in ((5, 4, 7), (2, 2, 2), (1, 3, 1)):
+    for block, shape in (
+        (2, (5, 4, 7)),
+        (2, (2, 2, 2)),
+        (4, (9, 4, 7)),
+        (4, (4, 4, 4)),
+        (1, (1, 3, 1)),
+    ):
         values = rng.normal(size=shape)
-        got = block_min(values).reshape(coarse_shape(shape))
+        got = block_min(values, block).reshape(coarse_shape(shape, block))
+        index = coarse_index(shape, block).reshape(shape)
         for i, j, k in np.ndindex(*got.shape):
-            block = values[2 * i : 2 * i + 2, 2 * j : 2 * j + 2, 2 * k : 2 * k + 2]
-            assert got[i, j, k] == block.min()
+            cells = tuple(slice(block * c, block * (c + 1)) for c in (i, j, k))
+            assert got[i, j, k] == values[cells].min()
+            assert (index[cells] == np.ravel_multi_index((i, j, k), got.shape)).all()
+    with pytest.raises(ValueError, match="power of two"):
+        block_min(values, 3)
+
+
+def test_a_block_spans_at_most_its_extent_on_any_grid():
+    assert block_cells(GridSpec()) == 4  # 2 mm and 2 deg a cell
+    assert block_cells(COARSE) == 1  # 10 mm and 10 deg: a cell already spans more
+    assert block_cells(GridSpec.from_degrees(x_step=0.004, angle_step_deg=1.0)) == 2
 
 
 @pytest.mark.parametrize(
