@@ -236,17 +236,17 @@ def _dive(
         flags, cell = divmod(cur, n_cells)
         if cell == target_cell and flags & target_flags == target_flags:
             return g_cur, chain
-        head, cost = problem.expand(np.array([cur]), np.array([flags]), np.array([cell]))
         pick: tuple[float, int, int] | None = None  # (-g, steps, head) of the best head so far
-        for hd, c in zip(head[:, 0].tolist(), cost[:, 0].tolist(), strict=True):
+        for hd, c in problem.expand_one(cur):
             ng = g_cur + c
-            if hd in seen or ng > g[hd]:
+            if hd in seen or ng > g.item(hd):
                 continue
             head_flags, head_cell = divmod(hd, n_cells)
-            h = levels[head_flags * n_blocks + coarse[head_cell]] - energy[hd] - _SLACK
+            block = head_flags * n_blocks + coarse.item(head_cell)
+            h = levels.item(block) - energy.item(hd) - _SLACK
             if ng + (h if h > 0.0 else 0.0) > ceiling:
                 continue
-            key = (-ng, int(steps[head_cell]), hd)
+            key = (-ng, steps.item(head_cell), hd)
             if pick is None or key < pick:
                 pick = key
         if pick is None:
@@ -401,11 +401,13 @@ def _search(
     is_target = np.zeros(n, bool)
     is_target[problem.target_nodes()] = True
     expanded = 0
-    # Plateau dives (one kind of target only): from the first batch on, and after each failed
-    # dive 1, 2, 4, ... batches later, so a search whose f rises along every path (the beams'
-    # damping) pays for few dives that fail.
+    # Plateau dives (one kind of target only), tried while the lowest open f stands still from
+    # one batch to the next; after a failed dive the next waits 1, 2, 4, ... such batches, and
+    # the wait starts over once f rises again, so where f rises along every path (the beams'
+    # damping) or a plateau leads nowhere, few dives fail.
     dived: np.ndarray | None = None  # the path a dive found
     dive_in, dive_wait = 0, 1  # batches until the next dive; the wait after the next failure
+    last = float(h0[0])  # the lowest f of the last batch (the start's, before the first)
     while open_set:
         top = max(best)  # the dearest kind's best: every kind is settled below it
         lowest = open_set.lowest_f()
@@ -415,7 +417,10 @@ def _search(
         if nodes.size == 0:
             continue
         nodes = nodes[np.concatenate(([True], nodes[1:] != nodes[:-1]))]  # as np.unique
-        if not split_flag:
+        still, last = lowest <= last + tolerance, lowest
+        if not still:
+            dive_wait = 1
+        elif not split_flag:
             dive_in -= 1
             if dive_in <= 0:
                 found = _dive_from(problem, nodes, g, parent, lowest, levels, tolerance)

@@ -52,6 +52,7 @@ _SLACK = 1e-12  # J, keeps h below the true cost despite rounding
 # successors' six directions, +X, -X, +alpha, -alpha, +beta, -beta: grid axis, a step back in X
 _DIRECTION_AXIS = np.array([0, 0, 1, 1, 2, 2])
 _DIRECTION_BACKWARD = np.array([False, True, False, False, False, False])
+_AXIS, _BACKWARD = _DIRECTION_AXIS.tolist(), _DIRECTION_BACKWARD.tolist()
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,6 +171,39 @@ class SearchProblem:
         damping = self.damping_weight[_DIRECTION_AXIS][:, None] * (pushed[0] + pushed[1])
         backoff = np.where(_DIRECTION_BACKWARD, self.backoff_cost, 0.0)[:, None]
         return head, rise + damping + backoff
+
+    def expand_one(self, node: int) -> list[tuple[int, float]]:
+        """:meth:`expand` of one node as Python numbers: its six (head node, cost J), the same
+        values bit for bit (the same operations in the same order, on floats), at a fraction of
+        the cost of numpy calls on arrays of one, for a search that steps node by node
+        (``planner.astar``'s plateau dive)."""
+        flags, cell = divmod(node, self.n_cells)
+        n_cells, energy, heads = self.n_cells, self.energy, self.heads_or_self
+        set_bits, keep_bits = self.set_bits, self.keep_bits
+        e_tail = energy.item(node)
+        damped = self.damping_weight is not None
+        if damped:
+            assert self.theta is not None and self.damping_weight is not None
+            theta, weight = self.theta, self.damping_weight.tolist()
+            th_tail = [theta.item(i, cell) if flags & (1 << i) else 0.0 for i in range(2)]
+        out = []
+        for direction in range(6):
+            head_cell = heads.item(direction, cell)
+            head_flags = set_bits.item(head_cell) | (flags & keep_bits.item(head_cell))
+            head = head_flags * n_cells + head_cell
+            rise = energy.item(head) - e_tail
+            cost = rise if rise > 0.0 else 0.0
+            if damped:
+                pushed = 0.0
+                for i in range(2):
+                    th = theta.item(i, head_cell) if head_flags & (1 << i) else 0.0
+                    step = th - th_tail[i]
+                    pushed_i = step * step if step > 0.0 else 0.0
+                    pushed = pushed_i if i == 0 else pushed + pushed_i
+                cost = cost + weight[_AXIS[direction]] * pushed
+                cost = cost + (self.backoff_cost if _BACKWARD[direction] else 0.0)
+            out.append((head, cost))
+        return out
 
     def _pushed_sq(self, tails: np.ndarray, heads: np.ndarray) -> np.ndarray:
         """sum over beams of max(0, theta(head) - theta(tail))^2: how far the body pushes the

@@ -278,6 +278,17 @@ def test_neighbour_table_is_one_grid_step_into_an_allowed_state(coarse):
     assert np.array_equal(steps, np.abs(idx - target).sum(axis=1))
 
 
+@pytest.mark.parametrize(("mode", "pace"), [(None, PACE), (None, None), ("roll", PACE)])
+def test_expand_one_is_expand_bit_for_bit(coarse, mode, pace):
+    problem = build_problem(build_landscape(coarse, k1=0.03, k2=0.2), mode=mode, pace=pace)
+    nodes = np.arange(problem.n_nodes)  # every node, reachable or not
+    head, cost = problem.expand(nodes, *np.divmod(nodes, problem.n_cells))
+    one = np.array([problem.expand_one(int(n)) for n in nodes])  # (n, 6, 2)
+    assert np.array_equal(one[:, :, 0].astype(np.int64), head.T)
+    assert np.array_equal(one[:, :, 1], cost.T, equal_nan=True)
+    assert cost.max() > 0 and (pace is None or one[:, 1, 1].min() >= problem.backoff_cost)
+
+
 @pytest.mark.parametrize(("mode", "pace"), [(None, PACE), ("pitch", None), ("roll", PACE)])
 def test_expand_is_the_successors_with_loops_where_an_edge_is_missing(coarse, mode, pace):
     """The search's (6, n) expansion: each present edge as :meth:`successors` (and
