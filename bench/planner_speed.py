@@ -108,6 +108,41 @@ def planning_figures(geo) -> None:
     )
 
 
+def block_figures(geo) -> None:
+    """The heuristic's block size against A*: per sensed stiffness of :func:`planning_figures`,
+    the search problem's CPU s (the heuristic is most of it) and A*'s CPU s and nodes, for
+    blocks of 2, 4 and 8 cells a side (``build_problem``'s ``block``). Skipped on a tree
+    without that argument."""
+    import inspect
+
+    from planner.heuristic import block_cells
+
+    if "block" not in inspect.signature(build_problem).parameters:
+        print("\n(heuristic block sizes: this tree's build_problem takes no block)")
+        return
+    print()
+    print(f"Heuristic block size (cells a side; this tree's: {block_cells(geo.grid)})")
+    print(
+        f"{'k1':>6} {'k2':>6} "
+        + " ".join(f"{f'block {b}: problem A* nodes':>28}" for b in (2, 4, 8))
+    )
+    rows: dict[int, list[float]] = {b: [] for b in (2, 4, 8)}
+    for k1, k2, x0 in SENSED:
+        cells = []
+        for b in (2, 4, 8):
+            landscape = build_landscape(geo, k1=k1, k2=k2)
+            build_problem(landscape, pace=PACE, block=b)  # its k-independent part, once
+            problem, _, p_cpu = timed(build_problem, landscape, pace=PACE, block=b)
+            plan, _, a_cpu = timed(astar, problem, x=x0, alpha=0.0, beta=0.0)
+            rows[b].append(p_cpu + a_cpu)
+            cells.append(f"{p_cpu:7.3f} {a_cpu:7.3f} {plan.expanded:9d}")
+        print(f"{k1:6.3f} {k2:6.3f} " + " ".join(f"{c:>28}" for c in cells))
+    print(
+        "problem + A*, median CPU s: "
+        + ", ".join(f"block {b} {statistics.median(t):.3f}" for b, t in rows.items())
+    )
+
+
 def dijkstra_figures(geo) -> None:
     print()
     print(
@@ -194,6 +229,7 @@ def main() -> None:
     print(f"grid {grid.shape} = {math.prod(grid.shape)} states x 4 engagement flags")
     geo = geometry_figures(geometry, grid)
     planning_figures(geo)
+    block_figures(geo)
     dijkstra_figures(geo)
     critical_figures(geo)
     warmup_figures()

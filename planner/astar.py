@@ -211,17 +211,21 @@ def _dive(
     levels: np.ndarray,
     tolerance: float,
     limit: int,
+    behind: set[int],
 ) -> tuple[float, list[int]] | None:
-    """A plateau dive: from ``node`` (cost ``g_node``, f = ``f_node``, the lowest open f), step
-    by step along an edge that keeps f within ``tolerance`` of ``f_node``, to the head with the
-    larger g, then the fewer grid steps to the target, skipping heads already reached more
-    cheaply (in ``g``) or on the dive. Returns (cost J, the nodes after ``node``) if it reaches
-    a target within ``limit`` steps, else None.
+    """A plateau dive: from ``node`` (cost ``g_node``, f = ``f_node``, within ``tolerance`` of
+    the lowest open f), step by step along an edge that keeps f within ``tolerance`` of
+    ``f_node``, to the head with the larger g, then the fewer grid steps to the target, skipping
+    heads already reached more cheaply (in ``g``), on the dive, or ``behind`` it (the path that
+    led to ``node``: a free edge back must not make a loop). Returns (cost J, the nodes after
+    ``node``) if it reaches a target within ``limit`` steps, else None (also where no edge keeps
+    f).
 
-    A path found so costs ``f_node`` (h is 0 at a target), which is the lowest f still open: by
-    A*'s stopping rule it is optimal, and the search can stop. This is how the final descent is
-    crossed, where every step is free (eq 6 charges no fall) and f is flat: the batched search
-    would advance one grid step per batch over it, at the cost of a whole batch each."""
+    A path found so costs f at its target (h is 0 there), at most the lowest open f plus twice
+    ``tolerance``: within A*'s own tolerance of optimal, so the search stops once that cost is
+    its best. This is how the final descent is crossed, where every step is free (eq 6 charges
+    no fall) and f is flat: the batched search would advance one grid step per batch over it,
+    at the cost of a whole batch each. Comparisons are written so that a NaN cost never passes."""
     n_cells, energy, coarse, steps = problem.n_cells, problem.energy, problem.coarse, problem.steps
     n_blocks, target_cell, target_flags = (
         problem.bounds.shape[1],
@@ -230,7 +234,7 @@ def _dive(
     )
     ceiling = f_node + tolerance
     chain: list[int] = []
-    seen = {node}
+    seen = behind | {node}
     cur, g_cur = node, g_node
     for _ in range(limit):
         flags, cell = divmod(cur, n_cells)
@@ -239,12 +243,12 @@ def _dive(
         pick: tuple[float, int, int] | None = None  # (-g, steps, head) of the best head so far
         for hd, c in problem.expand_one(cur):
             ng = g_cur + c
-            if hd in seen or ng > g.item(hd):
+            if hd in seen or not ng <= g.item(hd):
                 continue
             head_flags, head_cell = divmod(hd, n_cells)
             block = head_flags * n_blocks + coarse.item(head_cell)
             h = levels.item(block) - energy.item(hd) - _SLACK
-            if ng + (h if h > 0.0 else 0.0) > ceiling:
+            if not ng + (h if h > 0.0 else 0.0) <= ceiling:
                 continue
             key = (-ng, steps.item(head_cell), hd)
             if pick is None or key < pick:
@@ -279,6 +283,10 @@ def _dive_from(
     steps = problem.steps[cells[level]]
     i = int(level[np.lexsort((steps, -g_nodes[level]))[0]])
     root = int(nodes[i])
+    path = [root]
+    while parent[path[-1]] >= 0:
+        path.append(int(parent[path[-1]]))
+    path.reverse()
     found = _dive(
         problem,
         root,
@@ -288,13 +296,11 @@ def _dive_from(
         levels=levels,
         tolerance=tolerance,
         limit=4 * int(steps.max()) + 16,
+        behind=set(path),
     )
     if found is None:
         return None
-    path = [root]
-    while parent[path[-1]] >= 0:
-        path.append(int(parent[path[-1]]))
-    return found[0], np.array(path[::-1] + found[1], np.int64)
+    return found[0], np.array(path + found[1], np.int64)
 
 
 def search(
@@ -402,9 +408,9 @@ def _search(
     is_target[problem.target_nodes()] = True
     expanded = 0
     # Plateau dives (one kind of target only), tried while the lowest open f stands still from
-    # one batch to the next; after a failed dive the next waits 1, 2, 4, ... such batches, and
-    # the wait starts over once f rises again, so where f rises along every path (the beams'
-    # damping) or a plateau leads nowhere, few dives fail.
+    # one batch to the next. After each failed dive the next waits 1, 2, 4, ... more such
+    # batches, and a rise of f sets that doubling back to 1, so where f rises along every path
+    # (the beams' damping) or a plateau leads nowhere, few dives fail.
     dived: np.ndarray | None = None  # the path a dive found
     dive_in, dive_wait = 0, 1  # batches until the next dive; the wait after the next failure
     last = float(h0[0])  # the lowest f of the last batch (the start's, before the first)
@@ -426,6 +432,8 @@ def _search(
                 found = _dive_from(problem, nodes, g, parent, lowest, levels, tolerance)
                 if found is not None and found[0] < best[0]:
                     best[0], dived, best_node[0] = found[0], found[1], -1
+                    if lowest >= best[0] - tolerance:  # ``lowest`` bounds this batch too
+                        break
                     top = best[0]
                 else:
                     dive_in, dive_wait = dive_wait, 2 * dive_wait

@@ -15,10 +15,10 @@ Node numbering: ``node = flags * n_cells + cell`` with ``cell = (ix * nA + ia) *
 The heuristic (admissible and consistent, so A* is exact). Any path's cost is at least the highest
 energy it must climb to, minus where it starts. Relax the flags per grid cell to the lowest energy
 any feasible engagement allows (a beam must be engaged where it cuts the body and cannot be where it
-is out of reach), take the minimum over blocks of cells (``planner.heuristic.BLOCK`` a side),
-and compute on that coarse, undirected grid the minimax level B (the lowest "pass" any path to
-the target must cross) through a minimum spanning tree (``planner.heuristic``). Then h = max(0, B - E, E_target - E). Both terms are
-consistent, so is their max.
+is out of reach), take the minimum over blocks of cells (``planner.heuristic.block_cells`` a
+side), and compute on that coarse, undirected grid the minimax level B (the lowest "pass" any
+path to the target must cross) through a minimum spanning tree (``planner.heuristic``). Then
+h = max(0, B - E, E_target - E). Both terms are consistent, so is their max.
 """
 
 from __future__ import annotations
@@ -192,13 +192,13 @@ class SearchProblem:
             head_flags = set_bits.item(head_cell) | (flags & keep_bits.item(head_cell))
             head = head_flags * n_cells + head_cell
             rise = energy.item(head) - e_tail
-            cost = rise if rise > 0.0 else 0.0
+            cost = rise if not rise <= 0.0 else 0.0  # as np.maximum(rise, 0.0): NaN stays NaN
             if damped:
                 pushed = 0.0
                 for i in range(2):
                     th = theta.item(i, head_cell) if head_flags & (1 << i) else 0.0
                     step = th - th_tail[i]
-                    pushed_i = step * step if step > 0.0 else 0.0
+                    pushed_i = step * step if not step <= 0.0 else 0.0
                     pushed = pushed_i if i == 0 else pushed + pushed_i
                 cost = cost + weight[_AXIS[direction]] * pushed
                 cost = cost + (self.backoff_cost if _BACKWARD[direction] else 0.0)
@@ -267,6 +267,7 @@ class SearchStructure:
     feasible: np.ndarray
     target_cell: int
     target_flags: int
+    block: int
     coarse: np.ndarray
     neighbours: np.ndarray
     heads_or_self: np.ndarray
@@ -284,6 +285,7 @@ def search_structure(
     roll_threshold: float = ROLL_MODE_THRESHOLD,
     target_x: float = TARGET_X,
     pace: tuple[float, float] | None = None,
+    block: int | None = None,
 ) -> SearchStructure:
     """The k-independent part of :func:`build_problem` (its docstring has the model). Kept per
     grid (grids are compared by identity) and arguments, so planning for a new k only does
@@ -293,6 +295,7 @@ def search_structure(
     if not 0 < roll_threshold <= math.pi / 2:
         raise ValueError(f"roll_threshold must be in (0, pi/2] rad, got {roll_threshold!r}")
     grid, geo = geometry_grid.grid, geometry_grid
+    block = block_cells(grid) if block is None else int(block)
     target = grid.index(x=target_x, alpha=0.0, beta=0.0)
     shape = grid.shape
     n_cells = shape[0] * shape[1] * shape[2]
@@ -340,7 +343,8 @@ def search_structure(
         feasible=feasible_engagements(geometry_grid, allowed=allowed),
         target_cell=int(np.ravel_multi_index(target, shape)),
         target_flags=target_flags,
-        coarse=coarse_index(shape, block_cells(grid)),
+        block=block,
+        coarse=coarse_index(shape, block),
         neighbours=neighbours,
         heads_or_self=np.where(neighbours >= 0, neighbours, np.arange(n_cells, dtype=np.int32)),
         steps=steps_to(target, shape),
@@ -384,8 +388,11 @@ def build_problem(
     roll_threshold: float = ROLL_MODE_THRESHOLD,
     target_x: float = TARGET_X,
     pace: tuple[float, float] | None = None,
+    block: int | None = None,
 ) -> SearchProblem:
     """The search graph and heuristic for ``landscape`` (module docstring); target (target_x, 0, 0).
+    ``block``: the heuristic's cells per block side (default ``planner.heuristic.block_cells``
+    of the grid), for comparing sizes.
 
     ``pace`` = (speed m/s, turn rate rad/s) of the reference that will track the path: each edge
     then also costs the beams' damping the body works against while it pushes them forward,
@@ -403,6 +410,7 @@ def build_problem(
         roll_threshold=roll_threshold,
         target_x=target_x,
         pace=None if pace is None else (float(pace[0]), float(pace[1])),
+        block=block,
     )
     n_cells = st.shape[0] * st.shape[1] * st.shape[2]
     energy = landscape.energy.reshape(N_FLAGS, n_cells)
@@ -410,7 +418,7 @@ def build_problem(
         energy = np.concatenate([energy, energy])
     t0 = time.perf_counter()
     layer = relaxed_energy(landscape, allowed=st.allowed, feasible=st.feasible)
-    values = block_min(layer, block_cells(landscape.grid))
+    values = block_min(layer, st.block)
     relaxed = relaxed_bounds(
         landscape,
         allowed=st.allowed,
@@ -418,6 +426,7 @@ def build_problem(
         layer=layer,
         coarse=st.coarse,
         values=values,
+        block=st.block,
     )
     bounds = np.repeat(relaxed[None], N_FLAGS, axis=0)
     if mode == "roll":
@@ -429,6 +438,7 @@ def build_problem(
             layer=layer,
             values=values,
             coarse=st.coarse,
+            block=st.block,
         )
         bounds = np.concatenate([np.repeat(np.maximum(relaxed, entry)[None], N_FLAGS, 0), bounds])
     heuristic_s = time.perf_counter() - t0

@@ -210,14 +210,17 @@ def relaxed_bounds(
     layer: np.ndarray | None = None,
     coarse: np.ndarray | None = None,
     values: np.ndarray | None = None,
+    block: int | None = None,
 ) -> np.ndarray:
     """(n_blocks,) J: the minimax level to the target over the relaxed block energies.
 
     allowed: (nX, nA, nB) bool states the search may visit; target_cell: flat index. ``layer``
     (:func:`relaxed_energy`), ``coarse`` (:func:`coarse_index`) and ``values`` (the layer's
-    :func:`block_min`), if already computed; blocks of :func:`block_cells` of the grid.
+    :func:`block_min`), if already computed, all with blocks of ``block`` cells a side (default
+    :func:`block_cells` of the grid).
     """
-    shape, block = landscape.grid.shape, block_cells(landscape.grid)
+    shape = landscape.grid.shape
+    block = block_cells(landscape.grid) if block is None else block
     if layer is None:
         layer = relaxed_energy(landscape, allowed=allowed)
     if coarse is None:
@@ -242,16 +245,18 @@ def roll_entry_bounds(
     layer: np.ndarray | None = None,
     values: np.ndarray | None = None,
     coarse: np.ndarray | None = None,
+    block: int | None = None,
 ) -> np.ndarray:
     """(n_blocks,) J: for nodes that have yet to reach the roll region, the max of the minimax
     level to the region (layer-0 energies) and the lowest layer-0 bound inside it.
 
     region: (nX, nA, nB) bool, the states with |alpha| >= threshold; bounds: relaxed_bounds();
     ``layer``: :func:`relaxed_energy`, ``values``: its :func:`block_min` and ``coarse``:
-    :func:`coarse_index`, if already computed.
+    :func:`coarse_index`, if already computed, with blocks of ``block`` cells a side (default
+    :func:`block_cells` of the grid).
     """
     shape = landscape.grid.shape
-    block = block_cells(landscape.grid)
+    block = block_cells(landscape.grid) if block is None else block
     cs = coarse_shape(shape, block)
     if coarse is None:
         coarse = coarse_index(shape, block)

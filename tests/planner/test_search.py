@@ -3,6 +3,7 @@ true distances, modes, plans and the reference trajectory."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -278,15 +279,28 @@ def test_neighbour_table_is_one_grid_step_into_an_allowed_state(coarse):
     assert np.array_equal(steps, np.abs(idx - target).sum(axis=1))
 
 
-@pytest.mark.parametrize(("mode", "pace"), [(None, PACE), (None, None), ("roll", PACE)])
-def test_expand_one_is_expand_bit_for_bit(coarse, mode, pace):
-    problem = build_problem(build_landscape(coarse, k1=0.03, k2=0.2), mode=mode, pace=pace)
-    nodes = np.arange(problem.n_nodes)  # every node, reachable or not
-    head, cost = problem.expand(nodes, *np.divmod(nodes, problem.n_cells))
-    one = np.array([problem.expand_one(int(n)) for n in nodes])  # (n, 6, 2)
-    assert np.array_equal(one[:, :, 0].astype(np.int64), head.T)
-    assert np.array_equal(one[:, :, 1], cost.T, equal_nan=True)
-    assert cost.max() > 0 and (pace is None or one[:, 1, 1].min() >= problem.backoff_cost)
+@pytest.mark.parametrize(
+    ("k", "mode", "pace"),
+    [
+        ((0.03, 0.2), None, PACE),
+        ((0.005, 0.005), None, None),
+        ((1.0, 1.0), "pitch", PACE),
+        ((0.03, 0.2), "roll", PACE),
+    ],
+)
+def test_expand_one_is_expand_bit_for_bit(coarse, k, mode, pace):
+    problem = build_problem(build_landscape(coarse, k1=k[0], k2=k[1]), mode=mode, pace=pace)
+    energy = problem.energy.copy()  # and where energies are not finite, as numpy has them
+    energy[np.random.default_rng(5).choice(energy.size, 40, replace=False)] = [np.inf, np.nan] * 20
+    for p in (problem, dataclasses.replace(problem, energy=energy)):
+        nodes = np.arange(p.n_nodes)  # every node, reachable or not
+        with np.errstate(invalid="ignore"):  # inf - inf, on purpose
+            head, cost = p.expand(nodes, *np.divmod(nodes, p.n_cells))
+        one = [p.expand_one(int(n)) for n in nodes]
+        assert np.array_equal(np.array([[h for h, _ in edges] for edges in one]), head.T)
+        bits = np.array([[c for _, c in edges] for edges in one]).view(np.int64)
+        assert np.array_equal(bits, cost.T.view(np.int64))  # -0.0 and NaN told apart too
+    assert np.isnan(cost).any() and cost[np.isfinite(cost)].max() > 0
 
 
 @pytest.mark.parametrize(("mode", "pace"), [(None, PACE), ("pitch", None), ("roll", PACE)])
@@ -348,6 +362,16 @@ def test_a_block_spans_at_most_its_extent_on_any_grid():
     assert block_cells(GridSpec()) == 4  # 2 mm and 2 deg a cell
     assert block_cells(COARSE) == 1  # 10 mm and 10 deg: a cell already spans more
     assert block_cells(GridSpec.from_degrees(x_step=0.004, angle_step_deg=1.0)) == 2
+
+
+def test_any_block_size_gives_the_same_optimal_cost(coarse):
+    landscape = build_landscape(coarse, k1=0.2, k2=0.2)
+    costs = []
+    for block in (1, 2, 4):
+        problem = build_problem(landscape, mode="roll", pace=PACE, block=block)
+        assert problem.bounds.shape[1] == math.prod(coarse_shape(COARSE.shape, block))
+        costs.append(astar(problem, x=-0.12, alpha=0.0, beta=0.0).cost)
+    assert costs == pytest.approx([costs[0]] * 3, abs=1e-10)
 
 
 @pytest.mark.parametrize(
