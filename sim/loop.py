@@ -22,7 +22,7 @@ import numpy as np
 from sim.config import RunConfig, validate
 from sim.field import row_at
 from sim.hooks import RunCancelled, RunHooks
-from sim.oscillation import Oscillation, VerticalTrack
+from sim.oscillation import Oscillation, ServoTrack
 from sim.protocol import (
     CONTROL_DT,
     CONTROL_RATE_HZ,
@@ -181,7 +181,15 @@ class Loop:
         self.qpos, self.qvel, self.ctrl = d.qpos, d.qvel, d.ctrl
         self.qfrc_actuator = d.qfrc_actuator
         self.oscillating = oscillation.active
-        self.vertical = VerticalTrack(oscillation, TIMESTEP, SUBSTEPS, CONTROL_DT / 2)
+        self.servos = ServoTrack(  # references at the middle of the tick: see actuate
+            oscillation,
+            TIMESTEP,
+            SUBSTEPS,
+            CONTROL_DT / 2,
+            centre_height=world.body.centre_height,
+            feedforward=self.z_feedforward,
+            gains=(YZ_KP, YZ_KV),
+        )
         if self.oscillating:  # start on the oscillation, not with a jump onto it
             (d.qpos[Y], d.qvel[Y]), (dz, d.qvel[Z]) = (
                 oscillation.lateral(0.0),
@@ -257,11 +265,7 @@ class Loop:
             return
         # Oscillation references at the middle of the tick: the ripple of the held reference is
         # then symmetric (zero mean).
-        tm = t + CONTROL_DT / 2
-        y, vy = self.oscillation.lateral(tm)
-        z, vz = self.vertical(t)
-        ctrl[w.act_y] = servo_ctrl(y, vy, YZ_KP, YZ_KV)
-        ctrl[w.act_z] = servo_ctrl(w.body.centre_height + z, vz, YZ_KP, YZ_KV, self.z_feedforward)
+        ctrl[w.act_y], ctrl[w.act_z] = self.servos(t)
 
     def account(self) -> tuple[float, float, float]:
         """Eq 8: positive actuator power of X, roll, pitch, accumulated over the control dt."""

@@ -69,6 +69,17 @@ class Oscillation:
             return a * (4 * phase - 1), 4 * a * f
         return a * (3 - 4 * phase), -4 * a * f
 
+    def lateral_many(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`lateral` at each time in ``t``, the same values bit for bit (the same float
+        operations, elementwise; numpy's remainder is Python's)."""
+        if self.lateral_amplitude == 0:
+            return np.zeros(len(t)), np.zeros(len(t))
+        a, f = self.lateral_amplitude, self.frequency
+        phase = np.remainder(t * self.frequency + self.lateral_phase + 0.25, 1.0)
+        rising = phase < 0.5
+        y = np.where(rising, a * (4 * phase - 1), a * (3 - 4 * phase))
+        return y, np.where(rising, 4 * a * f, -4 * a * f)
+
     def vertical(self, t: float) -> tuple[float, float]:
         """(z offset, dz/dt) of the sum of sines."""
         if not self.vertical_on:
@@ -90,22 +101,34 @@ class Oscillation:
         return np.array([a @ row for row in sines]), np.array([a @ row for row in rates])
 
 
-class VerticalTrack:
-    """:meth:`Oscillation.vertical` at the middle of each control tick (``offset`` after its
-    start), looked up by the tick's start time and worked out ``chunk`` ticks ahead at once:
-    the servos ask every tick, and 30 sines one tick at a time cost more than the tick's physics.
-    The ticks ahead start ``step`` x ``substeps`` apart, added as the physics advances its clock;
-    a start time not foreseen is worked out anew from there."""
+class ServoTrack:
+    """The Y and Z servos' ctrl (:func:`sim.world.servo_ctrl` of the oscillation at the middle of
+    each control tick, ``offset`` after its start; Z about ``centre_height`` with
+    ``feedforward``), looked up by the tick's start time and worked out ``chunk`` ticks ahead at
+    once: the servos ask every tick, and 30 sines and a triangle wave one tick at a time cost
+    more than the tick's physics. The ticks ahead start ``step`` x ``substeps`` apart, added as
+    the physics advances its clock; a start time not foreseen is worked out anew from there.
+    The values are those of the scalar functions, bit for bit."""
 
     def __init__(
-        self, oscillation: Oscillation, step: float, substeps: int, offset: float, chunk: int = 500
+        self,
+        oscillation: Oscillation,
+        step: float,
+        substeps: int,
+        offset: float,
+        *,
+        centre_height: float,
+        feedforward: float,
+        gains: tuple[float, float],
+        chunk: int = 500,
     ):
         self.oscillation, self.step, self.substeps = oscillation, step, substeps
         self.offset, self.chunk = offset, chunk
+        self.centre_height, self.feedforward, self.gains = centre_height, feedforward, gains
         self.table: dict[float, tuple[float, float]] = {}
 
     def __call__(self, t: float) -> tuple[float, float]:
-        """(z offset, dz/dt) at the middle of the tick that starts at ``t``."""
+        """(Y ctrl, Z ctrl) for the tick that starts at ``t``."""
         found = self.table.get(t)
         if found is None:
             self._extend(t)
@@ -119,5 +142,12 @@ class VerticalTrack:
             for _ in range(self.substeps):
                 t += self.step
         mids = np.array([s + self.offset for s in starts])
+        y, vy = self.oscillation.lateral_many(mids)
         z, vz = self.oscillation.vertical_many(mids)
-        self.table.update(zip(starts, zip(z.tolist(), vz.tolist(), strict=True), strict=True))
+        kp, kv = self.gains
+        # sim.world.servo_ctrl, elementwise: target + (kv velocity + feedforward) / kp
+        ctrl_y = y + (kv * vy + 0.0) / kp
+        ctrl_z = (self.centre_height + z) + (kv * vz + self.feedforward) / kp
+        self.table.update(
+            zip(starts, zip(ctrl_y.tolist(), ctrl_z.tolist(), strict=True), strict=True)
+        )

@@ -71,26 +71,43 @@ def test_oscillation_moves_the_body():
     assert np.ptp(result.series["z_m"]) > 2e-4
 
 
-def test_the_vertical_track_gives_the_sines_bit_for_bit_at_each_tick():
-    """The loop's table of the vertical sines (worked out ahead, by tick start) holds exactly what
-    evaluating them one tick at a time gives, on the ticks foreseen and from a start not foreseen."""
-    from sim.oscillation import VerticalTrack
+def test_the_servo_track_gives_the_servos_ctrl_bit_for_bit_at_each_tick():
+    """The loop's table of the Y and Z servos' ctrl (worked out ahead, by tick start) holds exactly
+    what evaluating the oscillation and sim.world.servo_ctrl one tick at a time gives, on the
+    ticks foreseen and from a start not foreseen; and the vectorised waves are the scalar ones."""
+    from sim.oscillation import ServoTrack
+    from sim.world import servo_ctrl
 
-    osc = Oscillation.from_config(
-        OscillationConfig(lateral_amplitude_mm=2.0, vertical=True), np.random.default_rng(4)
-    )
-    track = VerticalTrack(osc, 0.001, 2, 0.001, chunk=64)
-    t, starts = 0.0, []
-    for _ in range(300):  # the clock as MuJoCo advances it: two steps per tick
-        starts.append(t)
-        t += 0.001
-        t += 0.001
-    odd = [0.123456789, 3.3333333333]  # say a loop started from a sensed state
-    for s in starts + odd:
-        assert track(s) == osc.vertical(s + 0.001)
-    z, vz = osc.vertical_many(np.array(starts) + 0.001)
-    assert [(a, b) for a, b in zip(z.tolist(), vz.tolist(), strict=True)] == [
-        osc.vertical(s + 0.001) for s in starts
-    ]
-    # Worked out in chunks of 64, each foreseen tick found: five chunks, one per odd start.
-    assert len(track.table) == 5 * 64 + 2 * 64
+    for config in (
+        OscillationConfig(lateral_amplitude_mm=2.0, vertical=True),
+        OscillationConfig(lateral_amplitude_mm=0.0, vertical=True),
+        OscillationConfig(lateral_amplitude_mm=3.0, frequency_hz=6.0, vertical=False),
+    ):
+        osc = Oscillation.from_config(config, np.random.default_rng(4))
+        height, ff = 0.0375, np.float64(0.1) * 9.81
+        track = ServoTrack(
+            osc,
+            0.001,
+            2,
+            0.001,
+            centre_height=height,
+            feedforward=ff,
+            gains=(400.0, 30.0),
+            chunk=64,
+        )
+        t, starts = 0.0, []
+        for _ in range(300):  # the clock as MuJoCo advances it: two steps per tick
+            starts.append(t)
+            t += 0.001
+            t += 0.001
+        odd = [0.123456789, 3.3333333333]  # say a loop started from a sensed state
+        for s in starts + odd:
+            (y, vy), (z, vz) = osc.lateral(s + 0.001), osc.vertical(s + 0.001)
+            expect = (servo_ctrl(y, vy, 400.0, 30.0), servo_ctrl(height + z, vz, 400.0, 30.0, ff))
+            assert track(s) == expect
+        mids = np.array(starts) + 0.001
+        for many, one in ((osc.lateral_many, osc.lateral), (osc.vertical_many, osc.vertical)):
+            a, b = many(mids)
+            assert list(zip(a.tolist(), b.tolist(), strict=True)) == [one(m) for m in mids]
+        # Worked out in chunks of 64, each foreseen tick found: five chunks, one per odd start.
+        assert len(track.table) == 5 * 64 + 2 * 64
