@@ -20,14 +20,15 @@ import platform
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from planner.avoidance import roll_floor
-from sim.reproduce.computed import COMPUTED
-from sim.reproduce.paper import paper_values
-from sim.reproduce.records import Measurements
-from sim.reproduce.report import Environment, Reproduction, decide, write_report
-from sim.reproduce.running import run_studies
 from sim.studies import COMPUTED_STUDIES, get_study, study_names
+
+if TYPE_CHECKING:
+    from sim.reproduce.report import Environment
+
+# Every worker of the pool imports this package first (its run_one is sim.reproduce.running's),
+# so what only the report needs (the analysis, matplotlib) is imported where a reproduction runs.
 
 KEEP_SERIES = frozenset({"table4"})  # the studies whose time series are plotted
 
@@ -48,6 +49,7 @@ def expand(names: list[str]) -> list[str]:
 
 def environment() -> Environment:
     """This machine, now."""
+    from sim.reproduce.report import Environment
     from sim.versions import versions
 
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
@@ -59,6 +61,13 @@ def reproduce(studies: list[str], *, out: Path, workers: int | None, trials: int
     """Run ``studies`` (names, or ``all``) on ``workers`` processes (default: one per core),
     ``trials`` per condition (default: the studies' own), and write the report into ``out``.
     Returns the exit status."""
+    from planner.avoidance import roll_floor
+    from sim.reproduce.computed import COMPUTED
+    from sim.reproduce.paper import paper_values
+    from sim.reproduce.records import Measurements
+    from sim.reproduce.report import Reproduction, decide, write_report
+    from sim.reproduce.running import run_studies
+
     names = expand(studies)
     workers = workers or os.cpu_count() or 1
     here = environment()

@@ -9,6 +9,8 @@ import dataclasses
 import json
 import math
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -319,6 +321,24 @@ def test_the_package_has_no_import_cycle():
 
     for module in graph:
         visit(module, (module,))
+
+
+def test_a_pool_worker_does_not_import_the_report():
+    """A reproduction's worker imports sim.reproduce.running (run_one): not the analysis, the
+    report or matplotlib, which only the reproduction's own process needs."""
+    code = (
+        "import sys, sim.reproduce.running; "
+        "print(sorted(m for m in ('matplotlib', 'sim.reproduce.report', 'sim.reproduce.analysis')"
+        " if m in sys.modules))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        check=True,
+        capture_output=True,
+        text=True,
+        cwd=Path(sim.reproduce.__file__).parents[2],
+    )
+    assert out.stdout.strip() == "[]"
 
 
 def test_docstrings_cite_the_paper_or_the_docs_not_a_design_brief():
