@@ -39,7 +39,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.optimize import minimize
 
 Method = Literal["direct", "nelder_mead"]
 METHODS: tuple[str, ...] = ("direct", "nelder_mead")
@@ -187,6 +186,10 @@ def _solve_nelder_mead(
     xatol: float,
     fatol: float,
 ) -> tuple[np.ndarray, int]:
+    # imported here: scipy.optimize costs a process more to import than a run's planning, and
+    # only this method needs it
+    from scipy.optimize import minimize
+
     n = A.shape[2]
     box = [(lo, hi)] * n
     options = {"xatol": xatol, "fatol": fatol, "maxiter": 2000 * n, "maxfev": 4000 * n}

@@ -362,16 +362,12 @@ def neighbour_table(allowed: np.ndarray) -> np.ndarray:
     cells = np.arange(allowed.size, dtype=np.int32).reshape(shape)
     table = np.full((6, *shape), -1, np.int32)
     for axis in range(3):
-        lo, hi = [slice(None)] * 3, [slice(None)] * 3
-        lo[axis], hi[axis] = slice(None, -1), slice(1, None)
-        table[2 * axis][tuple(lo)] = cells[tuple(hi)]  # one step up the axis
-        table[2 * axis + 1][tuple(hi)] = cells[tuple(lo)]  # one step down
-    flat = table.reshape(6, -1)
-    heads_ok = np.zeros_like(flat, bool)
-    valid = flat >= 0
-    heads_ok[valid] = allowed.ravel()[flat[valid]]
-    flat[~heads_ok] = -1
-    return flat
+        lo_, hi_ = [slice(None)] * 3, [slice(None)] * 3
+        lo_[axis], hi_[axis] = slice(None, -1), slice(1, None)
+        lo, hi = tuple(lo_), tuple(hi_)
+        table[2 * axis][lo] = np.where(allowed[hi], cells[hi], -1)  # one step up the axis
+        table[2 * axis + 1][hi] = np.where(allowed[lo], cells[lo], -1)  # one step down
+    return table.reshape(6, -1)
 
 
 def steps_to(target: tuple[int, int, int], shape: tuple[int, int, int]) -> np.ndarray:

@@ -19,7 +19,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import maximum_filter1d
+from numpy.lib.stride_tricks import sliding_window_view
 
 from planner.geometry import DEFAULT_GRID
 from planner.params import FORWARD_SPEED
@@ -209,10 +209,19 @@ def _shape(
     sign = -1.0 if np.any(angle < 0) else 1.0
     m = np.abs(angle)
     if dilate and width >= 2:
-        m = maximum_filter1d(m, size=width, mode="nearest")
+        m = running_max(m, width)
     m0 = float(abs(angle[0]))
     m = np.clip(_envelope(m, step), m0 - ramp, m0 + ramp)
     return sign * _blend(m, width)
+
+
+def running_max(values: np.ndarray, width: int) -> np.ndarray:
+    """The maximum over a window of ``width`` samples around each of ``values`` (n,), the edge
+    samples repeated beyond the ends: ``scipy.ndimage.maximum_filter1d(values, width,
+    mode="nearest")``, whose import would cost a run's process more than the run's planning."""
+    left = width // 2
+    padded = np.pad(values, (left, width - 1 - left), mode="edge")
+    return sliding_window_view(padded, width).max(axis=1)
 
 
 def _envelope(m: np.ndarray, step: float) -> np.ndarray:

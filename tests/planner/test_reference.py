@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from planner.reference import Reference, _envelope, rate_limited
+from planner.reference import Reference, _envelope, rate_limited, running_max
 
 RATE = math.radians(30.0)
 BLEND = 0.2
@@ -163,3 +163,14 @@ def test_envelope_is_the_upper_envelope_of_the_given_slope():
     direct = np.max(m[None, :] - step * np.abs(i[:, None] - i[None, :]), axis=1)
     np.testing.assert_allclose(got, direct, rtol=0, atol=1e-12)
     assert np.all(got >= m)
+
+
+def test_running_max_is_scipys_maximum_filter():
+    from scipy.ndimage import maximum_filter1d
+
+    rng = np.random.default_rng(0)
+    for n in (1, 2, 5, 57, 200):
+        for width in (2, 3, 4, 9, 64, 300):
+            values = rng.random(n)
+            expect = maximum_filter1d(values, size=width, mode="nearest")
+            assert np.array_equal(running_max(values, width), expect), (n, width)
