@@ -212,14 +212,17 @@ def _dive(
     tolerance: float,
     limit: int,
     behind: set[int],
-) -> tuple[float, list[int]] | None:
+    split_flag: int,
+    best: list[float],
+) -> tuple[tuple[float, list[int], int] | None, int]:
     """A plateau dive: from ``node`` (cost ``g_node``, f = ``f_node``, within ``tolerance`` of
     the lowest open f), step by step along an edge that keeps f within ``tolerance`` of
     ``f_node``, to the head with the larger g, then the fewer grid steps to the target, skipping
     heads already reached more cheaply (in ``g``), on the dive, or ``behind`` it (the path that
-    led to ``node``: a free edge back must not make a loop). Returns (cost J, the nodes after
-    ``node``) if it reaches a target within ``limit`` steps, else None (also where no edge keeps
-    f).
+    led to ``node``: a free edge back must not make a loop). Returns ((cost J, the nodes after
+    ``node``, the target's kind), nodes expanded) if within ``limit`` steps it reaches a target
+    whose kind (its ``split_flag`` bit, 0 for one kind of target) it beats the ``best`` cost of;
+    else (None, nodes expanded): where no edge keeps f, or at a target of a kind settled.
 
     A path found so costs f at its target (h is 0 there), at most the lowest open f plus twice
     ``tolerance``: within A*'s own tolerance of optimal, so the search stops once that cost is
@@ -239,7 +242,8 @@ def _dive(
     for _ in range(limit):
         flags, cell = divmod(cur, n_cells)
         if cell == target_cell and flags & target_flags == target_flags:
-            return g_cur, chain
+            kind = int(flags & split_flag != 0)
+            return ((g_cur, chain, kind) if g_cur < best[kind] else None), len(chain)
         pick: tuple[float, int, int] | None = None  # (-g, steps, head) of the best head so far
         for hd, c in problem.expand_one(cur):
             ng = g_cur + c
@@ -254,11 +258,11 @@ def _dive(
             if pick is None or key < pick:
                 pick = key
         if pick is None:
-            return None
+            return None, len(chain) + 1
         g_cur, cur = -pick[0], pick[2]
         seen.add(cur)
         chain.append(cur)
-    return None
+    return None, len(chain)
 
 
 def _dive_from(
@@ -269,17 +273,20 @@ def _dive_from(
     lowest: float,
     levels: np.ndarray,
     tolerance: float,
-) -> tuple[float, np.ndarray] | None:
+    split_flag: int,
+    best: list[float],
+) -> tuple[tuple[float, np.ndarray, int] | None, int]:
     """:func:`_dive` from the batch's best node at the ``lowest`` open f (larger g, then fewer
-    steps to the target), and the whole path to the target if it gets there: the node's parent
-    chain, then the dive's steps."""
+    steps to the target), and if it reaches a target of a kind (``split_flag``'s, as in
+    :func:`_search`) it beats the best of (``best``, per kind): its cost, the whole path (the
+    node's parent chain, then the dive's steps) and the kind; and the nodes the dive expanded."""
     flags, cells = np.divmod(nodes, problem.n_cells)
     h = levels[flags * problem.bounds.shape[1] + problem.coarse[cells]] - problem.energy[nodes]
     g_nodes = g[nodes]
     f = g_nodes + np.maximum(h - _SLACK, 0.0)
     level = np.flatnonzero(f <= lowest + tolerance)
     if level.size == 0:
-        return None
+        return None, 0
     steps = problem.steps[cells[level]]
     i = int(level[np.lexsort((steps, -g_nodes[level]))[0]])
     root = int(nodes[i])
@@ -287,7 +294,7 @@ def _dive_from(
     while parent[path[-1]] >= 0:
         path.append(int(parent[path[-1]]))
     path.reverse()
-    found = _dive(
+    found, expanded = _dive(
         problem,
         root,
         float(g_nodes[i]),
@@ -297,10 +304,12 @@ def _dive_from(
         tolerance=tolerance,
         limit=4 * int(steps.max()) + 16,
         behind=set(path),
+        split_flag=split_flag,
+        best=best,
     )
     if found is None:
-        return None
-    return found[0], np.array(path + found[1], np.int64)
+        return None, expanded
+    return (found[0], np.array(path + found[1], np.int64), found[2]), expanded
 
 
 def search(
@@ -407,11 +416,11 @@ def _search(
     is_target = np.zeros(n, bool)
     is_target[problem.target_nodes()] = True
     expanded = 0
-    # Plateau dives (one kind of target only), tried while the lowest open f stands still from
-    # one batch to the next. After each failed dive the next waits 1, 2, 4, ... more such
-    # batches, and a rise of f sets that doubling back to 1, so where f rises along every path
-    # (the beams' damping) or a plateau leads nowhere, few dives fail.
-    dived: np.ndarray | None = None  # the path a dive found
+    # Plateau dives, tried while the lowest open f stands still from one batch to the next.
+    # After each failed dive the next waits 1, 2, 4, ... more such batches, and a rise of f sets
+    # that doubling back to 1, so where f rises along every path (the beams' damping) or a
+    # plateau leads nowhere, few dives fail.
+    dived: list[np.ndarray | None] = [None] * len(best)  # per kind, the path a dive found
     dive_in, dive_wait = 0, 1  # batches until the next dive; the wait after the next failure
     last = float(h0[0])  # the lowest f of the last batch (the start's, before the first)
     while open_set:
@@ -426,17 +435,21 @@ def _search(
         still, last = lowest <= last + tolerance, lowest
         if not still:
             dive_wait = 1
-        elif not split_flag:
+        else:
             dive_in -= 1
             if dive_in <= 0:
-                found = _dive_from(problem, nodes, g, parent, lowest, levels, tolerance)
-                if found is not None and found[0] < best[0]:
-                    best[0], dived, best_node[0] = found[0], found[1], -1
-                    if lowest >= best[0] - tolerance:  # ``lowest`` bounds this batch too
-                        break
-                    top = best[0]
-                else:
+                found, dive_expanded = _dive_from(
+                    problem, nodes, g, parent, lowest, levels, tolerance, split_flag, best
+                )
+                expanded += dive_expanded
+                if found is None:
                     dive_in, dive_wait = dive_wait, 2 * dive_wait
+                else:
+                    dive_cost, dive_path, kind = found
+                    best[kind], dived[kind], best_node[kind] = dive_cost, dive_path, -1
+                    top = max(best)
+                    if lowest >= top - tolerance:  # ``lowest`` bounds this batch too
+                        break
         expanded += nodes.size
         flags, cells = np.divmod(nodes, n_cells)
         head, cost = problem.expand(nodes, flags, cells)  # (6, n), direction-major
@@ -474,12 +487,13 @@ def _search(
             heads, ng = heads[keep], ng[keep]
             tie = _tie_key(steps[head_cells[keep]], ng, delta)
             open_set.push(heads, ng, f[keep], tie)
-    if dived is not None and best_node[0] < 0:
-        return [(best[0], dived)], expanded
-    if min(best_node) < 0:
-        raise ValueError(f"no path from node {start} to the target")
     paths = []
-    for node in best_node:
+    for node, path_dived in zip(best_node, dived, strict=True):
+        if node < 0 and path_dived is not None:
+            paths.append(path_dived)
+            continue
+        if node < 0:
+            raise ValueError(f"no path from node {start} to the target")
         path = [node]
         while parent[path[-1]] >= 0:
             path.append(int(parent[path[-1]]))
