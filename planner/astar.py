@@ -396,9 +396,10 @@ def _search(
         raise ValueError(f"tolerance must be >= 0 J, got {tolerance!r}")
     n = problem.n_nodes
     g = np.full(n, np.inf)
-    # written in full at once: filling a fresh array's pages in order costs far less than the
-    # page faults of first writes scattered over it
-    parent = np.full(n, -1, np.int32 if n < 2**31 else np.int64)
+    # parent is read only along parent chains, each of whose nodes but the start had its parent
+    # written with its g: left unfilled, only the pages written are ever touched
+    parent = np.empty(n, np.int32 if n < 2**31 else np.int64)
+    parent[start] = -1
     g[start] = 0.0
     first = np.array([start])
     h0 = problem.heuristic(first)
