@@ -10,7 +10,7 @@ cost equals Dijkstra's on the same graph (``planner.dijkstra``), the test suite 
 
 Where f is flat, as over the final descent (no fall costs anything), the batches would cross it one
 grid step each; a plateau dive (:func:`_dive`) follows it node by node instead, and a target it
-reaches at the lowest open f ends the search.
+reaches at the lowest open f settles that kind of target (and so ends a search for one kind).
 """
 
 from __future__ import annotations
@@ -225,8 +225,8 @@ def _dive(
     else (None, nodes expanded): where no edge keeps f, or at a target of a kind settled.
 
     A path found so costs f at its target (h is 0 there), at most the lowest open f plus twice
-    ``tolerance``: within A*'s own tolerance of optimal, so the search stops once that cost is
-    its best. This is how the final descent is crossed, where every step is free (eq 6 charges
+    ``tolerance``: within A*'s own tolerance of optimal for its kind, so the search stops once
+    that cost is its best (the dearer kind's best, in a split search). This is how the final descent is crossed, where every step is free (eq 6 charges
     no fall) and f is flat: the batched search would advance one grid step per batch over it,
     at the cost of a whole batch each. Comparisons are written so that a NaN cost never passes."""
     n_cells, energy, coarse, steps = problem.n_cells, problem.energy, problem.coarse, problem.steps

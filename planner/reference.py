@@ -216,9 +216,10 @@ def _shape(
 
 
 def running_max(values: np.ndarray, width: int) -> np.ndarray:
-    """The maximum over a window of ``width`` samples around each of ``values`` (n,), the edge
-    samples repeated beyond the ends: ``scipy.ndimage.maximum_filter1d(values, width,
-    mode="nearest")``, whose import would cost a run's process more than the run's planning."""
+    """The maximum over a window of ``width`` samples around each of ``values`` (n,), finite
+    (a plan's angles), the edge samples repeated beyond the ends: ``scipy.ndimage.
+    maximum_filter1d(values, width, mode="nearest")``, whose import would cost a run's process
+    more than the run's planning."""
     left = width // 2
     padded = np.pad(values, (left, width - 1 - left), mode="edge")
     return sliding_window_view(padded, width).max(axis=1)

@@ -13,6 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.sparse.csgraph import dijkstra
 
+import planner.astar
 from planner.astar import DEFAULT_MIN_BATCH, astar, plan_path, search, search_split
 from planner.cache import cached_geometry_grid
 from planner.dijkstra import build_csgraph, dijkstra_cost
@@ -378,15 +379,27 @@ def test_any_block_size_gives_the_same_optimal_cost(coarse):
     ("k", "pace", "x"),
     [(0.01, None, -0.12), (0.03, None, -0.12), (0.02, PACE, -0.05), (0.3, PACE, -0.12)],
 )
-def test_one_split_search_gives_both_modes_costs(coarse, k, pace, x):
+def test_one_split_search_gives_both_modes_costs(coarse, k, pace, x, monkeypatch):
     """The pitch and roll modes in one graph: the same costs as the two mode-constrained
-    searches (and as Dijkstra), each path in its own mode."""
+    searches (and as Dijkstra), each path in its own mode, whether a plateau dive or the
+    batches found it."""
+    dives: list[int | None] = []
+    dive_from = planner.astar._dive_from
+
+    def spy(*args, **kwargs):
+        found, expanded = dive_from(*args, **kwargs)
+        dives.append(None if found is None else found[2])
+        return found, expanded
+
+    monkeypatch.setattr(planner.astar, "_dive_from", spy)
     land = build_landscape(coarse, k1=k, k2=k)
     pair = build_mode_pair_problem(land, pace=pace)
     start = start_node(pair, x=x, alpha=0.0, beta=0.0)
     (pitch_cost, pitch_path), (roll_cost, roll_path), expanded = search_split(
         pair, start=start, split_flag=ROLL_FLAG
     )
+    if (k, pace) == (0.3, PACE):  # here a dive settles the roll mode
+        assert 1 in dives
     for mode, cost, path in (("pitch", pitch_cost, pitch_path), ("roll", roll_cost, roll_path)):
         alone = build_problem(land, mode=mode, pace=pace)
         expect = plan_path(land, x=x, alpha=0.0, beta=0.0, mode=mode, pace=pace).cost

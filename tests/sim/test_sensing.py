@@ -105,7 +105,8 @@ def test_the_servo_track_gives_the_servos_ctrl_bit_for_bit_at_each_tick():
             (y, vy), (z, vz) = osc.lateral(s + 0.001), osc.vertical(s + 0.001)
             expect = (servo_ctrl(y, vy, 400.0, 30.0), servo_ctrl(height + z, vz, 400.0, 30.0, ff))
             assert track(s) == expect
-        mids = np.array(starts) + 0.001
+        times = np.random.default_rng(7).uniform(0.0, 20.0, 500)  # and anywhere in a run
+        mids = np.concatenate([np.array(starts) + 0.001, times])
         for many, one in ((osc.lateral_many, osc.lateral), (osc.vertical_many, osc.vertical)):
             a, b = many(mids)
             assert list(zip(a.tolist(), b.tolist(), strict=True)) == [one(m) for m in mids]
