@@ -226,9 +226,10 @@ def _dive(
 
     A path found so costs f at its target (h is 0 there), at most the lowest open f plus twice
     ``tolerance``: within A*'s own tolerance of optimal for its kind, so the search stops once
-    that cost is its best (the dearer kind's best, in a split search). This is how the final descent is crossed, where every step is free (eq 6 charges
-    no fall) and f is flat: the batched search would advance one grid step per batch over it,
-    at the cost of a whole batch each. Comparisons are written so that a NaN cost never passes."""
+    that cost is its best (the dearer kind's best, in a split search). This is how the final
+    descent is crossed, where every step is free (eq 6 charges no fall) and f is flat: the
+    batched search would advance one grid step per batch over it, at the cost of a whole batch
+    each. Comparisons are written so that a NaN cost never passes."""
     n_cells, energy, coarse, steps = problem.n_cells, problem.energy, problem.coarse, problem.steps
     n_blocks, target_cell, target_flags = (
         problem.bounds.shape[1],
@@ -265,6 +266,14 @@ def _dive(
     return None, len(chain)
 
 
+def _chain(parent: np.ndarray, node: int) -> list[int]:
+    """The nodes from the start to ``node`` along ``parent`` (the start's is -1)."""
+    path = [node]
+    while parent[path[-1]] >= 0:
+        path.append(int(parent[path[-1]]))
+    return path[::-1]
+
+
 def _dive_from(
     problem: SearchProblem,
     nodes: np.ndarray,
@@ -280,20 +289,15 @@ def _dive_from(
     steps to the target), and if it reaches a target of a kind (``split_flag``'s, as in
     :func:`_search`) it beats the best of (``best``, per kind): its cost, the whole path (the
     node's parent chain, then the dive's steps) and the kind; and the nodes the dive expanded."""
-    flags, cells = np.divmod(nodes, problem.n_cells)
-    h = levels[flags * problem.bounds.shape[1] + problem.coarse[cells]] - problem.energy[nodes]
     g_nodes = g[nodes]
-    f = g_nodes + np.maximum(h - _SLACK, 0.0)
+    f = g_nodes + problem.heuristic(nodes)
     level = np.flatnonzero(f <= lowest + tolerance)
     if level.size == 0:
         return None, 0
-    steps = problem.steps[cells[level]]
+    steps = problem.target_steps(nodes[level])
     i = int(level[np.lexsort((steps, -g_nodes[level]))[0]])
     root = int(nodes[i])
-    path = [root]
-    while parent[path[-1]] >= 0:
-        path.append(int(parent[path[-1]]))
-    path.reverse()
+    path = _chain(parent, root)
     found, expanded = _dive(
         problem,
         root,
@@ -495,10 +499,7 @@ def _search(
             continue
         if node < 0:
             raise ValueError(f"no path from node {start} to the target")
-        path = [node]
-        while parent[path[-1]] >= 0:
-            path.append(int(parent[path[-1]]))
-        paths.append(np.array(path[::-1], np.int64))
+        paths.append(np.array(_chain(parent, node), np.int64))
     return list(zip(best, paths, strict=True)), expanded
 
 

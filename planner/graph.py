@@ -194,12 +194,12 @@ class SearchProblem:
             rise = energy.item(head) - e_tail
             cost = rise if not rise <= 0.0 else 0.0  # as np.maximum(rise, 0.0): NaN stays NaN
             if damped:
-                pushed = 0.0
+                pushed = 0.0  # 0 + the first beam's term is that term, bit for bit
                 for i in range(2):
                     th = theta.item(i, head_cell) if head_flags & (1 << i) else 0.0
                     step = th - th_tail[i]
-                    pushed_i = step * step if not step <= 0.0 else 0.0
-                    pushed = pushed_i if i == 0 else pushed + pushed_i
+                    if not step <= 0.0:  # as np.maximum(step, 0.0) ** 2: NaN stays NaN
+                        pushed += step * step
                 cost = cost + weight[_AXIS[direction]] * pushed
                 cost = cost + (self.backoff_cost if _BACKWARD[direction] else 0.0)
             out.append((head, cost))

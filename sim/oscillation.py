@@ -16,6 +16,7 @@ from functools import cached_property
 import numpy as np
 
 from sim.config import OscillationConfig
+from sim.world import servo_ctrl
 
 N_SINES = 30
 
@@ -145,9 +146,8 @@ class ServoTrack:
         y, vy = self.oscillation.lateral_many(mids)
         z, vz = self.oscillation.vertical_many(mids)
         kp, kv = self.gains
-        # sim.world.servo_ctrl, elementwise: target + (kv velocity + feedforward) / kp
-        ctrl_y = y + (kv * vy + 0.0) / kp
-        ctrl_z = (self.centre_height + z) + (kv * vz + self.feedforward) / kp
+        ctrl_y = servo_ctrl(y, vy, kp, kv)
+        ctrl_z = servo_ctrl(self.centre_height + z, vz, kp, kv, self.feedforward)
         self.table.update(
             zip(starts, zip(ctrl_y.tolist(), ctrl_z.tolist(), strict=True), strict=True)
         )

@@ -34,6 +34,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -265,9 +266,10 @@ class XServo:
         return f
 
 
-def servo_ctrl(target: float, velocity: float, kp: float, kv: float, feedforward: float = 0.0):
+def servo_ctrl(target: Any, velocity: Any, kp: float, kv: float, feedforward: float = 0.0) -> Any:
     """ctrl for a general PD actuator (gain kp, bias -kp q - kv qdot) giving
-    kp (target - q) + kv (velocity - qdot) + feedforward."""
+    kp (target - q) + kv (velocity - qdot) + feedforward; of floats, or elementwise of arrays
+    (``sim.oscillation.ServoTrack`` works a run's ticks out ahead with it)."""
     return target + (kv * velocity + feedforward) / kp
 
 

@@ -140,16 +140,16 @@ class Progress:
         self.left: dict[int, int] = {}
         for kind in kinds or ():
             self.left[kind] = self.left.get(kind, 0) + 1
-        self.run_s: dict[int, list[float]] = {}
+        self.timed: dict[int, tuple[float, int]] = {}  # per kind: run seconds so far, runs
 
     def eta(self, elapsed: float) -> str:
         if not self.left:
             return f"{elapsed / self.done * (self.total - self.done):4.0f} s"
         known = untimed = 0.0
         for kind, n in self.left.items():
-            times = self.run_s.get(kind)
-            if times:
-                known += n * sum(times) / len(times)
+            seconds, runs = self.timed.get(kind, (0.0, 0))
+            if runs:
+                known += n * seconds / runs
             else:
                 untimed += n
         text = f"{known / self.workers:4.0f} s"
@@ -162,7 +162,8 @@ class Progress:
         if kind is not None and kind in self.left:
             self.left[kind] -= 1
             if run_s is not None:
-                self.run_s.setdefault(kind, []).append(run_s)
+                seconds, runs = self.timed.get(kind, (0.0, 0))
+                self.timed[kind] = (seconds + run_s, runs + 1)
         elapsed = time.perf_counter() - self.start
         filled = round(self.WIDTH * self.done / max(self.total, 1))
         line = (

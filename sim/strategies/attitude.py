@@ -80,33 +80,10 @@ class AttitudeControl:
             + self.kd_pitch * (rate_pitch - pitch_rate),
         )
 
-    def balanced(
-        self,
-        roll: float,
-        pitch: float,
-        roll_rate: float,
-        pitch_rate: float,
-        target_roll: float,
-        target_pitch: float,
-        rate_roll: float = 0.0,
-        rate_pitch: float = 0.0,
-        accel_roll: float = 0.0,
-        accel_pitch: float = 0.0,
-    ) -> tuple[float, float]:
+    def balanced(self, roll: float, pitch: float, *motion: float) -> tuple[float, float]:
         """:meth:`torques` with gravity's torque (:meth:`gravity`) as the load balanced: eq 7
-        for a controller that models no contact (avoid, the optimiser's families)."""
-        load_roll, load_pitch = self.gravity(roll, pitch)
-        return self.torques(
-            roll,
-            pitch,
-            roll_rate,
-            pitch_rate,
-            target_roll,
-            target_pitch,
-            rate_roll,
-            rate_pitch,
-            accel_roll,
-            accel_pitch,
-            load_roll,
-            load_pitch,
-        )
+        for a controller that models no contact (avoid, the optimiser's families). ``motion``:
+        the eight arguments of :meth:`torques` after ``pitch`` and before the load."""
+        if len(motion) != 8:
+            raise TypeError(f"balanced takes roll, pitch and 8 more arguments, got {len(motion)}")
+        return self.torques(roll, pitch, *motion, *self.gravity(roll, pitch))
